@@ -1,0 +1,589 @@
+//! The bang-bang MPC: re-plans every tick and composes the plan, the minimum-effort axis,
+//! the braking re-optimisation, transition compensation and the hold PID.
+
+use crate::bisection::Bisection;
+use crate::error::{bounded, finite, positive, Error, Result};
+use crate::min_effort::min_effort_accel;
+use crate::plan::{brake_accel, plan_axis, PlanStatus};
+use crate::transition::{LinearLoss, Transition};
+use crate::vehicle::Vehicle;
+use crate::{c, Real};
+
+/// Phase of the maneuver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Phase {
+    /// Full tilt toward the target along the critical axis.
+    Accelerate = 0,
+    /// Braking along the critical axis (full tilt during the transition, then re-optimised).
+    Brake = 1,
+    /// Target and desired speed crossed: the low-gain hold PID flies (paper §6.3).
+    Hold = 2,
+}
+
+/// Horizontal axis of the heading frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum AxisId {
+    /// Longitudinal (pitch) axis.
+    X = 0,
+    /// Lateral (roll) axis.
+    Y = 1,
+}
+
+/// Gains of the low-gain position hold that takes over after the target is crossed.
+/// Acceleration command per horizontal axis: `kp·e − kd·v + ki·∫e` [m/s²].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HoldGains<T> {
+    /// Position gain [1/s²].
+    pub kp: T,
+    /// Velocity gain [1/s].
+    pub kd: T,
+    /// Integral gain [1/s³].
+    pub ki: T,
+    /// Bound on |∫e| [m·s] (anti-windup).
+    pub integral_limit: T,
+}
+
+/// Controller settings (everything but the vehicle).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerConfig<T> {
+    /// Control period [s] (the paper ran at 512 Hz).
+    pub dt: T,
+    /// Switching-time solver: tolerance [s] and iteration bound.
+    pub solver: Bisection<T>,
+    /// The critical axis changes only when the other error exceeds it by this ratio
+    /// (plus 5 cm), so near-diagonal moves do not chatter between axes.
+    pub axis_hysteresis: T,
+    /// If the speed drops to the desired speed within this distance of the target [m],
+    /// the hold PID takes over; farther out the controller plans a new move.
+    pub capture_radius: T,
+    /// The hold PID (paper §6.3: "a low-gain PID").
+    pub hold: HoldGains<T>,
+    /// Altitude hold: vertical acceleration `kp_z·e_z − kd_z·v_z` [1/s², 1/s].
+    pub altitude_kp: T,
+    /// See `altitude_kp`.
+    pub altitude_kd: T,
+    /// Maximum collective thrust [N]; 0 = unlimited.
+    pub max_thrust: T,
+    /// Transition compensation (paper §5).
+    pub transition: Transition<T>,
+}
+
+impl<T: Real> Default for ControllerConfig<T> {
+    fn default() -> Self {
+        ControllerConfig {
+            dt: c(1.0 / 512.0),
+            solver: Bisection::default(),
+            axis_hysteresis: c(0.2),
+            capture_radius: c(0.2),
+            hold: HoldGains {
+                kp: c(2.0),
+                kd: c(2.5),
+                ki: c(0.2),
+                integral_limit: c(1.0),
+            },
+            altitude_kp: c(6.0),
+            altitude_kd: c(4.0),
+            max_thrust: T::zero(),
+            transition: Transition::None,
+        }
+    }
+}
+
+impl<T: Real> ControllerConfig<T> {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        positive("dt", self.dt)?;
+        positive("solver.tolerance", self.solver.tolerance)?;
+        if self.solver.max_iterations == 0 {
+            return Err(Error::OutOfRange {
+                field: "solver.max_iterations",
+                expected: ">= 1",
+            });
+        }
+        for (field, v) in [
+            ("axis_hysteresis", self.axis_hysteresis),
+            ("capture_radius", self.capture_radius),
+            ("hold.kp", self.hold.kp),
+            ("hold.kd", self.hold.kd),
+            ("hold.ki", self.hold.ki),
+            ("hold.integral_limit", self.hold.integral_limit),
+            ("altitude_kp", self.altitude_kp),
+            ("altitude_kd", self.altitude_kd),
+            ("max_thrust", self.max_thrust),
+        ] {
+            if finite(field, v)? < T::zero() {
+                return Err(Error::OutOfRange {
+                    field,
+                    expected: ">= 0",
+                });
+            }
+        }
+        self.transition.validate()
+    }
+}
+
+/// One tick's output.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command<T> {
+    /// Pitch [rad] in the heading frame; positive accelerates toward +x.
+    pub pitch: T,
+    /// Roll [rad] in the heading frame; positive accelerates toward +y.
+    pub roll: T,
+    /// Collective thrust [N].
+    pub thrust: T,
+    /// Predicted time to arrival [s] (0 in hold).
+    pub eta: T,
+    /// Maneuver phase.
+    pub phase: Phase,
+    /// Which axis flies bang-bang.
+    pub critical: AxisId,
+    /// Status of this tick's critical-axis plan.
+    pub status: PlanStatus,
+    /// Root-finder evaluations spent this tick.
+    pub iterations: u32,
+}
+
+/// The maneuver memory kept between ticks. Copied, updated, and committed only when a tick
+/// succeeds, so a bad input leaves it untouched.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct State<T> {
+    target: [T; 3],
+    has_target: bool,
+    phase: Phase,
+    critical: Option<AxisId>,
+    /// Sign of the critical error when the current move started.
+    direction: T,
+    /// Time since the brake command [s].
+    brake_elapsed: T,
+    integral: [T; 2],
+    last_pitch: T,
+}
+
+impl<T: Real> State<T> {
+    fn new() -> Self {
+        State {
+            target: [T::zero(); 3],
+            has_target: false,
+            phase: Phase::Accelerate,
+            critical: None,
+            direction: T::one(),
+            brake_elapsed: T::zero(),
+            integral: [T::zero(); 2],
+            last_pitch: T::zero(),
+        }
+    }
+}
+
+/// Transition losses per axis ([x, y]) and direction ([+, −]).
+type Losses<T> = [[LinearLoss<T>; 2]; 2];
+
+/// The bang-bang model predictive controller. Call [`Controller::update`] once per tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Controller<T> {
+    vehicle: Vehicle<T>,
+    config: ControllerConfig<T>,
+    losses: Losses<T>,
+    /// How long braking is forced at full tilt after the switch, per axis [s].
+    transition_time: [T; 2],
+    state: State<T>,
+}
+
+/// Largest accepted |position| or |target| component [m]: beyond this the model is meaningless.
+const MAX_POSITION: f64 = 1.0e5;
+/// Largest accepted |velocity| component [m/s].
+const MAX_VELOCITY: f64 = 1.0e3;
+
+impl<T: Real> Controller<T> {
+    /// A controller for `vehicle`, validating both arguments.
+    pub fn new(vehicle: Vehicle<T>, config: ControllerConfig<T>) -> Result<Self> {
+        vehicle.validate()?;
+        config.validate()?;
+        let k = vehicle.drag_rate();
+        let tilts = [vehicle.max_pitch, vehicle.max_roll];
+        let zero = LinearLoss::zero();
+        let (losses, transition_time) = match config.transition {
+            Transition::None => ([[zero; 2]; 2], [T::zero(); 2]),
+            Transition::Regression {
+                forward,
+                backward,
+                sideways,
+            } => {
+                let two: T = c(2.0);
+                let fx = forward.at_angle(two * tilts[0]);
+                let bx = backward.at_angle(two * tilts[0]);
+                let sy = sideways.at_angle(two * tilts[1]);
+                (
+                    [[fx, bx], [sy, sy]],
+                    [fx.dt[0].max(T::zero()), sy.dt[0].max(T::zero())],
+                )
+            }
+            Transition::RateLimited(m) => {
+                let lx = m.loss(tilts[0], tilts[0], vehicle.g, k);
+                let ly = m.loss(tilts[1], tilts[1], vehicle.g, k);
+                let two: T = c(2.0);
+                (
+                    [[lx, lx], [ly, ly]],
+                    [m.duration(two * tilts[0]), m.duration(two * tilts[1])],
+                )
+            }
+        };
+        Ok(Controller {
+            vehicle,
+            config,
+            losses,
+            transition_time,
+            state: State::new(),
+        })
+    }
+
+    /// The vehicle model.
+    pub fn vehicle(&self) -> &Vehicle<T> {
+        &self.vehicle
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &ControllerConfig<T> {
+        &self.config
+    }
+
+    /// The current phase.
+    pub fn phase(&self) -> Phase {
+        self.state.phase
+    }
+
+    /// Forgets the current maneuver (the next update starts a new one).
+    pub fn reset(&mut self) {
+        self.state = State::new();
+    }
+
+    /// One control tick.
+    ///
+    /// `position`, `velocity`, `target` are world-frame [m], [m/s] (z up); `target_speed`
+    /// ≥ 0 [m/s] is the desired speed toward the target when reaching it; `yaw` [rad] is the
+    /// heading. Returns pitch and roll in the heading frame, collective thrust, ETA and phase.
+    /// On error the controller's memory is unchanged.
+    pub fn update(
+        &mut self,
+        position: [T; 3],
+        velocity: [T; 3],
+        target: [T; 3],
+        target_speed: T,
+        yaw: T,
+    ) -> Result<Command<T>> {
+        const P: [&str; 3] = ["position[0]", "position[1]", "position[2]"];
+        const V: [&str; 3] = ["velocity[0]", "velocity[1]", "velocity[2]"];
+        const G: [&str; 3] = ["target[0]", "target[1]", "target[2]"];
+        let pmax: T = c(MAX_POSITION);
+        let vmax: T = c(MAX_VELOCITY);
+        for i in 0..3 {
+            bounded(P[i], position[i], pmax, "|position| <= 1e5 m")?;
+            bounded(V[i], velocity[i], vmax, "|velocity| <= 1e3 m/s")?;
+            bounded(G[i], target[i], pmax, "|target| <= 1e5 m")?;
+        }
+        let target_speed = bounded(
+            "target_speed",
+            target_speed,
+            vmax,
+            "0 <= target_speed <= 1e3 m/s",
+        )?;
+        if target_speed < T::zero() {
+            return Err(Error::OutOfRange {
+                field: "target_speed",
+                expected: ">= 0",
+            });
+        }
+        let yaw = bounded("yaw", yaw, c(1.0e3), "|yaw| <= 1e3 rad")?;
+
+        let mut st = self.state;
+        if !st.has_target || target != st.target {
+            st = State::new();
+            st.target = target;
+            st.has_target = true;
+            st.last_pitch = self.state.last_pitch;
+        }
+        let cmd = self.step(&mut st, position, velocity, target_speed, yaw)?;
+        for v in [cmd.pitch, cmd.roll, cmd.thrust, cmd.eta] {
+            finite("command", v)?;
+        }
+        st.last_pitch = cmd.pitch;
+        self.state = st;
+        Ok(cmd)
+    }
+
+    fn step(
+        &self,
+        st: &mut State<T>,
+        p: [T; 3],
+        v: [T; 3],
+        target_speed: T,
+        yaw: T,
+    ) -> Result<Command<T>> {
+        let veh = &self.vehicle;
+        let cfg = &self.config;
+        let k = veh.drag_rate();
+        let (s, co) = yaw.sin_cos();
+        let ew = [st.target[0] - p[0], st.target[1] - p[1]];
+        // World → heading frame (rotate by −yaw).
+        let e = [co * ew[0] + s * ew[1], -s * ew[0] + co * ew[1]];
+        let vh = [co * v[0] + s * v[1], -s * v[0] + co * v[1]];
+        let max_tilt = [veh.max_pitch, veh.max_roll];
+        // Acceleration at full tilt per axis: Eq. 3 for pitch, Eq. 5 (with the current pitch) for roll.
+        let a_max = [
+            veh.pitch_accel(max_tilt[0]),
+            veh.roll_accel(max_tilt[1], st.last_pitch),
+        ];
+
+        // Critical-axis choice, with hysteresis, only while accelerating.
+        let larger = if e[1].abs() > e[0].abs() {
+            AxisId::Y
+        } else {
+            AxisId::X
+        };
+        let crit = match (st.phase, st.critical) {
+            (_, None) => larger,
+            (Phase::Accelerate, Some(cur)) => {
+                let (ci, oi) = (cur as usize, 1 - cur as usize);
+                let switch = e[oi].abs() > e[ci].abs() * (T::one() + cfg.axis_hysteresis) + c(0.05);
+                if switch {
+                    larger
+                } else {
+                    cur
+                }
+            }
+            (_, Some(cur)) => cur,
+        };
+        let ci = crit as usize;
+        let ni = 1 - ci;
+        if st.critical != Some(crit) {
+            st.critical = Some(crit);
+            st.direction = if e[ci] >= T::zero() {
+                T::one()
+            } else {
+                -T::one()
+            };
+            st.phase = Phase::Accelerate;
+        }
+        // The desired speed must stay below the terminal speed at full tilt.
+        let vd = target_speed.min(a_max[ci] / k * c(0.95));
+
+        // Handover (paper §6.3): target position or desired speed crossed.
+        if st.phase != Phase::Hold {
+            let crossed = e[ci] * st.direction <= T::zero();
+            let slowed = st.phase == Phase::Brake && vh[ci] * st.direction <= vd;
+            if crossed || (slowed && e[ci].abs() <= cfg.capture_radius) {
+                st.phase = Phase::Hold;
+                st.integral = [T::zero(); 2];
+            } else if slowed {
+                // Stopped well short: plan a fresh move from here.
+                st.phase = Phase::Accelerate;
+                st.direction = if e[ci] >= T::zero() {
+                    T::one()
+                } else {
+                    -T::one()
+                };
+            }
+        }
+
+        let tilt;
+        let mut eta = T::zero();
+        let mut status = PlanStatus::AtTarget;
+        let mut iterations = 0;
+        if st.phase == Phase::Hold {
+            let h = &cfg.hold;
+            let mut acc = [T::zero(); 2];
+            for i in 0..2 {
+                let lim = h.integral_limit;
+                st.integral[i] = (st.integral[i] + e[i] * cfg.dt).clamp(-lim, lim);
+                acc[i] = h.kp * e[i] - h.kd * vh[i] + h.ki * st.integral[i];
+            }
+            let pitch = veh.pitch_for_accel(acc[0]).clamp(-max_tilt[0], max_tilt[0]);
+            let roll = veh
+                .roll_for_accel(acc[1], pitch)
+                .clamp(-max_tilt[1], max_tilt[1]);
+            tilt = [pitch, roll];
+        } else {
+            let [pos_loss, neg_loss] = &self.losses[ci];
+            let plan = plan_axis(
+                e[ci],
+                vh[ci],
+                vd,
+                a_max[ci],
+                k,
+                pos_loss,
+                neg_loss,
+                &cfg.solver,
+            )?;
+            status = plan.status;
+            iterations += plan.iterations;
+            if st.phase == Phase::Accelerate
+                && (plan.status == PlanStatus::BrakeNow
+                    || (plan.status == PlanStatus::Nominal && plan.switch_time <= cfg.dt * c(0.5)))
+            {
+                st.phase = Phase::Brake;
+                st.brake_elapsed = T::zero();
+            }
+            let crit_accel = if st.phase == Phase::Accelerate {
+                eta = plan.eta;
+                plan.accel
+            } else if st.brake_elapsed < self.transition_time[ci] {
+                // Rotating into the brake: hold full braking until the rotation is done
+                // (the paper's forced braking period, Fig. 8).
+                st.brake_elapsed += cfg.dt;
+                eta = plan.eta;
+                -a_max[ci] * st.direction
+            } else {
+                st.brake_elapsed += cfg.dt;
+                let b = brake_accel(e[ci], vh[ci], vd, a_max[ci], k, &cfg.solver)?;
+                iterations += b.iterations;
+                eta = b.eta;
+                b.accel
+            };
+            let a_nc_max = if ni == 0 {
+                a_max[0]
+            } else {
+                veh.roll_accel(max_tilt[1], T::zero())
+            };
+            let nc_accel = min_effort_accel(e[ni], vh[ni], eta, k, a_nc_max)?;
+            let mut acc = [T::zero(); 2];
+            acc[ci] = crit_accel;
+            acc[ni] = nc_accel;
+            let pitch = veh.pitch_for_accel(acc[0]).clamp(-max_tilt[0], max_tilt[0]);
+            let roll = veh
+                .roll_for_accel(acc[1], pitch)
+                .clamp(-max_tilt[1], max_tilt[1]);
+            tilt = [pitch, roll];
+        }
+
+        // Altitude hold: W/(cosθ cosφ) plus a PD term, bounded by the thrust limit.
+        let g = veh.g;
+        let az = (cfg.altitude_kp * (st.target[2] - p[2]) - cfg.altitude_kd * v[2])
+            .clamp(-g * c(0.8), g);
+        let mut thrust = veh.mass * (g + az) / (tilt[0].cos() * tilt[1].cos());
+        if cfg.max_thrust > T::zero() {
+            thrust = thrust.min(cfg.max_thrust);
+        }
+        Ok(Command {
+            pitch: tilt[0],
+            roll: tilt[1],
+            thrust,
+            eta,
+            phase: st.phase,
+            critical: crit,
+            status,
+            iterations,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::prediction::{propagate, AxisState};
+
+    fn vehicle() -> Vehicle<f64> {
+        Vehicle::new(0.42, 0.56, 30f64.to_radians(), 9.80665).unwrap()
+    }
+
+    /// Flies the instantaneous-attitude model (Eq. 3–5) exactly, tick by tick.
+    fn fly(
+        ctrl: &mut Controller<f64>,
+        p0: [f64; 3],
+        target: [f64; 3],
+        vd: f64,
+        yaw: f64,
+        secs: f64,
+    ) -> ([f64; 3], [f64; 3], f64, f64) {
+        let veh = *ctrl.vehicle();
+        let k = veh.drag_rate();
+        let dt = ctrl.config().dt;
+        let (mut p, mut v) = (p0, [0.0; 3]);
+        let mut overshoot: f64 = 0.0;
+        let mut arrival = f64::NAN;
+        let dir = [target[0] - p0[0], target[1] - p0[1]];
+        let len = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt();
+        let n = (secs / dt) as usize;
+        for i in 0..n {
+            let cmd = ctrl.update(p, v, target, vd, yaw).unwrap();
+            assert!(
+                cmd.pitch.abs() <= veh.max_pitch + 1e-12 && cmd.roll.abs() <= veh.max_roll + 1e-12
+            );
+            let ah = [
+                veh.pitch_accel(cmd.pitch),
+                veh.roll_accel(cmd.roll, cmd.pitch),
+            ];
+            let (s, c) = yaw.sin_cos();
+            let aw = [c * ah[0] - s * ah[1], s * ah[0] + c * ah[1]];
+            for j in 0..2 {
+                let st = propagate(AxisState::new(p[j], v[j]), aw[j], k, dt);
+                p[j] = st.position;
+                v[j] = st.velocity;
+            }
+            let along = ((p[0] - p0[0]) * dir[0] + (p[1] - p0[1]) * dir[1]) / len;
+            overshoot = overshoot.max(along - len);
+            if arrival.is_nan() && along >= len - 0.05 {
+                arrival = (i + 1) as f64 * dt;
+            }
+        }
+        (p, v, overshoot, arrival)
+    }
+
+    #[test]
+    fn forward_maneuver_arrives_and_holds() {
+        let mut ctrl = Controller::new(vehicle(), ControllerConfig::default()).unwrap();
+        let (p, v, overshoot, arrival) =
+            fly(&mut ctrl, [-2.0, 0.0, 1.5], [2.5, 0.0, 1.5], 0.0, 0.0, 6.0);
+        assert!((p[0] - 2.5).abs() < 0.02 && p[1].abs() < 1e-9, "{p:?}");
+        assert!(v[0].abs() < 0.02);
+        assert!(overshoot < 0.02, "overshoot {overshoot}");
+        // The analytic optimum for 4.5 m is ~1.96 s with this vehicle (see plan tests).
+        assert!(arrival < 2.1, "arrival {arrival}");
+        assert_eq!(ctrl.phase(), Phase::Hold);
+    }
+
+    #[test]
+    fn diagonal_under_yaw_matches_unrotated() {
+        let mut a = Controller::new(vehicle(), ControllerConfig::default()).unwrap();
+        let mut b = Controller::new(vehicle(), ControllerConfig::default()).unwrap();
+        let (pa, ..) = fly(&mut a, [-2.0, -2.0, 1.5], [2.0, 1.0, 1.5], 0.0, 0.0, 5.0);
+        let (pb, ..) = fly(&mut b, [-2.0, -2.0, 1.5], [2.0, 1.0, 1.5], 0.0, 0.7, 5.0);
+        for (pi, t) in pa.iter().zip([2.0, 1.0]) {
+            assert!((pi - t).abs() < 0.03, "{pa:?}");
+        }
+        for (pi, t) in pb.iter().zip([2.0, 1.0]) {
+            assert!((pi - t).abs() < 0.03, "{pb:?}");
+        }
+    }
+
+    #[test]
+    fn bad_input_leaves_state_untouched() {
+        let mut ctrl = Controller::new(vehicle(), ControllerConfig::default()).unwrap();
+        ctrl.update([0.0; 3], [0.0; 3], [3.0, 0.0, 0.0], 0.0, 0.0)
+            .unwrap();
+        let before = ctrl.clone();
+        assert_eq!(
+            ctrl.update([f64::NAN, 0.0, 0.0], [0.0; 3], [3.0, 0.0, 0.0], 0.0, 0.0),
+            Err(Error::NonFinite {
+                field: "position[0]"
+            })
+        );
+        assert!(ctrl
+            .update([0.0; 3], [0.0; 3], [3.0, 0.0, 0.0], -1.0, 0.0)
+            .is_err());
+        assert!(ctrl
+            .update([0.0; 3], [0.0; 3], [3.0e6, 0.0, 0.0], 0.0, 0.0)
+            .is_err());
+        assert_eq!(ctrl, before);
+    }
+
+    #[test]
+    fn config_validation() {
+        let mut cfg = ControllerConfig::<f64>::default();
+        cfg.dt = 0.0;
+        assert!(Controller::new(vehicle(), cfg).is_err());
+        let mut cfg = ControllerConfig::<f64>::default();
+        cfg.hold.kp = f64::NAN;
+        assert!(Controller::new(vehicle(), cfg).is_err());
+    }
+}

@@ -1,0 +1,69 @@
+//! # bbmpc-core
+//!
+//! Bang-bang model predictive control for quadcopter position control, after
+//! *Efficient Bang-Bang Model Predictive Control for Quadcopters*.
+//!
+//! With constant altitude and instantaneous attitude, the time-optimal move along the
+//! *critical* axis (largest position error) is a double step in tilt at the maximum angle;
+//! only the switching time is unknown. It is found by bisection on the closed-form path
+//! prediction of a first-order linear-drag model (Eq. 3–5), which also yields an ETA.
+//! The other axis flies the *minimum-effort* constant tilt that arrives at the same ETA.
+//!
+//! ## Conventions
+//! - World frame: x, y horizontal, z up. Units are SI, angles in radians.
+//! - Heading frame: the world frame rotated by yaw ψ about z.
+//! - Positive **pitch** accelerates toward **+x** of the heading frame, positive **roll**
+//!   toward **+y** (Eq. 3–5): `ẍ = g·tanθ − (Cd/m)·ẋ`, `ÿ = g·tanφ/cosθ − (Cd/m)·ẏ`.
+//! - For aerospace NED (x north/forward, y east/right, z down, pitch nose-up positive,
+//!   roll right-wing-down positive): `x_ned = x`, `y_ned = −y`, `z_ned = −z`,
+//!   `pitch_ned = −pitch`, `roll_ned = −roll`, `yaw_ned = −yaw`.
+//!
+//! ## Guarantees
+//! `#![no_std]` unless the `std` feature is enabled, no allocation, no panics on any input
+//! (errors are [`Error`]), and every loop has a fixed iteration bound.
+//!
+//! ```
+//! use bbmpc_core::{Controller, ControllerConfig, Vehicle};
+//! let vehicle = Vehicle::new(0.42_f64, 0.56, 30f64.to_radians(), 9.80665).unwrap();
+//! let mut ctrl = Controller::new(vehicle, ControllerConfig::default()).unwrap();
+//! let cmd = ctrl
+//!     .update([-2.0, 0.0, 1.5], [0.0; 3], [2.5, 0.0, 1.5], 0.0, 0.0)
+//!     .unwrap();
+//! // Far from the target and at rest: full forward pitch, no roll needed.
+//! assert!((cmd.pitch - 30f64.to_radians()).abs() < 1e-12);
+//! assert!(cmd.roll.abs() < 1e-12);
+//! assert!(cmd.eta > 1.0 && cmd.eta < 3.0);
+//! ```
+#![cfg_attr(not(feature = "std"), no_std)]
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod bisection;
+pub mod controller;
+pub mod error;
+pub mod min_effort;
+pub mod plan;
+pub mod prediction;
+pub mod transition;
+pub mod vehicle;
+
+pub use bisection::{Bisection, Root};
+pub use controller::{AxisId, Command, Controller, ControllerConfig, HoldGains, Phase};
+pub use error::{Error, Result};
+pub use min_effort::min_effort_accel;
+pub use plan::{brake_accel, plan_axis, AxisPlan, PlanStatus};
+pub use prediction::{braking_distance, propagate, time_to_speed, AxisState};
+pub use transition::{
+    LinearLoss, RateLimitedTransition, RegressionSet, Transition, TransitionLoss,
+};
+pub use vehicle::Vehicle;
+
+/// The scalar type of the core: `f32` or `f64` (anything nalgebra calls a real field).
+pub trait Real: nalgebra::RealField + Copy {}
+impl<T: nalgebra::RealField + Copy> Real for T {}
+
+/// Converts an `f64` literal into `T` (exact for f64, rounded for f32).
+#[inline(always)]
+pub(crate) fn c<T: Real>(x: f64) -> T {
+    nalgebra::convert(x)
+}

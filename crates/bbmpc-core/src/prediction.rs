@@ -1,0 +1,302 @@
+//! Closed-form path prediction of the first-order linear-drag model (paper Eq. 3–5).
+//!
+//! Along one axis, with constant acceleration command `a` (g·tanθ for pitch, Eq. 3;
+//! g·tanφ/cosθ for roll, Eq. 5) and drag rate `k = Cd/m`:
+//!
+//! ```text
+//! ẍ = a − k·ẋ
+//! v(t) = v0·e^{−kt} + a·φ1(t),            φ1(t) = (1 − e^{−kt})/k
+//! x(t) = x0 + v0·φ1(t) + a·φ2(t),         φ2(t) = (kt − 1 + e^{−kt})/k²
+//! ```
+//!
+//! This is Eq. 4 with the constants c1, c2 solved from (x0, v0). Written with φ1, φ2 (and
+//! `exp_m1`, `ln_1p` and short series near zero) it stays accurate for small `k·t`, where the
+//! textbook form `c1·e^{−kt} + c2 + (a/k)·t` cancels catastrophically.
+
+use crate::{c, Real};
+
+/// Position [m] and velocity [m/s] along one axis.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AxisState<T> {
+    /// Position [m].
+    pub position: T,
+    /// Velocity [m/s].
+    pub velocity: T,
+}
+
+impl<T: Real> AxisState<T> {
+    /// A state from position [m] and velocity [m/s].
+    pub fn new(position: T, velocity: T) -> Self {
+        AxisState { position, velocity }
+    }
+}
+
+/// φ1(t)/t = (1 − e^{−z})/z with z = k·t ≥ 0; equals 1 at z = 0.
+#[inline]
+fn e1<T: Real>(z: T) -> T {
+    if z == T::zero() {
+        T::one()
+    } else {
+        -(-z).exp_m1() / z
+    }
+}
+
+/// φ2(t)/t² = (z − 1 + e^{−z})/z² with z = k·t ≥ 0; equals 1/2 at z = 0.
+#[inline]
+fn e2<T: Real>(z: T) -> T {
+    if z < c(0.5) {
+        // Σ (−z)^n/(n+2)!, n = 0..11: truncation error < 3e−15 relative for z < 0.5.
+        const COEF: [f64; 12] = [
+            1.0 / 2.0,
+            -1.0 / 6.0,
+            1.0 / 24.0,
+            -1.0 / 120.0,
+            1.0 / 720.0,
+            -1.0 / 5040.0,
+            1.0 / 40320.0,
+            -1.0 / 362880.0,
+            1.0 / 3628800.0,
+            -1.0 / 39916800.0,
+            1.0 / 479001600.0,
+            -1.0 / 6227020800.0,
+        ];
+        let mut acc = T::zero();
+        for &k in COEF.iter().rev() {
+            acc = acc * z + c(k);
+        }
+        acc
+    } else {
+        (z + (-z).exp_m1()) / (z * z)
+    }
+}
+
+/// φ1(t) = (1 − e^{−kt})/k [s]: the velocity gained per unit of acceleration after `t`.
+#[inline]
+pub fn phi1<T: Real>(k: T, t: T) -> T {
+    t * e1(k * t)
+}
+
+/// φ2(t) = (kt − 1 + e^{−kt})/k² [s²]: the distance gained per unit of acceleration after `t`.
+#[inline]
+pub fn phi2<T: Real>(k: T, t: T) -> T {
+    t * t * e2(k * t)
+}
+
+/// The state after `duration` [s] (clamped to ≥ 0) of constant acceleration `accel` [m/s²]
+/// under drag rate `k` [1/s], from `state` (Eq. 4 / Eq. 5).
+///
+/// ```
+/// use bbmpc_core::{propagate, AxisState};
+/// // No thrust: the speed decays by e^{-1} after one drag time constant.
+/// let s = propagate(AxisState::new(0.0_f64, 2.0), 0.0, 0.5, 2.0);
+/// assert!((s.velocity - 2.0 * (-1.0_f64).exp()).abs() < 1e-12);
+/// assert!((s.position - 2.0 * (1.0 - (-1.0_f64).exp()) / 0.5).abs() < 1e-12);
+/// ```
+#[inline]
+pub fn propagate<T: Real>(state: AxisState<T>, accel: T, k: T, duration: T) -> AxisState<T> {
+    let t = duration.max(T::zero());
+    let z = k * t;
+    let p1 = t * e1(z);
+    let p2 = t * t * e2(z);
+    AxisState {
+        position: state.position + state.velocity * p1 + accel * p2,
+        velocity: state.velocity * (-z).exp() + accel * p1,
+    }
+}
+
+/// ln(1+w)/w, equal to 1 at w = 0.
+#[inline]
+fn log1p_ratio<T: Real>(w: T) -> T {
+    if w.abs() < c(1e-8) {
+        T::one() - w * c(0.5)
+    } else {
+        w.ln_1p() / w
+    }
+}
+
+/// Time [s] for the speed to go from `v0` to `v_target` [m/s] under constant acceleration
+/// `accel` [m/s²] and drag rate `k` [1/s]; `None` if it never gets there (the target speed
+/// lies beyond the terminal speed `accel/k`, or on the wrong side of `v0`).
+///
+/// ```
+/// // From rest toward a terminal speed of 4 m/s: half of it after ln(2)/k.
+/// let t = bbmpc_core::time_to_speed(0.0_f64, 2.0, 2.0, 0.5).unwrap();
+/// assert!((t - 2.0_f64.ln() / 0.5).abs() < 1e-12);
+/// assert!(bbmpc_core::time_to_speed(0.0_f64, 5.0, 2.0, 0.5).is_none());
+/// ```
+pub fn time_to_speed<T: Real>(v0: T, v_target: T, accel: T, k: T) -> Option<T> {
+    let dv = v_target - v0;
+    if dv == T::zero() {
+        return Some(T::zero());
+    }
+    // Speed relative to terminal, before and after: p = a − k·v0, q = a − k·v_target.
+    let q = accel - k * v_target;
+    // Moving toward v_target requires the net acceleration at v0 (= p) to share dv's sign,
+    // and the terminal speed not to be passed: q must share it too.
+    if q == T::zero() || (q > T::zero()) != (dv > T::zero()) {
+        return None;
+    }
+    let w = k * dv / q;
+    if w <= -T::one() {
+        return None;
+    }
+    let t = dv / q * log1p_ratio(w);
+    if t.is_finite() && t >= T::zero() {
+        Some(t)
+    } else {
+        None
+    }
+}
+
+/// (u − ln(1+u))/u², equal to 1/2 at u = 0.
+#[inline]
+fn h<T: Real>(u: T) -> T {
+    if u.abs() < c(0.05) {
+        // Σ (−u)^n/(n+2), n = 0..13.
+        let mut acc = T::zero();
+        let mut n = 13i32;
+        while n >= 0 {
+            let term: T = c(if n % 2 == 0 { 1.0 } else { -1.0 } / (n as f64 + 2.0));
+            acc = acc * u + term;
+            n -= 1;
+        }
+        acc
+    } else {
+        (u - u.ln_1p()) / (u * u)
+    }
+}
+
+/// Signed distance [m] flown while the speed goes from `v` to `v_target` [m/s] under a
+/// constant deceleration `decel` ≥ 0 [m/s²] (acceleration −decel) and drag rate `k` [1/s].
+///
+/// For `v < v_target` the same formula continues smoothly to negative values; the
+/// bisection in [`crate::plan`] relies on that monotone extension. `None` when the model
+/// has no answer (the speed never reaches `v_target`).
+///
+/// ```
+/// // Without drag it is the kinematic (v² − v_t²)/(2a).
+/// let d = bbmpc_core::braking_distance(4.0_f64, 0.0, 2.0, 1e-12).unwrap();
+/// assert!((d - 4.0).abs() < 1e-9);
+/// ```
+pub fn braking_distance<T: Real>(v: T, v_target: T, decel: T, k: T) -> Option<T> {
+    let cc = decel + k * v_target;
+    let dv = v - v_target;
+    if cc <= T::zero() {
+        // Drag alone down to rest: the exponential decay covers v/k.
+        return if decel == T::zero() && v_target == T::zero() && k > T::zero() {
+            Some(v / k)
+        } else {
+            None
+        };
+    }
+    let u = k * dv / cc;
+    if u <= -T::one() {
+        return None;
+    }
+    let d = v_target * dv / cc + decel * dv * dv * h(u) / (cc * cc);
+    if d.is_finite() {
+        Some(d)
+    } else {
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// RK4 of ẍ = a − k ẋ, many small steps.
+    fn rk4(s: AxisState<f64>, a: f64, k: f64, t: f64, n: usize) -> AxisState<f64> {
+        let h = t / n as f64;
+        let (mut x, mut v) = (s.position, s.velocity);
+        let f = |v: f64| a - k * v;
+        for _ in 0..n {
+            let k1v = f(v);
+            let k1x = v;
+            let k2v = f(v + 0.5 * h * k1v);
+            let k2x = v + 0.5 * h * k1v;
+            let k3v = f(v + 0.5 * h * k2v);
+            let k3x = v + 0.5 * h * k2v;
+            let k4v = f(v + h * k3v);
+            let k4x = v + h * k3v;
+            x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+            v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        }
+        AxisState::new(x, v)
+    }
+
+    fn rel(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs().max(1.0)
+    }
+
+    #[test]
+    fn matches_rk4_f64_and_f32() {
+        for &k in &[1e-6, 0.05, 0.4, 1.33, 3.0] {
+            for &a in &[-6.0, -1.0, 0.0, 2.5, 5.66] {
+                for &v0 in &[-5.0, 0.0, 3.0] {
+                    for &t in &[0.0, 1e-3, 0.1, 0.7, 2.5, 6.0] {
+                        let s0 = AxisState::new(0.3, v0);
+                        let exact = rk4(s0, a, k, t, 4000);
+                        let got = propagate(s0, a, k, t);
+                        assert!(
+                            rel(got.position, exact.position) < 1e-9,
+                            "x k={k} a={a} t={t}"
+                        );
+                        assert!(
+                            rel(got.velocity, exact.velocity) < 1e-9,
+                            "v k={k} a={a} t={t}"
+                        );
+                        let g32 = propagate(
+                            AxisState::new(0.3f32, v0 as f32),
+                            a as f32,
+                            k as f32,
+                            t as f32,
+                        );
+                        assert!(rel(g32.position as f64, exact.position) < 1e-4, "f32 x");
+                        assert!(rel(g32.velocity as f64, exact.velocity) < 1e-4, "f32 v");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn time_to_speed_round_trips() {
+        for &k in &[1e-7f64, 0.3, 1.3] {
+            for &(v0, vt, a) in &[(0.0f64, 2.0f64, 5.0f64), (4.0, 0.0, -5.0), (-3.0, 1.0, 5.0)] {
+                let t = time_to_speed(v0, vt, a, k).unwrap();
+                let s = propagate(AxisState::new(0.0, v0), a, k, t);
+                assert!((s.velocity - vt).abs() < 1e-9, "k={k} v0={v0} vt={vt}");
+            }
+        }
+        // Above terminal speed (4/1.3 m/s) the drag slows the vehicle even at full thrust.
+        let t = time_to_speed(6.0f64, 5.0, 4.0, 1.3).unwrap();
+        assert!(
+            (propagate(AxisState::new(0.0f64, 6.0), 4.0, 1.3, t).velocity - 5.0f64).abs() < 1e-12
+        );
+        assert!(time_to_speed(0.0, 2.0, -1.0, 0.5).is_none());
+        assert!(time_to_speed(0.0, 2.0, 1.0, 0.5).is_none()); // terminal 2 m/s never reached
+    }
+
+    #[test]
+    fn braking_distance_matches_propagation() {
+        for &k in &[1e-7f64, 0.05, 0.4, 1.3] {
+            for &(v, vt, a) in &[
+                (4.0f64, 0.0f64, 5.6f64),
+                (3.0, 2.0, 5.6),
+                (1.0, 0.0, 0.3),
+                (5.0, 0.5, 10.0),
+            ] {
+                let t = time_to_speed(v, vt, -a, k).unwrap();
+                let s = propagate(AxisState::new(0.0, v), -a, k, t);
+                let d = braking_distance(v, vt, a, k).unwrap();
+                assert!(
+                    rel(d, s.position) < 1e-9,
+                    "k={k} v={v} vt={vt} a={a}: {d} vs {}",
+                    s.position
+                );
+            }
+        }
+        assert_eq!(braking_distance(2.0, 0.0, 0.0, 0.5), Some(4.0));
+    }
+}

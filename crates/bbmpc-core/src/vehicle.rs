@@ -1,0 +1,130 @@
+//! Vehicle parameters: what the controller knows of the quadcopter.
+
+use crate::error::{finite, positive, Error, Result};
+use crate::{c, Real};
+
+/// The controller's model of the vehicle (paper §2–3): mass, linear drag and tilt limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Vehicle<T> {
+    /// Mass [kg].
+    pub mass: T,
+    /// Linear (flapping) drag coefficient Cd [N·s/m]: drag force = −Cd·velocity (Eq. 3).
+    pub drag_coefficient: T,
+    /// Gravitational acceleration [m/s²].
+    pub g: T,
+    /// Maximum |pitch| [rad], in (0, π/2).
+    pub max_pitch: T,
+    /// Maximum |roll| [rad], in (0, π/2).
+    pub max_roll: T,
+}
+
+impl<T: Real> Vehicle<T> {
+    /// A vehicle with the same limit for pitch and roll.
+    ///
+    /// ```
+    /// let v = bbmpc_core::Vehicle::new(0.42_f64, 0.56, 0.5, 9.81).unwrap();
+    /// assert_eq!(v.max_roll, 0.5);
+    /// assert!(bbmpc_core::Vehicle::new(-1.0_f64, 0.56, 0.5, 9.81).is_err());
+    /// ```
+    pub fn new(mass: T, drag_coefficient: T, max_tilt: T, g: T) -> Result<Self> {
+        Self::with_limits(mass, drag_coefficient, max_tilt, max_tilt, g)
+    }
+
+    /// A vehicle with separate pitch and roll limits.
+    pub fn with_limits(
+        mass: T,
+        drag_coefficient: T,
+        max_pitch: T,
+        max_roll: T,
+        g: T,
+    ) -> Result<Self> {
+        let v = Vehicle {
+            mass,
+            drag_coefficient,
+            g,
+            max_pitch,
+            max_roll,
+        };
+        v.validate()?;
+        Ok(v)
+    }
+
+    /// Derives the tilt limit from the thrust-to-weight ratio (paper §2.1): a fraction
+    /// `margin` ∈ [0, 1) of the maximum thrust is kept for control, and the rest must hold
+    /// altitude, so `cos(max_tilt) = 1 / (thrust_to_weight · (1 − margin))`.
+    ///
+    /// ```
+    /// let v = bbmpc_core::Vehicle::from_thrust_to_weight(0.42_f64, 0.56, 2.0, 0.0, 9.81).unwrap();
+    /// assert!((v.max_pitch - core::f64::consts::FRAC_PI_3).abs() < 1e-12); // acos(1/2)
+    /// ```
+    pub fn from_thrust_to_weight(
+        mass: T,
+        drag_coefficient: T,
+        thrust_to_weight: T,
+        margin: T,
+        g: T,
+    ) -> Result<Self> {
+        let twr = positive("thrust_to_weight", thrust_to_weight)?;
+        let margin = finite("margin", margin)?;
+        if margin < T::zero() || margin >= T::one() {
+            return Err(Error::OutOfRange {
+                field: "margin",
+                expected: "0 <= margin < 1",
+            });
+        }
+        let usable = twr * (T::one() - margin);
+        if usable <= T::one() {
+            return Err(Error::InsufficientThrust);
+        }
+        let tilt = (T::one() / usable).acos();
+        Self::new(mass, drag_coefficient, tilt, g)
+    }
+
+    /// Checks every field (positive and finite, tilts in (0, π/2)).
+    pub fn validate(&self) -> Result<()> {
+        positive("mass", self.mass)?;
+        positive("drag_coefficient", self.drag_coefficient)?;
+        positive("g", self.g)?;
+        for (field, tilt) in [("max_pitch", self.max_pitch), ("max_roll", self.max_roll)] {
+            let t = positive(field, tilt)?;
+            // Keep clear of π/2 where tan diverges; 89.5° is already absurd for a quadcopter.
+            if t >= c::<T>(89.5f64.to_radians()) {
+                return Err(Error::OutOfRange {
+                    field,
+                    expected: "0 < tilt < pi/2 (89.5 deg)",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Drag rate k = Cd/m [1/s]: velocity decays as e^{−k t} without thrust.
+    #[inline]
+    pub fn drag_rate(&self) -> T {
+        self.drag_coefficient / self.mass
+    }
+
+    /// Longitudinal acceleration from pitch θ, Eq. 3: g·tanθ [m/s²].
+    #[inline]
+    pub fn pitch_accel(&self, pitch: T) -> T {
+        self.g * pitch.tan()
+    }
+
+    /// Lateral acceleration from roll φ at pitch θ, Eq. 5: g·tanφ / cosθ [m/s²].
+    #[inline]
+    pub fn roll_accel(&self, roll: T, pitch: T) -> T {
+        self.g * roll.tan() / pitch.cos()
+    }
+
+    /// Pitch that produces longitudinal acceleration `accel` (inverse of Eq. 3) [rad].
+    #[inline]
+    pub fn pitch_for_accel(&self, accel: T) -> T {
+        (accel / self.g).atan()
+    }
+
+    /// Roll that produces lateral acceleration `accel` at pitch θ (inverse of Eq. 5) [rad].
+    #[inline]
+    pub fn roll_for_accel(&self, accel: T, pitch: T) -> T {
+        (accel * pitch.cos() / self.g).atan()
+    }
+}
