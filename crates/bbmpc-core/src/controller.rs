@@ -579,11 +579,16 @@ mod tests {
 
     #[test]
     fn config_validation() {
-        let mut cfg = ControllerConfig::<f64>::default();
-        cfg.dt = 0.0;
+        let cfg = ControllerConfig::<f64> {
+            dt: 0.0,
+            ..Default::default()
+        };
         assert!(Controller::new(vehicle(), cfg).is_err());
         let mut cfg = ControllerConfig::<f64>::default();
-        cfg.hold.kp = f64::NAN;
+        cfg.hold = HoldGains {
+            kp: f64::NAN,
+            ..cfg.hold
+        };
         assert!(Controller::new(vehicle(), cfg).is_err());
     }
 }

@@ -118,6 +118,7 @@ pub struct RateLimitedTransition<T> {
 }
 
 /// 8-point Gauss–Legendre nodes and weights on [−1, 1] (positive half).
+#[allow(clippy::excessive_precision)] // the published 16-digit values
 const GL8: [(f64, f64); 4] = [
     (0.183_434_642_495_649_8, 0.362_683_783_378_362_0),
     (0.525_532_409_916_329_0, 0.313_706_645_877_887_3),

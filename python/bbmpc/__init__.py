@@ -1,0 +1,32 @@
+"""bbmpc: bang-bang model predictive control for quadcopter position control.
+
+Conventions: world frame x, y horizontal, z up; SI units, angles in radians. Positive pitch
+accelerates toward +x and positive roll toward +y of the heading frame (paper Eq. 3-5).
+"""
+
+from ._bbmpc import (
+    AxisPlan,
+    BbmpcError,
+    Command,
+    Controller,
+    RateLimitedTransition,
+    RegressionTransition,
+    Vehicle,
+    min_effort_tilt,
+    plan_axis,
+    predict,
+)
+
+__all__ = [
+    "AxisPlan",
+    "BbmpcError",
+    "Command",
+    "Controller",
+    "RateLimitedTransition",
+    "RegressionTransition",
+    "Vehicle",
+    "min_effort_tilt",
+    "plan_axis",
+    "predict",
+]
+__version__ = "0.1.0"
