@@ -3,7 +3,7 @@
 
 use crate::bisection::Bisection;
 use crate::error::{bounded, finite, positive, Error, Result};
-use crate::min_effort::min_effort_accel;
+use crate::min_effort::{min_effort_accel, min_effort_profile};
 use crate::plan::{brake_accel, plan_axis, PlanStatus};
 use crate::transition::{LinearLoss, Transition};
 use crate::vehicle::Vehicle;
@@ -157,6 +157,10 @@ struct State<T> {
     direction: T,
     /// Time since the brake command [s].
     brake_elapsed: T,
+    /// The compensated ETA predicted at the switch [s], counted down while rotating.
+    brake_eta: T,
+    /// The non-critical axis has flipped into its braking segment.
+    nc_braking: bool,
     integral: [T; 2],
     last_pitch: T,
 }
@@ -170,6 +174,8 @@ impl<T: Real> State<T> {
             critical: None,
             direction: T::one(),
             brake_elapsed: T::zero(),
+            brake_eta: T::zero(),
+            nc_braking: false,
             integral: [T::zero(); 2],
             last_pitch: T::zero(),
         }
@@ -236,6 +242,19 @@ impl<T: Real> Controller<T> {
             transition_time,
             state: State::new(),
         })
+    }
+
+    /// Effective delay [s] of the attitude response to a tilt step of `step` [rad]: the
+    /// centroid of a rate-limited ramp (step/2r) plus the first-order lag τ. Zero unless the
+    /// rate-limited transition model is configured.
+    fn flip_delay(&self, step: T) -> T {
+        match self.config.transition {
+            Transition::RateLimited(m) => {
+                let ramp = if m.max_rate > T::zero() { step / (m.max_rate * c(2.0)) } else { T::zero() };
+                ramp + m.time_constant
+            }
+            _ => T::zero(),
+        }
     }
 
     /// The vehicle model.
@@ -423,6 +442,7 @@ impl<T: Real> Controller<T> {
             {
                 st.phase = Phase::Brake;
                 st.brake_elapsed = T::zero();
+                st.brake_eta = plan.eta;
             }
             let crit_accel = if st.phase == Phase::Accelerate {
                 eta = plan.eta;
@@ -430,8 +450,8 @@ impl<T: Real> Controller<T> {
             } else if st.brake_elapsed < self.transition_time[ci] {
                 // Rotating into the brake: hold full braking until the rotation is done
                 // (the paper's forced braking period, Fig. 8).
+                eta = (st.brake_eta - st.brake_elapsed).max(T::zero());
                 st.brake_elapsed += cfg.dt;
-                eta = plan.eta;
                 -a_max[ci] * st.direction
             } else {
                 st.brake_elapsed += cfg.dt;
@@ -445,7 +465,27 @@ impl<T: Real> Controller<T> {
             } else {
                 veh.roll_accel(max_tilt[1], T::zero())
             };
-            let nc_accel = min_effort_accel(e[ni], vh[ni], eta, k, a_nc_max)?;
+            let nc_accel = if target_speed == T::zero() && st.nc_braking {
+                // Second segment: re-optimise the braking like the critical axis does.
+                let b = brake_accel(e[ni], vh[ni], T::zero(), a_nc_max, k, &cfg.solver)?;
+                iterations += b.iterations;
+                b.accel
+            } else if target_speed == T::zero() {
+                // Arrive at rest on both axes (beyond the paper's position-only constant angle).
+                let prof = min_effort_profile(e[ni], vh[ni], T::zero(), eta, k, a_nc_max, &cfg.solver)?;
+                iterations += prof.iterations;
+                // Flip early by the attitude loop's effective delay for this flip, then latch.
+                let lead = self.flip_delay(veh.pitch_for_accel(prof.accel).abs() * c(2.0));
+                if prof.switch_time > cfg.dt * c(0.5) + lead {
+                    prof.accel
+                } else {
+                    st.nc_braking = true;
+                    -prof.accel
+                }
+            } else {
+                // Fly-through: the paper's constant minimum-effort angle (position only).
+                min_effort_accel(e[ni], vh[ni], eta, k, a_nc_max)?
+            };
             let mut acc = [T::zero(); 2];
             acc[ci] = crit_accel;
             acc[ni] = nc_accel;

@@ -50,7 +50,7 @@ pub mod vehicle;
 pub use bisection::{Bisection, Root};
 pub use controller::{AxisId, Command, Controller, ControllerConfig, HoldGains, Phase};
 pub use error::{Error, Result};
-pub use min_effort::min_effort_accel;
+pub use min_effort::{min_effort_accel, min_effort_profile, EffortProfile};
 pub use plan::{brake_accel, plan_axis, AxisPlan, PlanStatus};
 pub use prediction::{braking_distance, propagate, time_to_speed, AxisState};
 pub use transition::{

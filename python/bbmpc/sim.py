@@ -1,0 +1,319 @@
+"""A 3-D quadcopter simulator for flying position controllers.
+
+Plant (world frame, z up):
+
+* translation: ``m·a = R(yaw)·T·[cosφ·sinθ, sinφ, cosφ·cosθ] − m·g·ẑ − Cd·(v − wind)``, i.e. the
+  controller's Eq. 3-5 model in every axis, with the collective thrust limited by the
+  thrust-to-weight ratio;
+* attitude (the inner INDI loop of the paper's flights): each of roll and pitch tracks its
+  command as ``θ̇ = clamp((θ_cmd − θ)/τ, −r, r)``. ``τ = 0`` removes the lag, ``r = 0`` the rate
+  limit; with both zero the attitude equals the command and the simulator reproduces the
+  instantaneous-attitude model of the controller exactly.
+
+Between attitude updates the acceleration is constant, so each physics step propagates the
+translation in closed form (exact for linear drag); the attitude is advanced exactly for the
+first-order lag and by the rate limit, and the step uses the mid-step attitude.
+
+Any object with ``update(position, velocity, target, target_speed, yaw)`` returning something
+with ``pitch``, ``roll``, ``thrust`` (and optionally ``eta``, ``phase``) can be flown, plus
+``reset()``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections import deque
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Protocol, Sequence
+
+import numpy as np
+
+from ._bbmpc import Vehicle
+from .maneuvers import Maneuver
+
+PHASES = {"accelerate": 0, "brake": 1, "hold": 2}
+
+
+class PositionController(Protocol):
+    """The one small interface the simulator flies."""
+
+    def update(
+        self,
+        position: Sequence[float],
+        velocity: Sequence[float],
+        target: Sequence[float],
+        target_speed: float = 0.0,
+        yaw: float = 0.0,
+    ) -> Any: ...
+
+    def reset(self) -> None: ...
+
+
+@dataclass
+class SimConfig:
+    """Simulation options (SI units, radians)."""
+
+    physics_dt: float = 1.0 / 2048.0
+    """Physics step [s]; must divide the control period."""
+    control_rate: float = 512.0
+    """Controller rate [Hz] (the paper ran at 512 Hz)."""
+    attitude_time_constant: float = 0.04
+    """First-order attitude response time constant τ [s]; 0 = no lag."""
+    attitude_rate_limit: float = 6.0
+    """Attitude rate limit r [rad/s]; 0 = unlimited."""
+    latency: float = 0.0
+    """Command latency [s], rounded to physics steps."""
+    position_noise: float = 0.0
+    """Standard deviation of the measured position [m]."""
+    velocity_noise: float = 0.0
+    """Standard deviation of the measured velocity [m/s]."""
+    seed: int | None = None
+    wind: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Constant wind [m/s] (drag acts on the airspeed)."""
+    gust_amplitude: float = 0.0
+    """Amplitude [m/s] of a horizontal sinusoidal gust with a seeded random direction and phase."""
+    gust_frequency: float = 0.5
+    """Gust frequency [Hz]."""
+    plant_mass: float | None = None
+    """Plant mass [kg]; None = the controller's vehicle mass."""
+    plant_drag: float | None = None
+    """Plant Cd [N·s/m]; None = the controller's."""
+    thrust_to_weight: float = 2.5
+    """Maximum thrust / weight of the plant."""
+
+    def validate(self) -> None:
+        def pos(name: str, v: float) -> None:
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"SimConfig.{name} must be positive and finite, got {v}")
+
+        def nonneg(name: str, v: float) -> None:
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"SimConfig.{name} must be >= 0 and finite, got {v}")
+
+        pos("physics_dt", self.physics_dt)
+        pos("control_rate", self.control_rate)
+        pos("thrust_to_weight", self.thrust_to_weight)
+        for n in ("attitude_time_constant", "attitude_rate_limit", "latency", "position_noise",
+                  "velocity_noise", "gust_amplitude", "gust_frequency"):
+            nonneg(n, getattr(self, n))
+        if self.plant_mass is not None:
+            pos("plant_mass", self.plant_mass)
+        if self.plant_drag is not None:
+            pos("plant_drag", self.plant_drag)
+        ratio = 1.0 / (self.control_rate * self.physics_dt)
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ValueError(
+                f"physics_dt ({self.physics_dt}) must divide the control period (1/{self.control_rate})"
+            )
+
+
+@dataclass
+class FlightRecord:
+    """A flight sampled at every control tick. Arrays are (N,) or (N, 3)."""
+
+    time: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    attitude: np.ndarray
+    """Actual (roll, pitch, yaw) [rad]."""
+    command: np.ndarray
+    """Commanded (pitch, roll, thrust) [rad, rad, N]."""
+    eta: np.ndarray
+    phase: np.ndarray
+    """0 accelerate, 1 brake, 2 hold, −1 unknown (controllers without phases)."""
+    target: np.ndarray
+    waypoint: np.ndarray
+    """Index of the active waypoint."""
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    COLUMNS = ("time", "position", "velocity", "attitude", "command", "eta", "phase", "target", "waypoint")
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Save as ``.npz`` or ``.csv`` (chosen by the suffix)."""
+        p = Path(path)
+        if p.suffix == ".npz":
+            np.savez_compressed(p, **{c: getattr(self, c) for c in self.COLUMNS})
+        elif p.suffix == ".csv":
+            with p.open("w", newline="") as f:
+                w = csv.writer(f)
+                w.writerow(self._csv_header())
+                for row in self._csv_rows():
+                    w.writerow(row)
+        else:
+            raise ValueError(f"unknown record format {p.suffix!r}: use .npz or .csv")
+
+    def _csv_header(self) -> list[str]:
+        h = ["time"]
+        for c, names in (("position", "xyz"), ("velocity", "xyz"), ("attitude", ("roll", "pitch", "yaw")),
+                         ("command", ("pitch", "roll", "thrust")), ("target", "xyz")):
+            h += [f"{c}_{n}" for n in names]
+        return h + ["eta", "phase", "waypoint"]
+
+    def _csv_rows(self) -> np.ndarray:
+        return np.column_stack([self.time, self.position, self.velocity, self.attitude, self.command,
+                                self.target, self.eta, self.phase, self.waypoint])
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> FlightRecord:
+        p = Path(path)
+        if p.suffix == ".npz":
+            with np.load(p) as d:
+                missing = [c for c in cls.COLUMNS if c not in d]
+                if missing:
+                    raise ValueError(f"{p}: not a flight record (missing {missing})")
+                return cls(**{c: d[c] for c in cls.COLUMNS})
+        if p.suffix == ".csv":
+            a = np.loadtxt(p, delimiter=",", skiprows=1, ndmin=2)
+            if a.shape[1] != 19:
+                raise ValueError(f"{p}: expected 19 columns, got {a.shape[1]}")
+            return cls(time=a[:, 0], position=a[:, 1:4], velocity=a[:, 4:7], attitude=a[:, 7:10],
+                       command=a[:, 10:13], target=a[:, 13:16], eta=a[:, 16], phase=a[:, 17].astype(int),
+                       waypoint=a[:, 18].astype(int))
+        raise ValueError(f"unknown record format {p.suffix!r}: use .npz or .csv")
+
+
+def _propagate(x: float, v: float, a: float, k: float, t: float) -> tuple[float, float]:
+    """Closed form of ẍ = a − k·ẋ over t (same maths as the core's prediction)."""
+    z = k * t
+    if z < 1e-6:
+        p1 = t * (1 - z / 2 + z * z / 6)
+        p2 = t * t * (0.5 - z / 6 + z * z / 24)
+    else:
+        em = math.expm1(-z)
+        p1 = -em / k
+        p2 = (z + em) / (k * k)
+    return x + v * p1 + a * p2, v * math.exp(-z) + a * p1
+
+
+def _track(angle: float, cmd: float, tau: float, rate: float, h: float) -> float:
+    """Advance one attitude angle by h under θ̇ = clamp((cmd − θ)/τ, −r, r)."""
+    err = cmd - angle
+    if tau > 0:
+        step = err * -math.expm1(-h / tau)
+    else:
+        step = err
+    if rate > 0:
+        lim = rate * h
+        step = max(-lim, min(lim, step))
+    return angle + step
+
+
+class Simulator:
+    """Flies a controller through a maneuver. See the module docs for the model."""
+
+    def __init__(self, vehicle: Vehicle, config: SimConfig | None = None) -> None:
+        self.vehicle = vehicle
+        self.config = config or SimConfig()
+        self.config.validate()
+
+    def fly(
+        self,
+        controller: PositionController,
+        maneuver: Maneuver,
+        duration: float | None = None,
+        yaw: float = 0.0,
+    ) -> FlightRecord:
+        """Fly `maneuver` with `controller` for `duration` seconds (default: the maneuver's)."""
+        cfg = self.config
+        veh = self.vehicle
+        duration = maneuver.duration if duration is None else duration
+        if not (math.isfinite(duration) and duration > 0):
+            raise ValueError(f"duration must be positive, got {duration}")
+        if not math.isfinite(yaw):
+            raise ValueError(f"yaw must be finite, got {yaw}")
+        mass = cfg.plant_mass if cfg.plant_mass is not None else veh.mass
+        cd = cfg.plant_drag if cfg.plant_drag is not None else veh.drag_coefficient
+        k = cd / mass
+        g = veh.g
+        t_max = cfg.thrust_to_weight * mass * g
+        h = cfg.physics_dt
+        sub = round(1.0 / (cfg.control_rate * h))
+        n_ticks = int(math.ceil(duration * cfg.control_rate - 1e-9))
+        delay = round(cfg.latency / h)
+        rng = np.random.default_rng(cfg.seed)
+        gust_dir = rng.uniform(0, 2 * math.pi)
+        gust_phase = rng.uniform(0, 2 * math.pi)
+        tau, rate = cfg.attitude_time_constant, cfg.attitude_rate_limit
+        cy, sy = math.cos(yaw), math.sin(yaw)
+
+        p = [float(x) for x in maneuver.start]
+        v = [0.0, 0.0, 0.0]
+        roll = pitch = 0.0
+        hover = mass * g
+        queue: deque[tuple[float, float, float]] = deque([(0.0, 0.0, hover)] * delay)
+        controller.reset()
+        wp = 0
+        lap_switches: list[float] = []
+
+        rec = {c: np.empty((n_ticks, 3)) for c in ("position", "velocity", "attitude", "command", "target")}
+        eta = np.full(n_ticks, np.nan)
+        phase = np.full(n_ticks, -1, dtype=int)
+        wps = np.empty(n_ticks, dtype=int)
+        times = np.arange(n_ticks) / cfg.control_rate
+        cmd_now = (0.0, 0.0, hover)
+        noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
+        for i in range(n_ticks):
+            t = times[i]
+            # Waypoint logic: switch within the threshold (fly-through waypoints only).
+            wp, switched = maneuver.advance(wp, p)
+            if switched:
+                lap_switches.append(t)
+            target = maneuver.waypoints[wp]
+            if noisy:
+                pm = [p[j] + rng.normal(0, cfg.position_noise) for j in range(3)]
+                vm = [v[j] + rng.normal(0, cfg.velocity_noise) for j in range(3)]
+            else:
+                pm, vm = p, v
+            out = controller.update(pm, vm, target.position, target.speed, yaw)
+            cmd = (float(out.pitch), float(out.roll), float(out.thrust))
+            if not all(math.isfinite(c) for c in cmd):
+                raise ValueError(f"controller returned a non-finite command {cmd} at t={t:.4f}s")
+            rec["position"][i] = p
+            rec["velocity"][i] = v
+            rec["attitude"][i] = (roll, pitch, yaw)
+            rec["command"][i] = cmd
+            rec["target"][i] = target.position
+            wps[i] = wp
+            e = getattr(out, "eta", None)
+            if e is not None:
+                eta[i] = e
+            ph = getattr(out, "phase", None)
+            if isinstance(ph, str):
+                phase[i] = PHASES.get(ph, -1)
+            for s in range(sub):
+                if delay:
+                    queue.append(cmd)
+                    cmd_now = queue.popleft()
+                else:
+                    cmd_now = cmd
+                pc, rc, thrust = cmd_now
+                new_pitch = _track(pitch, pc, tau, rate, h)
+                new_roll = _track(roll, rc, tau, rate, h)
+                pm_, rm_ = 0.5 * (pitch + new_pitch), 0.5 * (roll + new_roll)
+                if tau == 0 and rate == 0:
+                    pm_, rm_ = new_pitch, new_roll
+                pitch, roll = new_pitch, new_roll
+                f = min(max(thrust, 0.0), t_max) / mass
+                cr = math.cos(rm_)
+                bx, by, bz = cr * math.sin(pm_), math.sin(rm_), cr * math.cos(pm_)
+                wind = list(cfg.wind)
+                if cfg.gust_amplitude > 0:
+                    ts = t + s * h
+                    gust = cfg.gust_amplitude * math.sin(2 * math.pi * cfg.gust_frequency * ts + gust_phase)
+                    wind[0] += gust * math.cos(gust_dir)
+                    wind[1] += gust * math.sin(gust_dir)
+                acc = (f * (cy * bx - sy * by) + k * wind[0],
+                       f * (sy * bx + cy * by) + k * wind[1],
+                       f * bz - g + k * wind[2])
+                for j in range(3):
+                    p[j], v[j] = _propagate(p[j], v[j], acc[j], k, h)
+        meta = {
+            "maneuver": maneuver.name,
+            "controller": getattr(controller, "name", type(controller).__name__),
+            "sim": asdict(cfg),
+            "lap_switches": lap_switches,
+        }
+        return FlightRecord(time=times, eta=eta, phase=phase, waypoint=wps, meta=meta, **rec)
