@@ -22,9 +22,10 @@ from __future__ import annotations
 import math
 import os
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -92,7 +93,9 @@ class Maneuver:
         return index, False
 
 
-def point_to_point(name: str, start: Sequence[float], target: Sequence[float], duration: float = 6.0) -> Maneuver:
+def point_to_point(
+    name: str, start: Sequence[float], target: Sequence[float], duration: float = 8.0
+) -> Maneuver:
     return Maneuver(name, _vec3("start", start), [Waypoint(_vec3("target", target), 0.0)], duration=duration)
 
 
@@ -111,11 +114,17 @@ def paper_maneuvers() -> dict[str, Maneuver]:
 def corners(speed: float = 2.0, threshold: float = 0.7) -> Maneuver:
     """Table 1's cornered maneuver as defined in the module docs."""
     wps = [Waypoint((2, -2, 1.5), speed), Waypoint((2, 2, 1.5), speed), Waypoint((-2, 2, 1.5), 0.0)]
-    return Maneuver("corners", (-2, -2, 1.5), wps, threshold=threshold, duration=8.0)
+    return Maneuver("corners", (-2, -2, 1.5), wps, threshold=threshold, duration=10.0)
 
 
-def circle(radius: float = 2.5, n: int = 8, laps: int = 3, speed: float = 2.0, threshold: float = 0.7,
-           altitude: float = 1.5) -> Maneuver:
+def circle(
+    radius: float = 2.5,
+    n: int = 8,
+    laps: int = 3,
+    speed: float = 2.0,
+    threshold: float = 0.7,
+    altitude: float = 1.5,
+) -> Maneuver:
     """§6.4's consecutive-waypoint flight: `n` waypoints per lap on a circle, `laps` laps."""
     if n < 3 or laps < 1 or radius <= 0:
         raise ValueError("circle needs n >= 3, laps >= 1 and radius > 0")
@@ -124,9 +133,18 @@ def circle(radius: float = 2.5, n: int = 8, laps: int = 3, speed: float = 2.0, t
         for i in range(1, n + 1):
             a = 2 * math.pi * i / n
             last = lap == laps - 1 and i == n
-            pts.append(Waypoint((radius * math.cos(a), radius * math.sin(a), altitude), 0.0 if last else speed))
-    return Maneuver("circle", (radius, 0.0, altitude), pts, threshold=threshold, duration=4.0 * laps + 4.0,
-                    laps=laps, lap_length=n)
+            pts.append(
+                Waypoint((radius * math.cos(a), radius * math.sin(a), altitude), 0.0 if last else speed)
+            )
+    return Maneuver(
+        "circle",
+        (radius, 0.0, altitude),
+        pts,
+        threshold=threshold,
+        duration=4.0 * laps + 4.0,
+        laps=laps,
+        lap_length=n,
+    )
 
 
 def all_maneuvers() -> dict[str, Maneuver]:
@@ -147,8 +165,10 @@ def get(name: str) -> Maneuver:
 def from_dict(d: dict[str, Any]) -> Maneuver:
     """Build a maneuver from a dict (the TOML layout)."""
     try:
-        wps = [Waypoint(_vec3("waypoint.position", w["position"]), float(w.get("speed", 0.0)))
-               for w in d["waypoint"]]
+        wps = [
+            Waypoint(_vec3("waypoint.position", w["position"]), float(w.get("speed", 0.0)))
+            for w in d["waypoint"]
+        ]
         return Maneuver(
             name=str(d.get("name", "custom")),
             start=_vec3("start", d["start"]),
@@ -163,13 +183,13 @@ def from_dict(d: dict[str, Any]) -> Maneuver:
 def load(path: str | os.PathLike[str]) -> Maneuver:
     """Load a maneuver from TOML::
 
-        name = "hop"
-        start = [0, 0, 1.5]
-        threshold = 0.7
-        duration = 6
-        [[waypoint]]
-        position = [3, 0, 1.5]
-        speed = 0
+    name = "hop"
+    start = [0, 0, 1.5]
+    threshold = 0.7
+    duration = 6
+    [[waypoint]]
+    position = [3, 0, 1.5]
+    speed = 0
     """
     p = Path(path)
     try:

@@ -5,16 +5,17 @@ Per horizontal axis of the heading frame: the position error sets a desired spee
 ``kp_vel``, ``ki_vel``), converted to tilt by the same Eq. 3/5 and clamped to the same tilt
 limits as the bang-bang controller. One gain set for every maneuver.
 
-Defaults: chosen by a sweep in this repository's simulator (``bbmpc tune-pid``) as the
-fastest setting whose forward maneuver overshoots less than 5 cm — the paper's PID was
-"high-gain" and "slightly overdamped, not overshooting" (§6.3.1).
+Defaults: chosen by the sweep ``bbmpc tune-pid`` in this repository's default simulator as
+the fastest mean arrival over the six paper maneuvers with PID-level accuracy on every one
+(overshoot ≤ 5 cm, velocity error ≤ 0.2 m/s): kp_pos = 3.5, kp_vel = 10 (the grid's edge;
+the paper's PID was likewise "high-gain" and "slightly overdamped", §6.3.1).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 from ._bbmpc import Vehicle
 
@@ -30,9 +31,9 @@ class PidCommand:
 
 @dataclass
 class PidGains:
-    kp_pos: float = 2.2
+    kp_pos: float = 3.5
     """Desired speed per metre of error [1/s]."""
-    kp_vel: float = 6.0
+    kp_vel: float = 10.0
     """Acceleration per m/s of speed error [1/s]."""
     ki_vel: float = 0.5
     """Integral gain on the speed error [1/s²]."""

@@ -25,9 +25,10 @@ import csv
 import math
 import os
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Protocol, Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -96,8 +97,15 @@ class SimConfig:
         pos("physics_dt", self.physics_dt)
         pos("control_rate", self.control_rate)
         pos("thrust_to_weight", self.thrust_to_weight)
-        for n in ("attitude_time_constant", "attitude_rate_limit", "latency", "position_noise",
-                  "velocity_noise", "gust_amplitude", "gust_frequency"):
+        for n in (
+            "attitude_time_constant",
+            "attitude_rate_limit",
+            "latency",
+            "position_noise",
+            "velocity_noise",
+            "gust_amplitude",
+            "gust_frequency",
+        ):
             nonneg(n, getattr(self, n))
         if self.plant_mass is not None:
             pos("plant_mass", self.plant_mass)
@@ -147,14 +155,30 @@ class FlightRecord:
 
     def _csv_header(self) -> list[str]:
         h = ["time"]
-        for c, names in (("position", "xyz"), ("velocity", "xyz"), ("attitude", ("roll", "pitch", "yaw")),
-                         ("command", ("pitch", "roll", "thrust")), ("target", "xyz")):
+        for c, names in (
+            ("position", "xyz"),
+            ("velocity", "xyz"),
+            ("attitude", ("roll", "pitch", "yaw")),
+            ("command", ("pitch", "roll", "thrust")),
+            ("target", "xyz"),
+        ):
             h += [f"{c}_{n}" for n in names]
         return h + ["eta", "phase", "waypoint"]
 
     def _csv_rows(self) -> np.ndarray:
-        return np.column_stack([self.time, self.position, self.velocity, self.attitude, self.command,
-                                self.target, self.eta, self.phase, self.waypoint])
+        return np.column_stack(
+            [
+                self.time,
+                self.position,
+                self.velocity,
+                self.attitude,
+                self.command,
+                self.target,
+                self.eta,
+                self.phase,
+                self.waypoint,
+            ]
+        )
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> FlightRecord:
@@ -169,9 +193,17 @@ class FlightRecord:
             a = np.loadtxt(p, delimiter=",", skiprows=1, ndmin=2)
             if a.shape[1] != 19:
                 raise ValueError(f"{p}: expected 19 columns, got {a.shape[1]}")
-            return cls(time=a[:, 0], position=a[:, 1:4], velocity=a[:, 4:7], attitude=a[:, 7:10],
-                       command=a[:, 10:13], target=a[:, 13:16], eta=a[:, 16], phase=a[:, 17].astype(int),
-                       waypoint=a[:, 18].astype(int))
+            return cls(
+                time=a[:, 0],
+                position=a[:, 1:4],
+                velocity=a[:, 4:7],
+                attitude=a[:, 7:10],
+                command=a[:, 10:13],
+                target=a[:, 13:16],
+                eta=a[:, 16],
+                phase=a[:, 17].astype(int),
+                waypoint=a[:, 18].astype(int),
+            )
         raise ValueError(f"unknown record format {p.suffix!r}: use .npz or .csv")
 
 
@@ -305,9 +337,11 @@ class Simulator:
                     gust = cfg.gust_amplitude * math.sin(2 * math.pi * cfg.gust_frequency * ts + gust_phase)
                     wind[0] += gust * math.cos(gust_dir)
                     wind[1] += gust * math.sin(gust_dir)
-                acc = (f * (cy * bx - sy * by) + k * wind[0],
-                       f * (sy * bx + cy * by) + k * wind[1],
-                       f * bz - g + k * wind[2])
+                acc = (
+                    f * (cy * bx - sy * by) + k * wind[0],
+                    f * (sy * bx + cy * by) + k * wind[1],
+                    f * bz - g + k * wind[2],
+                )
                 for j in range(3):
                     p[j], v[j] = _propagate(p[j], v[j], acc[j], k, h)
         meta = {

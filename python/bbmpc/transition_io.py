@@ -75,4 +75,6 @@ def save_regression(path: str | os.PathLike[str], sets: dict[str, list[list[floa
             lines.append("")
         p.write_text("\n".join(lines))
     else:
-        p.write_text(json.dumps({s: {r: list(map(float, row)) for r, row in zip(ROWS, sets[s])} for s in SETS}))
+        p.write_text(
+            json.dumps({s: {r: list(map(float, row)) for r, row in zip(ROWS, sets[s])} for s in SETS})
+        )

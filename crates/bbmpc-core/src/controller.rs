@@ -414,7 +414,11 @@ impl<T: Real> Controller<T> {
             let mut acc = [T::zero(); 2];
             for i in 0..2 {
                 let lim = h.integral_limit;
-                st.integral[i] = (st.integral[i] + e[i] * cfg.dt).clamp(-lim, lim);
+                // Conditional integration: only near the target, so a large handover error
+                // cannot wind the integrator up.
+                if e[i].abs() <= cfg.capture_radius {
+                    st.integral[i] = (st.integral[i] + e[i] * cfg.dt).clamp(-lim, lim);
+                }
                 acc[i] = h.kp * e[i] - h.kd * vh[i] + h.ki * st.integral[i];
             }
             let pitch = veh.pitch_for_accel(acc[0]).clamp(-max_tilt[0], max_tilt[0]);

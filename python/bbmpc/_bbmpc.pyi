@@ -1,0 +1,143 @@
+"""Type stubs of the Rust extension (crates/bbmpc-py)."""
+
+from collections.abc import Sequence
+from os import PathLike
+from typing import overload
+
+import numpy as np
+import numpy.typing as npt
+
+_Vec3 = Sequence[float] | npt.NDArray[np.float64]
+_Set = list[list[float]]
+
+class BbmpcError(ValueError): ...
+
+class Vehicle:
+    def __init__(
+        self,
+        mass: float,
+        drag_coefficient: float,
+        max_tilt: float | None = None,
+        g: float = 9.80665,
+        *,
+        max_pitch: float | None = None,
+        max_roll: float | None = None,
+    ) -> None: ...
+    @staticmethod
+    def from_thrust_to_weight(
+        mass: float, drag_coefficient: float, thrust_to_weight: float, margin: float = 0.0, g: float = 9.80665
+    ) -> Vehicle: ...
+    @property
+    def mass(self) -> float: ...
+    @property
+    def drag_coefficient(self) -> float: ...
+    @property
+    def g(self) -> float: ...
+    @property
+    def max_pitch(self) -> float: ...
+    @property
+    def max_roll(self) -> float: ...
+    @property
+    def max_tilt(self) -> float: ...
+    @property
+    def drag_rate(self) -> float: ...
+    @property
+    def terminal_speed(self) -> float: ...
+
+class RateLimitedTransition:
+    def __init__(self, max_rate: float, time_constant: float = 0.0) -> None: ...
+    @property
+    def max_rate(self) -> float: ...
+    @property
+    def time_constant(self) -> float: ...
+    def losses(self, tilt: float, speed: float, vehicle: Vehicle) -> tuple[float, float, float]: ...
+
+class RegressionTransition:
+    def __init__(self, forward: _Set, backward: _Set, sideways: _Set) -> None: ...
+    @staticmethod
+    def preset(name: str) -> RegressionTransition: ...
+    @staticmethod
+    def from_file(path: str | PathLike[str]) -> RegressionTransition: ...
+    def to_dict(self) -> dict[str, _Set]: ...
+    @property
+    def forward(self) -> _Set: ...
+    @property
+    def backward(self) -> _Set: ...
+    @property
+    def sideways(self) -> _Set: ...
+
+class AxisPlan:
+    switch_time: float
+    eta: float
+    accel_tilt: float
+    brake_tilt: float
+    status: str
+    iterations: int
+
+class Command:
+    pitch: float
+    roll: float
+    thrust: float
+    eta: float
+    phase: str
+    critical: str
+    status: str
+    iterations: int
+
+class Controller:
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        *,
+        transition: RateLimitedTransition | RegressionTransition | None = None,
+        dt: float = ...,
+        tolerance: float = 1e-4,
+        max_iterations: int = 64,
+        axis_hysteresis: float = 0.2,
+        capture_radius: float = 0.2,
+        hold_gains: tuple[float, float, float] = (2.0, 2.5, 0.2),
+        altitude_gains: tuple[float, float] = (6.0, 4.0),
+        max_thrust: float = 0.0,
+    ) -> None: ...
+    def update(
+        self, position: _Vec3, velocity: _Vec3, target: _Vec3, target_speed: float = 0.0, yaw: float = 0.0
+    ) -> Command: ...
+    def reset(self) -> None: ...
+    @property
+    def vehicle(self) -> Vehicle: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def transition(self) -> RateLimitedTransition | RegressionTransition | None: ...
+    @property
+    def phase(self) -> str: ...
+
+@overload
+def predict(
+    p0: float, v0: float, tilt: float, t: float, vehicle: Vehicle, *, pitch: float | None = None
+) -> tuple[float, float]: ...
+@overload
+def predict(
+    p0: float,
+    v0: float,
+    tilt: float,
+    t: npt.NDArray[np.float64],
+    vehicle: Vehicle,
+    *,
+    pitch: float | None = None,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+def plan_axis(
+    p0: float,
+    v0: float,
+    target: float,
+    target_speed: float,
+    vehicle: Vehicle,
+    *,
+    axis: str = "x",
+    transition: RateLimitedTransition | RegressionTransition | None = None,
+    tolerance: float = 1e-6,
+    max_iterations: int = 100,
+) -> AxisPlan: ...
+def min_effort_tilt(
+    error: float, velocity: float, eta: float, vehicle: Vehicle, *, axis: str = "y", pitch: float = 0.0
+) -> float: ...

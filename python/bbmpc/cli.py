@@ -1,0 +1,256 @@
+"""The ``bbmpc`` command. Degrees appear only here; the API is SI and radians.
+
+bbmpc compare            fly the paper's maneuver set + circle, print Table 3, write plots
+bbmpc fly forward        fly one maneuver with one controller
+bbmpc plan 4.5           print the bang-bang plan of one move
+bbmpc tune-pid           sweep the PID gains (how the PID defaults were chosen)
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import maneuvers as mv
+from ._bbmpc import BbmpcError, plan_axis
+from .comparison import (
+    PAPER_SET,
+    default_vehicle,
+    fly_circle,
+    fly_point_to_point,
+    format_table,
+    make_controller,
+    parse_transition,
+    speedup_summary,
+)
+from .metrics import record_arrival_metrics
+from .pid import PidController, PidGains
+from .sim import SimConfig, Simulator
+
+
+def _progress(items: list[Any], enable: bool) -> Any:
+    if not enable:
+        return items
+    from tqdm import tqdm
+
+    return tqdm(items, file=sys.stderr, leave=False)
+
+
+def _sim_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--tilt-deg", type=float, default=30.0, help="tilt limit [deg] (default 30)")
+    p.add_argument("--rate", type=float, default=512.0, help="control rate [Hz]")
+    p.add_argument("--tau", type=float, default=0.04, help="attitude time constant [s]")
+    p.add_argument(
+        "--att-rate-deg", type=float, default=math.degrees(6.0), help="attitude rate limit [deg/s]"
+    )
+    p.add_argument("--latency-ms", type=float, default=0.0)
+    p.add_argument("--pos-noise", type=float, default=0.0, help="position noise std [m]")
+    p.add_argument("--vel-noise", type=float, default=0.0, help="velocity noise std [m/s]")
+    p.add_argument(
+        "--transition",
+        default=None,
+        help="compensation of bangbang-comp: model (default: the simulator's attitude model), "
+        "bebop, rate:MAX_RATE:TAU, or a TOML/JSON coefficient file",
+    )
+
+
+def _sim_config(a: argparse.Namespace) -> SimConfig:
+    return SimConfig(
+        control_rate=a.rate,
+        attitude_time_constant=a.tau,
+        attitude_rate_limit=math.radians(a.att_rate_deg),
+        latency=a.latency_ms / 1000.0,
+        position_noise=a.pos_noise,
+        velocity_noise=a.vel_noise,
+    )
+
+
+def cmd_compare(a: argparse.Namespace) -> int:
+    veh = default_vehicle(a.tilt_deg)
+    sim = _sim_config(a)
+    tr = parse_transition(a.transition)
+    t0 = time.perf_counter()
+    rows, recs = fly_point_to_point(
+        veh, sim, PAPER_SET, seeds=a.seeds, transition=tr, progress=lambda j: _progress(list(j), not a.quiet)
+    )
+    circle, crecs = fly_circle(veh, sim, transition=tr)
+    elapsed = time.perf_counter() - t0
+    speed = speedup_summary(rows)
+    if a.json:
+        print(
+            json.dumps(
+                {"table3": [r.as_dict() for r in rows], "earlier_than_pid": speed, "circle": circle}, indent=1
+            )
+        )
+    elif a.csv:
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=list(rows[0].as_dict()))
+        w.writeheader()
+        for r in rows:
+            w.writerow(r.as_dict())
+        print(buf.getvalue(), end="")
+    else:
+        print(
+            f"Table 3 (default simulator: tau={sim.attitude_time_constant}s, "
+            f"rate={sim.attitude_rate_limit:.2f} rad/s, {sim.control_rate:.0f} Hz; n = noise seeds)"
+        )
+        print(format_table(rows))
+        print()
+        print("Arrival relative to PID (positive = earlier):")
+        for s in speed:
+            print(f"  {s['maneuver']:<17} {s['controller']:<14} {100 * s['earlier_than_pid']:+6.1f} %")
+        print()
+        print("Circle (8 waypoints, r = 2.5 m, 2 m/s, 0.7 m threshold, 3 laps):")
+        ref = next(c for c in circle if c["controller"] == "pid")["mean_lap_time"]
+        for c in circle:
+            print(
+                f"  {c['controller']:<14} laps={c['laps']} mean lap {c['mean_lap_time']:.3f} s "
+                f"({100 * (1 - c['mean_lap_time'] / ref):+.1f} % vs PID), "
+                f"mean min. waypoint distance {c['mean_min_distance']:.3f} m"
+            )
+        print(f"\n({len(rows) * a.seeds + len(circle)} flights in {elapsed:.1f} s)")
+    if not a.no_plots:
+        from . import plots
+
+        out = Path(a.out)
+        written = [plots.comparison_figure(rows, out / "comparison.png")]
+        for m in PAPER_SET:
+            written.append(
+                plots.maneuver_figure(
+                    m, {c: recs[(m, c)] for (mm, c) in recs if mm == m}, out / f"maneuver-{m}.png"
+                )
+            )
+        written.append(
+            plots.eta_figure(
+                {c: recs[("forward", c)] for (mm, c) in recs if mm == "forward"}, out / "eta-forward.png"
+            )
+        )
+        wps = np.array([w.position for w in mv.circle().waypoints])
+        written.append(plots.circle_topview(crecs, wps, out / "circle-topview.png"))
+        written.append(plots.lap_figure(circle, out / "circle-laps.png"))
+        if not a.json and not a.csv:
+            print(f"figures: {', '.join(str(p) for p in written)}")
+    return 0
+
+
+def cmd_fly(a: argparse.Namespace) -> int:
+    veh = default_vehicle(a.tilt_deg)
+    sim = replace(_sim_config(a), seed=a.seed)
+    m = mv.load(a.maneuver) if a.maneuver.endswith(".toml") else mv.get(a.maneuver)
+    ctrl = make_controller(a.controller, veh, sim, parse_transition(a.transition))
+    t0 = time.perf_counter()
+    rec = Simulator(veh, sim).fly(ctrl, m, duration=a.duration)
+    el = time.perf_counter() - t0
+    met = record_arrival_metrics(rec, m.start, m.target.position, m.target.speed)
+    d = met.as_dict() | {"maneuver": m.name, "controller": a.controller, "wall_time_s": el}
+    if a.json:
+        print(json.dumps(d))
+    else:
+        for k, v in d.items():
+            print(f"{k:>15}: {v:.4f}" if isinstance(v, float) else f"{k:>15}: {v}")
+    if a.save:
+        rec.save(a.save)
+    if a.plot:
+        from . import plots
+
+        plots.maneuver_figure(m.name, {a.controller: rec}, a.plot)
+    return 0
+
+
+def cmd_plan(a: argparse.Namespace) -> int:
+    veh = default_vehicle(a.tilt_deg)
+    p = plan_axis(0.0, a.speed, a.distance, a.target_speed, veh, tolerance=1e-9)
+    print(f"vehicle: {veh}")
+    print(f"move {a.distance} m from {a.speed} m/s to {a.target_speed} m/s: {p}")
+    return 0
+
+
+def cmd_tune_pid(a: argparse.Namespace) -> int:
+    """Grid over (kp_pos, kp_vel): the fastest mean arrival over the paper set with PID-level
+    accuracy on every maneuver (overshoot <= 5 cm and velocity error <= 0.2 m/s)."""
+    veh = default_vehicle(a.tilt_deg)
+    sim = _sim_config(a)
+    best: tuple[float, float, float] | None = None
+    for kp in (1.5, 2.0, 2.25, 2.5, 2.75, 3.0, 3.5):
+        for kv in (4.0, 5.0, 6.0, 7.0, 8.0, 10.0):
+            arr, over, verr = [], [], []
+            for name in PAPER_SET:
+                m = mv.get(name)
+                ctrl = PidController(veh, PidGains(kp_pos=kp, kp_vel=kv), dt=1 / sim.control_rate)
+                met = record_arrival_metrics(Simulator(veh, sim).fly(ctrl, m), m.start, m.target.position)
+                arr.append(met.arrival_time)
+                over.append(met.overshoot)
+                verr.append(met.velocity_error)
+            mean, worst, worst_v = float(np.mean(arr)), float(np.max(over)), float(np.max(verr))
+            ok = worst <= 0.05 and worst_v <= 0.2 and np.isfinite(mean)
+            print(
+                f"kp_pos={kp:<4} kp_vel={kv:<5} mean arrival {mean:.3f} s, worst overshoot {worst:.3f} m, "
+                f"worst velocity error {worst_v:.3f} m/s"
+                f"{'' if ok else '  (rejected)'}"
+            )
+            if ok and (best is None or mean < best[0]):
+                best = (mean, kp, kv)
+    if best:
+        print(f"best: kp_pos={best[1]} kp_vel={best[2]} (mean arrival {best[0]:.3f} s)")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="bbmpc", description="Bang-bang MPC for quadcopters")
+    sub = ap.add_subparsers(dest="command", required=True)
+    c = sub.add_parser("compare", help="fly the paper's maneuver set and the circle; Table 3 and figures")
+    _sim_args(c)
+    c.add_argument("--seeds", type=int, default=1, help="noise seeds per maneuver (n)")
+    c.add_argument("--out", default="out", help="directory for figures (default out/)")
+    c.add_argument("--no-plots", action="store_true")
+    c.add_argument("--json", action="store_true")
+    c.add_argument("--csv", action="store_true")
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
+    c.set_defaults(func=cmd_compare)
+    f = sub.add_parser("fly", help="fly one maneuver (a name or a .toml file)")
+    f.add_argument("maneuver")
+    f.add_argument("--controller", default="bangbang-comp", choices=("pid", "bangbang", "bangbang-comp"))
+    f.add_argument("--duration", type=float, default=None)
+    f.add_argument("--seed", type=int, default=0)
+    f.add_argument("--save", help="save the record (.npz or .csv)")
+    f.add_argument("--plot", help="write a figure (.png)")
+    f.add_argument("--json", action="store_true")
+    _sim_args(f)
+    f.set_defaults(func=cmd_fly)
+    p = sub.add_parser("plan", help="print the bang-bang plan of one move")
+    p.add_argument("distance", type=float)
+    p.add_argument("--speed", type=float, default=0.0)
+    p.add_argument("--target-speed", type=float, default=0.0)
+    p.add_argument("--tilt-deg", type=float, default=30.0)
+    p.set_defaults(func=cmd_plan)
+    t = sub.add_parser("tune-pid", help="sweep the PID gains over the paper set")
+    _sim_args(t)
+    t.set_defaults(func=cmd_tune_pid)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = build_parser()
+    a = ap.parse_args(argv)
+    if getattr(a, "seeds", 1) < 1:
+        ap.error("--seeds must be >= 1")
+    try:
+        return int(a.func(a))
+    except (BbmpcError, ValueError) as e:
+        print(f"bbmpc: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""Flight metrics, as in paper §6.3-6.4, defined precisely.
+
+For a point-to-point flight from ``start`` to ``target`` (distance L, unit direction u, all
+3-D), the along-track progress is ``s(t) = (p(t) − start)·u``.
+
+* **arrival time**: the first sample time with ``s ≥ L − tolerance`` (default 5 cm).
+* **overshoot**: ``max(0, max_t s(t) − L)`` [m].
+* **velocity error**: ``‖v(t_p) − v_d·u‖`` [m/s] at the *passing* sample t_p: the first sample
+  with ``s ≥ L`` if the target is crossed, else the sample of largest progress (where the
+  vehicle stopped short). ``v_d`` is the desired target speed.
+* **final error**: distance to the target at the last sample [m].
+* **settled**: the final error ≤ 0.1 m and the distance stays ≤ 0.15 m over the last second.
+
+For waypoint flights (``bbmpc.maneuvers.circle``): a lap ends when the first waypoint of the
+next lap becomes active (or the last waypoint is reached); **lap time** is the time between
+lap ends (the first lap starts at t = 0); **minimum distance** to a waypoint is the smallest
+distance to it while it is the active waypoint.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from .sim import FlightRecord
+
+
+@dataclass
+class ArrivalMetrics:
+    arrival_time: float
+    """[s]; NaN if never arrived."""
+    overshoot: float
+    """[m]"""
+    velocity_error: float
+    """[m/s]"""
+    final_error: float
+    """[m]"""
+    settled: bool
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def arrival_metrics(
+    time: np.ndarray,
+    position: np.ndarray,
+    velocity: np.ndarray,
+    start: Sequence[float],
+    target: Sequence[float],
+    target_speed: float = 0.0,
+    tolerance: float = 0.05,
+) -> ArrivalMetrics:
+    """Metrics of a point-to-point flight (see the module docs). Arrays: (N,), (N,3), (N,3)."""
+    t = np.asarray(time, dtype=float)
+    p = np.asarray(position, dtype=float)
+    v = np.asarray(velocity, dtype=float)
+    if t.ndim != 1 or p.shape != (t.size, 3) or v.shape != (t.size, 3):
+        raise ValueError(
+            f"expected time (N,), position and velocity (N, 3); got {t.shape}, {p.shape}, {v.shape}"
+        )
+    if t.size == 0:
+        raise ValueError("empty flight")
+    p0 = np.asarray(start, dtype=float)
+    pt = np.asarray(target, dtype=float)
+    length = float(np.linalg.norm(pt - p0))
+    if length == 0:
+        raise ValueError("start and target coincide")
+    u = (pt - p0) / length
+    s = (p - p0) @ u
+    reached = np.flatnonzero(s >= length - tolerance)
+    arrival = float(t[reached[0]]) if reached.size else float("nan")
+    crossed = np.flatnonzero(s >= length)
+    i_pass = int(crossed[0]) if crossed.size else int(np.argmax(s))
+    verr = float(np.linalg.norm(v[i_pass] - target_speed * u))
+    dist = np.linalg.norm(p - pt, axis=1)
+    last = t >= t[-1] - 1.0
+    settled = bool(dist[-1] <= 0.1 and dist[last].max() <= 0.15)
+    return ArrivalMetrics(arrival, max(0.0, float(s.max() - length)), verr, float(dist[-1]), settled)
+
+
+def record_arrival_metrics(
+    rec: FlightRecord,
+    start: Sequence[float],
+    target: Sequence[float],
+    target_speed: float = 0.0,
+    tolerance: float = 0.05,
+) -> ArrivalMetrics:
+    return arrival_metrics(rec.time, rec.position, rec.velocity, start, target, target_speed, tolerance)
+
+
+@dataclass
+class LapMetrics:
+    lap_times: list[float]
+    """[s] per completed lap."""
+    min_distances: list[float]
+    """[m] per waypoint, in flight order."""
+
+    @property
+    def mean_lap_time(self) -> float:
+        return float(np.mean(self.lap_times)) if self.lap_times else float("nan")
+
+    @property
+    def mean_min_distance(self) -> float:
+        return float(np.mean(self.min_distances)) if self.min_distances else float("nan")
+
+
+def lap_metrics(rec: FlightRecord, waypoints: Sequence[Sequence[float]], lap_length: int) -> LapMetrics:
+    """Lap times and per-waypoint minimum distances of a waypoint flight."""
+    if lap_length < 1:
+        raise ValueError("lap_length must be >= 1")
+    wp = np.asarray(rec.waypoint)
+    pts = np.asarray(waypoints, dtype=float)
+    mins = []
+    for i in range(len(pts)):
+        active = np.flatnonzero(wp == i)
+        if active.size == 0:
+            break
+        # Include the sample at which the next waypoint took over.
+        idx = np.append(active, min(active[-1] + 1, len(wp) - 1))
+        mins.append(float(np.linalg.norm(rec.position[idx] - pts[i], axis=1).min()))
+    ends = []
+    for lap in range(1, len(pts) // lap_length + 1):
+        first_next = lap * lap_length
+        if first_next < len(pts):
+            hit = np.flatnonzero(wp >= first_next)
+            if hit.size:
+                ends.append(float(rec.time[hit[0]]))
+        else:
+            d = np.linalg.norm(rec.position - pts[-1], axis=1)
+            hit = np.flatnonzero((wp == len(pts) - 1) & (d <= 0.1))
+            if hit.size:
+                ends.append(float(rec.time[hit[0]]))
+    laps = list(np.diff([0.0] + ends))
+    return LapMetrics([float(x) for x in laps], mins)

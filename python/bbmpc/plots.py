@@ -1,0 +1,116 @@
+"""Figures (matplotlib, written to files): Fig. A.1-A.4, 6/12, 10 and 11 of the paper."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .sim import FlightRecord  # noqa: E402
+
+COLORS = {"pid": "tab:red", "bangbang": "tab:blue", "bangbang-comp": "tab:green"}
+
+
+def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    return p
+
+
+def maneuver_figure(name: str, records: dict[str, FlightRecord], path: str | os.PathLike[str]) -> Path:
+    """Trajectory and attitude commands against time per controller (like Fig. A.1-A.4)."""
+    fig, ax = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    for c, rec in records.items():
+        col = COLORS.get(c)
+        ax[0].plot(rec.time, rec.position[:, 0], color=col, label=f"{c} x")
+        ax[0].plot(rec.time, rec.position[:, 1], color=col, ls="--", label=f"{c} y")
+        ax[1].plot(rec.time, np.degrees(rec.command[:, 0]), color=col, label=c)
+        ax[2].plot(rec.time, np.degrees(rec.command[:, 1]), color=col, label=c)
+    t = next(iter(records.values())).target[-1]
+    ax[0].axhline(t[0], color="k", lw=0.5)
+    ax[0].axhline(t[1], color="k", lw=0.5, ls="--")
+    ax[0].set_ylabel("position [m]")
+    ax[1].set_ylabel("pitch cmd [deg]")
+    ax[2].set_ylabel("roll cmd [deg]")
+    ax[2].set_xlabel("time [s]")
+    ax[0].legend(fontsize=7, ncol=3)
+    ax[0].set_title(f"{name} maneuver")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def comparison_figure(rows: list[Any], path: str | os.PathLike[str]) -> Path:
+    """Bar charts of arrival time, overshoot and velocity error (Table 3 as a picture)."""
+    mans = list(dict.fromkeys(r.maneuver for r in rows))
+    ctrls = list(dict.fromkeys(r.controller for r in rows))
+    fig, ax = plt.subplots(1, 3, figsize=(13, 4))
+    w = 0.8 / len(ctrls)
+    for j, c in enumerate(ctrls):
+        vals = {r.maneuver: r for r in rows if r.controller == c}
+        x = np.arange(len(mans)) + j * w
+        for k, (attr, label) in enumerate(
+            (
+                ("arrival_time", "arrival [s]"),
+                ("overshoot", "overshoot [m]"),
+                ("velocity_error", "velocity error [m/s]"),
+            )
+        ):
+            ax[k].bar(x, [getattr(vals[m], attr) for m in mans], w, color=COLORS.get(c), label=c)
+            ax[k].set_title(label)
+    for a in ax:
+        a.set_xticks(np.arange(len(mans)) + 0.4 - w / 2)
+        a.set_xticklabels(mans, rotation=30, ha="right", fontsize=8)
+    ax[0].legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def circle_topview(
+    records: dict[str, FlightRecord], waypoints: np.ndarray, path: str | os.PathLike[str]
+) -> Path:
+    """Top view of the waypoint flight (Fig. 10)."""
+    fig, ax = plt.subplots(figsize=(6, 6))
+    for c, rec in records.items():
+        ax.plot(rec.position[:, 0], rec.position[:, 1], color=COLORS.get(c), label=c, lw=1)
+    ax.scatter(waypoints[:, 0], waypoints[:, 1], color="k", zorder=3, s=20, label="waypoints")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=8)
+    ax.set_title("consecutive waypoints (top view)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def lap_figure(results: list[dict[str, Any]], path: str | os.PathLike[str]) -> Path:
+    """Lap time and minimum waypoint distance per controller (Fig. 11)."""
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.5))
+    names = [r["controller"] for r in results]
+    ax[0].bar(names, [r["mean_lap_time"] for r in results], color=[COLORS.get(n) for n in names])
+    ax[0].set_ylabel("mean lap time [s]")
+    ax[1].bar(names, [r["mean_min_distance"] for r in results], color=[COLORS.get(n) for n in names])
+    ax[1].set_ylabel("mean min. waypoint distance [m]")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def eta_figure(records: dict[str, FlightRecord], path: str | os.PathLike[str]) -> Path:
+    """ETA corrected for elapsed time, t + ETA(t) (Fig. 6 / 12): constant for perfect predictions."""
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for c, rec in records.items():
+        ok = np.isfinite(rec.eta) & (rec.phase >= 0) & (rec.phase < 2)
+        if ok.any():
+            ax.plot(rec.time[ok], rec.time[ok] + rec.eta[ok], color=COLORS.get(c), label=c)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("t + ETA [s]")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)

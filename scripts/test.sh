@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Sets up everything and runs every test: Rust (fmt, clippy, tests, no_std build) and Python
+# (ruff, pytest through the installed wheel). Usage: bash scripts/test.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+VENV="${BBMPC_VENV:-.venv}"
+[ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
+# shellcheck disable=SC1091
+. "$VENV/bin/activate"
+python -m pip install -q --upgrade pip
+python -m pip install -q ".[test]"
+
+echo "== cargo fmt";     cargo fmt --all -- --check
+echo "== cargo clippy";  cargo clippy --workspace --all-targets -- -D warnings
+echo "== cargo test";    cargo test --workspace
+echo "== no_std core";   cargo build -p bbmpc-core --no-default-features
+echo "== no_std tests";  cargo test -p bbmpc-core --no-default-features --release --lib --tests
+echo "== ruff";          ruff check python tests && ruff format --check python tests
+echo "== pytest";        (cd tests && python -m pytest -q -p no:cacheprovider ..)

@@ -1,0 +1,83 @@
+"""Every maneuver flown by both controllers reaches its target and stays; CLI and figures."""
+
+import json
+import math
+
+import bbmpc
+import pytest
+from bbmpc import maneuvers as mv
+from bbmpc.cli import main
+from bbmpc.comparison import PAPER_SET, default_vehicle, make_controller
+from bbmpc.metrics import lap_metrics, record_arrival_metrics
+from bbmpc.sim import SimConfig, Simulator
+
+VEH = default_vehicle()
+SIM = SimConfig()
+
+
+@pytest.mark.parametrize("name", PAPER_SET + ("corners",))
+@pytest.mark.parametrize("controller", ["pid", "bangbang", "bangbang-comp"])
+def test_reaches_target_and_stays(name, controller):
+    m = mv.get(name)
+    rec = Simulator(VEH, SIM).fly(make_controller(controller, VEH, SIM), m)
+    met = record_arrival_metrics(rec, m.start, m.target.position)
+    assert met.settled, met
+    assert math.isfinite(met.arrival_time)
+    assert abs(rec.command[:, 0]).max() <= VEH.max_pitch + 1e-12
+
+
+@pytest.mark.parametrize("name", PAPER_SET)
+def test_compensated_bang_bang_beats_pid_accurately(name):
+    """Measured targets of the compensation issue, as regression guards."""
+    m = mv.get(name)
+    res = {}
+    for c in ("pid", "bangbang", "bangbang-comp"):
+        rec = Simulator(VEH, SIM).fly(make_controller(c, VEH, SIM), m)
+        res[c] = record_arrival_metrics(rec, m.start, m.target.position)
+    assert res["bangbang-comp"].arrival_time < res["pid"].arrival_time
+    assert res["bangbang"].arrival_time < res["pid"].arrival_time
+    # Compensation cuts overshoot at least 3x against the uncompensated controller.
+    assert res["bangbang-comp"].overshoot * 3 <= res["bangbang"].overshoot
+    assert res["bangbang-comp"].overshoot <= 0.07
+
+
+def test_circle_laps():
+    m = mv.circle(laps=2)
+    for c in ("pid", "bangbang-comp"):
+        rec = Simulator(VEH, SIM).fly(make_controller(c, VEH, SIM), m)
+        lm = lap_metrics(rec, [w.position for w in m.waypoints], m.lap_length)
+        assert len(lm.lap_times) == 2, c
+        assert max(lm.min_distances) < 0.7
+
+
+def test_user_maneuver_from_toml(tmp_path):
+    f = tmp_path / "hop.toml"
+    f.write_text(
+        'name = "hop"\nstart = [0, 0, 1]\nduration = 4\n[[waypoint]]\nposition = [3, 1, 1]\nspeed = 0\n'
+    )
+    m = mv.load(f)
+    assert m.name == "hop" and m.target.position == (3.0, 1.0, 1.0)
+    ctrl = bbmpc.Controller(VEH, transition=bbmpc.RateLimitedTransition(6.0, 0.04))
+    rec = Simulator(VEH, SIM).fly(ctrl, m)
+    assert record_arrival_metrics(rec, m.start, m.target.position).settled
+    bad = tmp_path / "bad.toml"
+    bad.write_text("start = [0, 0]\n[[waypoint]]\nposition = [1, 1, 1]\n")
+    with pytest.raises(ValueError, match="start"):
+        mv.load(bad)
+
+
+def test_cli_compare_writes_figures(tmp_path, capsys):
+    assert main(["compare", "--out", str(tmp_path), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "forward-sideways" in out and "Circle" in out
+    pngs = sorted(tmp_path.glob("*.png"))
+    assert len(pngs) == 10
+    assert all(p.stat().st_size > 5000 for p in pngs)
+
+
+def test_cli_fly_json_and_errors(tmp_path, capsys):
+    assert main(["fly", "sideways", "--controller", "pid", "--json", "--save", str(tmp_path / "r.npz")]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["settled"] and (tmp_path / "r.npz").stat().st_size > 0
+    assert main(["fly", "nowhere"]) == 2
+    assert "unknown maneuver" in capsys.readouterr().err
