@@ -16,4 +16,4 @@ echo "== cargo test";    cargo test --workspace
 echo "== no_std core";   cargo build -p bbmpc-core --no-default-features
 echo "== no_std tests";  cargo test -p bbmpc-core --no-default-features --release --lib --tests
 echo "== ruff";          ruff check python tests && ruff format --check python tests
-echo "== pytest";        (cd tests && python -m pytest -q -p no:cacheprovider ..)
+echo "== pytest";        python -m pytest -q

@@ -250,7 +250,11 @@ impl<T: Real> Controller<T> {
     fn flip_delay(&self, step: T) -> T {
         match self.config.transition {
             Transition::RateLimited(m) => {
-                let ramp = if m.max_rate > T::zero() { step / (m.max_rate * c(2.0)) } else { T::zero() };
+                let ramp = if m.max_rate > T::zero() {
+                    step / (m.max_rate * c(2.0))
+                } else {
+                    T::zero()
+                };
                 ramp + m.time_constant
             }
             _ => T::zero(),
@@ -476,7 +480,8 @@ impl<T: Real> Controller<T> {
                 b.accel
             } else if target_speed == T::zero() {
                 // Arrive at rest on both axes (beyond the paper's position-only constant angle).
-                let prof = min_effort_profile(e[ni], vh[ni], T::zero(), eta, k, a_nc_max, &cfg.solver)?;
+                let prof =
+                    min_effort_profile(e[ni], vh[ni], T::zero(), eta, k, a_nc_max, &cfg.solver)?;
                 iterations += prof.iterations;
                 // Flip early by the attitude loop's effective delay for this flip, then latch.
                 let lead = self.flip_delay(veh.pitch_for_accel(prof.accel).abs() * c(2.0));

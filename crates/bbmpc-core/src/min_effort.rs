@@ -86,7 +86,10 @@ pub fn min_effort_profile<T: Real>(
         let u = unit(ts);
         dx * u.velocity - dv * u.position
     };
-    let tol = crate::Bisection { tolerance: solver.tolerance.min(t * c(1e-3)), max_iterations: solver.max_iterations };
+    let tol = crate::Bisection {
+        tolerance: solver.tolerance.min(t * c(1e-3)),
+        max_iterations: solver.max_iterations,
+    };
     let r = tol.solve(g, T::zero(), t)?;
     let u = unit(r.x);
     // Divide by the better-conditioned of the two equations (their units differ by 1/T).

@@ -252,6 +252,7 @@ impl RegressionTransition {
     }
 
     /// The coefficients as a dict of 3×3 nested lists.
+    #[allow(clippy::wrong_self_convention)] // pymethods take &self
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         d.set_item("forward", self.forward)?;
