@@ -95,6 +95,7 @@ class Controller:
         max_iterations: int = 64,
         axis_hysteresis: float = 0.2,
         capture_radius: float = 0.2,
+        arrival_margin: float = 0.03,
         hold_gains: tuple[float, float, float] = (2.0, 2.5, 0.2),
         altitude_gains: tuple[float, float] = (6.0, 4.0),
         max_thrust: float = 0.0,

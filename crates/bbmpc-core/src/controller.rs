@@ -58,6 +58,11 @@ pub struct ControllerConfig<T> {
     /// If the speed drops to the desired speed within this distance of the target [m],
     /// the hold PID takes over; farther out the controller plans a new move.
     pub capture_radius: T,
+    /// For stop targets (target speed 0) the bang-bang plan aims this far short of the
+    /// target [m] and the hold PID flies the rest. Full-tilt braking turns any residual
+    /// prediction error δ into a crossing speed of √(2·a·δ) — 0.5 m/s for 2 cm — so a small
+    /// aim-short margin is what makes the arrival as gentle as a PID's. 0 disables.
+    pub arrival_margin: T,
     /// The hold PID (paper §6.3: "a low-gain PID").
     pub hold: HoldGains<T>,
     /// Altitude hold: vertical acceleration `kp_z·e_z − kd_z·v_z` [1/s², 1/s].
@@ -77,6 +82,7 @@ impl<T: Real> Default for ControllerConfig<T> {
             solver: Bisection::default(),
             axis_hysteresis: c(0.2),
             capture_radius: c(0.2),
+            arrival_margin: c(0.03),
             hold: HoldGains {
                 kp: c(2.0),
                 kd: c(2.5),
@@ -105,6 +111,7 @@ impl<T: Real> ControllerConfig<T> {
         for (field, v) in [
             ("axis_hysteresis", self.axis_hysteresis),
             ("capture_radius", self.capture_radius),
+            ("arrival_margin", self.arrival_margin),
             ("hold.kp", self.hold.kp),
             ("hold.kd", self.hold.kd),
             ("hold.ki", self.hold.ki),
@@ -194,6 +201,11 @@ pub struct Controller<T> {
     /// How long braking is forced at full tilt after the switch, per axis [s].
     transition_time: [T; 2],
     state: State<T>,
+}
+
+/// Vertical acceleration demanded by the altitude hold [m/s²].
+fn cfg_az<T: Real>(cfg: &ControllerConfig<T>, ez: T, vz: T) -> T {
+    cfg.altitude_kp * ez - cfg.altitude_kd * vz
 }
 
 /// Largest accepted |position| or |target| component [m]: beyond this the model is meaningless.
@@ -343,7 +355,11 @@ impl<T: Real> Controller<T> {
         target_speed: T,
         yaw: T,
     ) -> Result<Command<T>> {
+        // The plan assumes constant altitude (paper §2): horizontal acceleration g·tanθ. Using
+        // (g + a_z)·tanθ with the altitude hold's a_z was tried and measured slightly slower.
         let veh = &self.vehicle;
+        let g0 = veh.g;
+        let az = cfg_az(&self.config, st.target[2] - p[2], v[2]).clamp(-g0 * c(0.8), g0);
         let cfg = &self.config;
         let k = veh.drag_rate();
         let (s, co) = yaw.sin_cos();
@@ -394,7 +410,8 @@ impl<T: Real> Controller<T> {
         // Handover (paper §6.3): target position or desired speed crossed.
         if st.phase != Phase::Hold {
             let crossed = e[ci] * st.direction <= T::zero();
-            let slowed = st.phase == Phase::Brake && vh[ci] * st.direction <= vd;
+            // "Desired speed crossed", with 2 cm/s of slack: an exact stop only approaches 0.
+            let slowed = st.phase == Phase::Brake && vh[ci] * st.direction <= vd + c(0.02);
             if crossed || (slowed && e[ci].abs() <= cfg.capture_radius) {
                 st.phase = Phase::Hold;
                 st.integral = [T::zero(); 2];
@@ -432,8 +449,22 @@ impl<T: Real> Controller<T> {
             tilt = [pitch, roll];
         } else {
             let [pos_loss, neg_loss] = &self.losses[ci];
+            // Aim short of a stop target (see `arrival_margin`).
+            let aim = |err: T| {
+                if target_speed == T::zero() {
+                    let short = (err.abs() - cfg.arrival_margin).max(err.abs() * c(0.5));
+                    if err >= T::zero() {
+                        short
+                    } else {
+                        -short
+                    }
+                } else {
+                    err
+                }
+            };
+            let ec = aim(e[ci]);
             let plan = plan_axis(
-                e[ci],
+                ec,
                 vh[ci],
                 vd,
                 a_max[ci],
@@ -463,7 +494,7 @@ impl<T: Real> Controller<T> {
                 -a_max[ci] * st.direction
             } else {
                 st.brake_elapsed += cfg.dt;
-                let b = brake_accel(e[ci], vh[ci], vd, a_max[ci], k, &cfg.solver)?;
+                let b = brake_accel(ec, vh[ci], vd, a_max[ci], k, &cfg.solver)?;
                 iterations += b.iterations;
                 eta = b.eta;
                 b.accel
@@ -475,13 +506,20 @@ impl<T: Real> Controller<T> {
             };
             let nc_accel = if target_speed == T::zero() && st.nc_braking {
                 // Second segment: re-optimise the braking like the critical axis does.
-                let b = brake_accel(e[ni], vh[ni], T::zero(), a_nc_max, k, &cfg.solver)?;
+                let b = brake_accel(aim(e[ni]), vh[ni], T::zero(), a_nc_max, k, &cfg.solver)?;
                 iterations += b.iterations;
                 b.accel
             } else if target_speed == T::zero() {
                 // Arrive at rest on both axes (beyond the paper's position-only constant angle).
-                let prof =
-                    min_effort_profile(e[ni], vh[ni], T::zero(), eta, k, a_nc_max, &cfg.solver)?;
+                let prof = min_effort_profile(
+                    aim(e[ni]),
+                    vh[ni],
+                    T::zero(),
+                    eta,
+                    k,
+                    a_nc_max,
+                    &cfg.solver,
+                )?;
                 iterations += prof.iterations;
                 // Flip early by the attitude loop's effective delay for this flip, then latch.
                 let lead = self.flip_delay(veh.pitch_for_accel(prof.accel).abs() * c(2.0));
@@ -505,11 +543,8 @@ impl<T: Real> Controller<T> {
             tilt = [pitch, roll];
         }
 
-        // Altitude hold: W/(cosθ cosφ) plus a PD term, bounded by the thrust limit.
-        let g = veh.g;
-        let az = (cfg.altitude_kp * (st.target[2] - p[2]) - cfg.altitude_kd * v[2])
-            .clamp(-g * c(0.8), g);
-        let mut thrust = veh.mass * (g + az) / (tilt[0].cos() * tilt[1].cos());
+        // Collective thrust: W/(cosθ cosφ) plus the altitude-hold term, bounded by the limit.
+        let mut thrust = veh.mass * (g0 + az) / (tilt[0].cos() * tilt[1].cos());
         if cfg.max_thrust > T::zero() {
             thrust = thrust.min(cfg.max_thrust);
         }

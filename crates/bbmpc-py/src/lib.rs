@@ -364,7 +364,7 @@ struct Controller {
 impl Controller {
     #[new]
     #[pyo3(signature = (vehicle, *, transition=None, dt=1.0/512.0, tolerance=1e-4, max_iterations=64,
-        axis_hysteresis=0.2, capture_radius=0.2, hold_gains=(2.0, 2.5, 0.2), altitude_gains=(6.0, 4.0),
+        axis_hysteresis=0.2, capture_radius=0.2, arrival_margin=0.03, hold_gains=(2.0, 2.5, 0.2), altitude_gains=(6.0, 4.0),
         max_thrust=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -375,6 +375,7 @@ impl Controller {
         max_iterations: u32,
         axis_hysteresis: f64,
         capture_radius: f64,
+        arrival_margin: f64,
         hold_gains: (f64, f64, f64),
         altitude_gains: (f64, f64),
         max_thrust: f64,
@@ -401,6 +402,7 @@ impl Controller {
             },
             axis_hysteresis,
             capture_radius,
+            arrival_margin,
             hold: core_::HoldGains {
                 kp: hold_gains.0,
                 kd: hold_gains.1,
