@@ -2,8 +2,8 @@
 //! Run: `cargo bench -p bbmpc-core` (HTML reports under target/criterion).
 
 use bbmpc_core::{
-    min_effort_accel, plan_axis, propagate, AxisState, Bisection, Controller, ControllerConfig,
-    LinearLoss, RateLimitedTransition, Transition, Vehicle,
+    min_effort_accel, plan_axis, propagate, AxisState, Controller, ControllerConfig, LinearLoss,
+    RateLimitedTransition, Solver, Transition, Vehicle,
 };
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -15,7 +15,7 @@ macro_rules! bench_float {
         let k = veh.drag_rate();
         let a = veh.pitch_accel(veh.max_pitch);
         let zero = LinearLoss::<$t>::zero();
-        let solver = Bisection::<$t>::default();
+        let solver = Solver::<$t>::default();
         c.bench_function(concat!("predict/", $name), |b| {
             b.iter(|| {
                 propagate(

@@ -99,6 +99,7 @@ class Controller:
         hold_gains: tuple[float, float, float] = (2.0, 2.5, 0.2),
         altitude_gains: tuple[float, float] = (6.0, 4.0),
         max_thrust: float = 0.0,
+        root_finder: str = "illinois",
     ) -> None: ...
     def update(
         self, position: _Vec3, velocity: _Vec3, target: _Vec3, target_speed: float = 0.0, yaw: float = 0.0
@@ -138,6 +139,7 @@ def plan_axis(
     transition: RateLimitedTransition | RegressionTransition | None = None,
     tolerance: float = 1e-6,
     max_iterations: int = 100,
+    root_finder: str = "illinois",
 ) -> AxisPlan: ...
 def min_effort_tilt(
     error: float, velocity: float, eta: float, vehicle: Vehicle, *, axis: str = "y", pitch: float = 0.0

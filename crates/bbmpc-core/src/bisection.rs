@@ -1,16 +1,19 @@
-//! One reusable, bounded bisection (paper Algorithm 1 and §3.2.2 use it twice).
+//! Bounded bracketing root finders: bisection (paper Algorithm 1 and §3.2.2) and a
+//! safeguarded Illinois method that needs far fewer evaluations on the same brackets.
 
 use crate::error::{Error, Result};
 use crate::{c, Real};
 
-/// Bisection settings: stop when the bracket is narrower than `tolerance`, or after
-/// `max_iterations` halvings, whichever comes first (a firmware-friendly worst case).
+/// Root-finder settings: stop when the bracket is narrower than `tolerance`, or after
+/// `max_iterations` evaluations, whichever comes first (a firmware-friendly worst case).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Bisection<T> {
+pub struct Solver<T> {
     /// Width of the final bracket, in the unit of the searched variable.
     pub tolerance: T,
     /// Hard upper bound on the number of function evaluations inside the loop.
     pub max_iterations: u32,
+    /// Bisection or Illinois.
+    pub method: Method,
 }
 
 /// The outcome of a root search.
@@ -24,27 +27,47 @@ pub struct Root<T> {
     pub converged: bool,
 }
 
-impl<T: Real> Default for Bisection<T> {
+impl<T: Real> Default for Solver<T> {
+    /// 0.1 ms (1/20 of a 512 Hz tick) with at most 64 Illinois evaluations.
     fn default() -> Self {
-        Bisection {
-            tolerance: c(1e-4),
-            max_iterations: 64,
-        }
+        Solver::new(c(1e-4), 64)
     }
 }
 
-impl<T: Real> Bisection<T> {
-    /// Finds `x` in `[lo, hi]` with `f(x) = 0`, given `f(lo)` and `f(hi)` of opposite sign
-    /// (or one of them zero), returning [`Error::NoBracket`] otherwise.
+impl<T: Real> Solver<T> {
+    /// Illinois with the given tolerance and bound.
+    pub fn new(tolerance: T, max_iterations: u32) -> Self {
+        Solver {
+            tolerance,
+            max_iterations,
+            method: Method::Illinois,
+        }
+    }
+
+    /// The same settings with another method.
+    pub fn with_method(self, method: Method) -> Self {
+        Solver { method, ..self }
+    }
+
+    /// Finds `x` in `[lo, hi]` with `f(x) = 0` using the configured [`Method`].
+    pub fn solve<F: FnMut(T) -> T>(&self, f: F, lo: T, hi: T) -> Result<Root<T>> {
+        match self.method {
+            Method::Bisection => self.solve_bisection(f, lo, hi),
+            Method::Illinois => self.solve_illinois(f, lo, hi),
+        }
+    }
+
+    /// Bisection: finds `x` in `[lo, hi]` with `f(x) = 0`, given `f(lo)` and `f(hi)` of
+    /// opposite sign (or one of them zero), returning [`Error::NoBracket`] otherwise.
     ///
     /// ```
-    /// use bbmpc_core::Bisection;
-    /// let b = Bisection { tolerance: 1e-10_f64, max_iterations: 100 };
-    /// let r = b.solve(|x| x * x - 2.0, 0.0, 2.0).unwrap();
+    /// use bbmpc_core::Solver;
+    /// let b = Solver::new(1e-10_f64, 100);
+    /// let r = b.solve_bisection(|x| x * x - 2.0, 0.0, 2.0).unwrap();
     /// assert!((r.x - 2f64.sqrt()).abs() < 1e-10);
     /// assert!(r.converged && r.iterations <= 35);
     /// ```
-    pub fn solve<F: FnMut(T) -> T>(&self, mut f: F, lo: T, hi: T) -> Result<Root<T>> {
+    pub fn solve_bisection<F: FnMut(T) -> T>(&self, mut f: F, lo: T, hi: T) -> Result<Root<T>> {
         if !(lo.is_finite() && hi.is_finite()) {
             return Err(Error::NonFinite { field: "bracket" });
         }
@@ -103,6 +126,116 @@ impl<T: Real> Bisection<T> {
             x: (lo + hi) * half,
             iterations,
             converged: hi - lo <= self.tolerance,
+        })
+    }
+}
+
+/// Which bracketing root finder a search uses. Both keep every iterate inside the bracket
+/// and stop at the same tolerance and iteration bound.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Method {
+    /// Plain bisection (the paper's Algorithm 1): one bit per evaluation.
+    Bisection,
+    /// Illinois (modified regula falsi): superlinear on smooth monotone functions like the
+    /// stop-point error, with a bisection step whenever an iterate would leave the bracket
+    /// or the bracket fails to halve over two steps.
+    #[default]
+    Illinois,
+}
+
+impl<T: Real> Solver<T> {
+    /// Illinois root search on `[lo, hi]` (same contract as [`Solver::solve_bisection`]).
+    ///
+    /// ```
+    /// use bbmpc_core::Solver;
+    /// let b = Solver::new(1e-10_f64, 100);
+    /// let r = b.solve_illinois(|x| x * x - 2.0, 0.0, 2.0).unwrap();
+    /// assert!((r.x - 2f64.sqrt()).abs() < 1e-10);
+    /// assert!(r.converged && r.iterations < 15);
+    /// ```
+    pub fn solve_illinois<F: FnMut(T) -> T>(&self, mut f: F, lo: T, hi: T) -> Result<Root<T>> {
+        if !(lo.is_finite() && hi.is_finite()) {
+            return Err(Error::NonFinite { field: "bracket" });
+        }
+        let (mut a, mut b) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        let mut fa = f(a);
+        let mut fb = f(b);
+        if !(fa.is_finite() && fb.is_finite()) {
+            return Err(Error::NoBracket);
+        }
+        if fa == T::zero() {
+            return Ok(Root {
+                x: a,
+                iterations: 0,
+                converged: true,
+            });
+        }
+        if fb == T::zero() {
+            return Ok(Root {
+                x: b,
+                iterations: 0,
+                converged: true,
+            });
+        }
+        if (fa > T::zero()) == (fb > T::zero()) {
+            return Err(Error::NoBracket);
+        }
+        let half: T = c(0.5);
+        let mut side = 0i8; // which end was replaced last: −1 = a, +1 = b
+        let mut width_before = b - a;
+        let mut iterations = 0;
+        while iterations < self.max_iterations {
+            let width = b - a;
+            if width <= self.tolerance {
+                return Ok(Root {
+                    x: (a + b) * half,
+                    iterations,
+                    converged: true,
+                });
+            }
+            let mut x = (a * fb - b * fa) / (fb - fa);
+            // Safeguards: stay strictly inside, and force a bisection if the bracket has not
+            // halved over the last two steps (keeps the worst case at bisection's).
+            let stalled = iterations % 2 == 1 && width > width_before * half;
+            if iterations % 2 == 1 {
+                width_before = width;
+            }
+            if !(x > a && x < b) || stalled {
+                x = (a + b) * half;
+            } else {
+                // Nudge away from an end by a fraction of the tolerance, so the far end moves too.
+                let nudge = self.tolerance * c(0.25);
+                x = x.max(a + nudge).min(b - nudge);
+            }
+            let fx = f(x);
+            iterations += 1;
+            if fx == T::zero() {
+                return Ok(Root {
+                    x,
+                    iterations,
+                    converged: true,
+                });
+            }
+            if (fx > T::zero()) == (fb > T::zero()) {
+                b = x;
+                fb = fx;
+                if side == 1 {
+                    fa *= half;
+                }
+                side = 1;
+            } else {
+                a = x;
+                fa = fx;
+                if side == -1 {
+                    fb *= half;
+                }
+                side = -1;
+            }
+        }
+        Ok(Root {
+            x: (a + b) * half,
+            iterations,
+            converged: b - a <= self.tolerance,
         })
     }
 }

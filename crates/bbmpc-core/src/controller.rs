@@ -1,7 +1,7 @@
 //! The bang-bang MPC: re-plans every tick and composes the plan, the minimum-effort axis,
 //! the braking re-optimisation, transition compensation and the hold PID.
 
-use crate::bisection::Bisection;
+use crate::bisection::Solver;
 use crate::error::{bounded, finite, positive, Error, Result};
 use crate::min_effort::{min_effort_accel, min_effort_profile};
 use crate::plan::{brake_accel, plan_axis, PlanStatus};
@@ -51,7 +51,7 @@ pub struct ControllerConfig<T> {
     /// Control period [s] (the paper ran at 512 Hz).
     pub dt: T,
     /// Switching-time solver: tolerance [s] and iteration bound.
-    pub solver: Bisection<T>,
+    pub solver: Solver<T>,
     /// The critical axis changes only when the other error exceeds it by this ratio
     /// (plus 5 cm), so near-diagonal moves do not chatter between axes.
     pub axis_hysteresis: T,
@@ -79,7 +79,7 @@ impl<T: Real> Default for ControllerConfig<T> {
     fn default() -> Self {
         ControllerConfig {
             dt: c(1.0 / 512.0),
-            solver: Bisection::default(),
+            solver: Solver::default(),
             axis_hysteresis: c(0.2),
             capture_radius: c(0.2),
             arrival_margin: c(0.03),
@@ -463,38 +463,47 @@ impl<T: Real> Controller<T> {
                 }
             };
             let ec = aim(e[ci]);
-            let plan = plan_axis(
-                ec,
-                vh[ci],
-                vd,
-                a_max[ci],
-                k,
-                pos_loss,
-                neg_loss,
-                &cfg.solver,
-            )?;
-            status = plan.status;
-            iterations += plan.iterations;
-            if st.phase == Phase::Accelerate
-                && (plan.status == PlanStatus::BrakeNow
-                    || (plan.status == PlanStatus::Nominal && plan.switch_time <= cfg.dt * c(0.5)))
-            {
-                st.phase = Phase::Brake;
-                st.brake_elapsed = T::zero();
-                st.brake_eta = plan.eta;
-            }
+            // Re-plan the switch only while accelerating; once braking, the braking tilt is
+            // re-optimised instead (paper §3.2.2), which is all the MPC needs.
             let crit_accel = if st.phase == Phase::Accelerate {
+                let plan = plan_axis(
+                    ec,
+                    vh[ci],
+                    vd,
+                    a_max[ci],
+                    k,
+                    pos_loss,
+                    neg_loss,
+                    &cfg.solver,
+                )?;
+                status = plan.status;
+                iterations += plan.iterations;
                 eta = plan.eta;
-                plan.accel
+                let switch_now = plan.status == PlanStatus::BrakeNow
+                    || (plan.status == PlanStatus::Nominal && plan.switch_time <= cfg.dt * c(0.5));
+                if switch_now {
+                    st.phase = Phase::Brake;
+                    st.brake_elapsed = cfg.dt;
+                    st.brake_eta = plan.eta;
+                    -a_max[ci] * st.direction
+                } else {
+                    plan.accel
+                }
             } else if st.brake_elapsed < self.transition_time[ci] {
                 // Rotating into the brake: hold full braking until the rotation is done
                 // (the paper's forced braking period, Fig. 8).
+                status = PlanStatus::BrakeNow;
                 eta = (st.brake_eta - st.brake_elapsed).max(T::zero());
                 st.brake_elapsed += cfg.dt;
                 -a_max[ci] * st.direction
             } else {
                 st.brake_elapsed += cfg.dt;
                 let b = brake_accel(ec, vh[ci], vd, a_max[ci], k, &cfg.solver)?;
+                status = if b.exact {
+                    PlanStatus::Nominal
+                } else {
+                    PlanStatus::BrakeNow
+                };
                 iterations += b.iterations;
                 eta = b.eta;
                 b.accel

@@ -47,7 +47,7 @@ pub mod prediction;
 pub mod transition;
 pub mod vehicle;
 
-pub use bisection::{Bisection, Root};
+pub use bisection::{Method, Root, Solver};
 pub use controller::{AxisId, Command, Controller, ControllerConfig, HoldGains, Phase};
 pub use error::{Error, Result};
 pub use min_effort::{min_effort_accel, min_effort_profile, EffortProfile};

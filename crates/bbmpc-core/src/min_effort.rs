@@ -39,7 +39,7 @@ pub struct EffortProfile<T> {
     pub switch_time: T,
     /// True if |accel| had to be clamped to the limit (the axis cannot make the ETA).
     pub saturated: bool,
-    /// Bisection iterations.
+    /// Solver iterations.
     pub iterations: u32,
 }
 
@@ -52,8 +52,8 @@ pub struct EffortProfile<T> {
 /// `g(0) = −g(T)`: a bracket always exists and one bisection solves it.
 ///
 /// ```
-/// use bbmpc_core::{min_effort_profile, propagate, AxisState, Bisection};
-/// let solver = Bisection { tolerance: 1e-10_f64, max_iterations: 100 };
+/// use bbmpc_core::{min_effort_profile, propagate, AxisState, Solver};
+/// let solver = Solver::new(1e-10_f64, 100);
 /// let p = min_effort_profile(3.0, 0.0, 0.0, 1.9, 1.33, 10.0, &solver).unwrap();
 /// let s1 = propagate(AxisState::new(0.0, 0.0), p.accel, 1.33, p.switch_time);
 /// let s2 = propagate(s1, -p.accel, 1.33, 1.9 - p.switch_time);
@@ -66,7 +66,7 @@ pub fn min_effort_profile<T: Real>(
     eta: T,
     k: T,
     accel_max: T,
-    solver: &crate::Bisection<T>,
+    solver: &crate::Solver<T>,
 ) -> Result<EffortProfile<T>> {
     use crate::prediction::{propagate, AxisState};
     let error = finite("error", error)?;
@@ -86,9 +86,9 @@ pub fn min_effort_profile<T: Real>(
         let u = unit(ts);
         dx * u.velocity - dv * u.position
     };
-    let tol = crate::Bisection {
+    let tol = crate::Solver {
         tolerance: solver.tolerance.min(t * c(1e-3)),
-        max_iterations: solver.max_iterations,
+        ..*solver
     };
     let r = tol.solve(g, T::zero(), t)?;
     let u = unit(r.x);

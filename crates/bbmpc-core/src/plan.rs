@@ -7,7 +7,7 @@
 //! at the target. The braking stop point is monotone in `t_s` once the vehicle is at least
 //! as fast as `v_d`, which makes bisection safe.
 
-use crate::bisection::Bisection;
+use crate::bisection::Solver;
 use crate::error::{bounded, finite, positive, Error, Result};
 use crate::prediction::{braking_distance, propagate, time_to_speed, AxisState};
 use crate::transition::LinearLoss;
@@ -59,9 +59,9 @@ const MAX_DOUBLINGS: u32 = 48;
 /// - `solver`: the switching-time tolerance and iteration bound.
 ///
 /// ```
-/// use bbmpc_core::{plan_axis, propagate, braking_distance, AxisState, Bisection, LinearLoss, PlanStatus};
+/// use bbmpc_core::{plan_axis, propagate, braking_distance, AxisState, Solver, LinearLoss, PlanStatus};
 /// let (a, k) = (9.81 * 0.5f64.tan(), 1.3);
-/// let solver = Bisection { tolerance: 1e-9, max_iterations: 100 };
+/// let solver = Solver::new(1e-9, 100);
 /// let zero = LinearLoss::zero();
 /// let p = plan_axis(4.5, 0.0, 0.0, a, k, &zero, &zero, &solver).unwrap();
 /// assert_eq!(p.status, PlanStatus::Nominal);
@@ -80,7 +80,7 @@ pub fn plan_axis<T: Real>(
     k: T,
     loss_positive: &LinearLoss<T>,
     loss_negative: &LinearLoss<T>,
-    solver: &Bisection<T>,
+    solver: &Solver<T>,
 ) -> Result<AxisPlan<T>> {
     let error = finite("error", error)?;
     let velocity = finite("velocity", velocity)?;
@@ -123,17 +123,21 @@ pub fn plan_axis<T: Real>(
         return Ok(plan(T::zero(), T::zero(), PlanStatus::AtTarget, 0));
     }
 
-    // Stop-point error and arrival time if the switch is commanded after `ts`.
-    let evaluate = |ts: T| -> (T, T) {
+    // Stop-point error if the switch is commanded after `ts` (the searched function).
+    let stop_error = |ts: T| -> T {
         let s1 = propagate(start, a, k, ts);
         let l = loss.at(s1.velocity);
         let (xt, vt) = (s1.position + l.dx, s1.velocity + l.dv);
-        let stop = match braking_distance(vt, vd, a, k) {
-            Some(dist) => xt + dist,
-            None => xt,
-        };
-        let tb = time_to_speed(vt, vd, -a, k).unwrap_or(T::zero());
-        (stop - d, ts + l.dt + tb)
+        match braking_distance(vt, vd, a, k) {
+            Some(dist) => xt + dist - d,
+            None => xt - d,
+        }
+    };
+    // Arrival time for a switch after `ts`: accelerate, rotate, brake down to v_d.
+    let arrival = |ts: T| -> T {
+        let s1 = propagate(start, a, k, ts);
+        let l = loss.at(s1.velocity);
+        ts + l.dt + time_to_speed(s1.velocity + l.dv, vd, -a, k).unwrap_or(T::zero())
     };
 
     // Below t_lo the vehicle is slower than v_d and cannot be braking yet.
@@ -142,7 +146,7 @@ pub fn plan_axis<T: Real>(
     } else {
         T::zero()
     };
-    let (f_lo, eta_lo) = evaluate(t_lo);
+    let f_lo = stop_error(t_lo);
     if f_lo >= T::zero() {
         if t_lo == T::zero() {
             // Too fast already: braking right now passes the target before reaching v_d.
@@ -156,7 +160,7 @@ pub fn plan_axis<T: Real>(
             let r = solver.solve(g, T::zero(), t_lo)?;
             return Ok(plan(r.x, r.x, PlanStatus::SpeedUnreachable, r.iterations));
         }
-        return Ok(plan(t_lo, eta_lo, PlanStatus::Nominal, 0));
+        return Ok(plan(t_lo, arrival(t_lo), PlanStatus::Nominal, 0));
     }
 
     // Bracket the switching time by doubling from the no-drag estimate.
@@ -165,7 +169,7 @@ pub fn plan_axis<T: Real>(
     let mut hi = t_lo + span;
     let mut doublings = 0;
     loop {
-        let (f_hi, _) = evaluate(hi);
+        let f_hi = stop_error(hi);
         doublings += 1;
         if f_hi >= T::zero() {
             break;
@@ -177,8 +181,8 @@ pub fn plan_axis<T: Real>(
         span += span;
         hi = t_lo + span;
     }
-    let root = solver.solve(|ts| evaluate(ts).0, lo, hi)?;
-    let (_, eta) = evaluate(root.x);
+    let root = solver.solve(stop_error, lo, hi)?;
+    let eta = arrival(root.x);
     Ok(plan(
         root.x,
         eta,
@@ -195,7 +199,7 @@ fn time_to_position<T: Real>(
     k: T,
     d: T,
     vd: T,
-    solver: &Bisection<T>,
+    solver: &Solver<T>,
 ) -> (T, u32) {
     let t_end = time_to_speed(start.velocity, vd, accel, k).unwrap_or(T::zero());
     let g = |t: T| propagate(start, accel, k, t).position - d;
@@ -214,7 +218,7 @@ pub struct BrakePlan<T> {
     pub eta: T,
     /// Whether the exact solution was within limits (false: clamped to 0 or full braking).
     pub exact: bool,
-    /// Bisection iterations.
+    /// Solver iterations.
     pub iterations: u32,
 }
 
@@ -222,8 +226,8 @@ pub struct BrakePlan<T> {
 /// speed toward the target down to `target_speed` exactly at the target.
 ///
 /// ```
-/// use bbmpc_core::{brake_accel, braking_distance, Bisection};
-/// let solver = Bisection { tolerance: 1e-10_f64, max_iterations: 100 };
+/// use bbmpc_core::{brake_accel, braking_distance, Solver};
+/// let solver = Solver::new(1e-10_f64, 100);
 /// let b = brake_accel(1.0, 3.0, 0.0, 8.0, 1.0, &solver).unwrap();
 /// assert!(b.exact && b.accel < 0.0);
 /// assert!((braking_distance(3.0, 0.0, -b.accel, 1.0).unwrap() - 1.0).abs() < 1e-6);
@@ -234,7 +238,7 @@ pub fn brake_accel<T: Real>(
     target_speed: T,
     accel_max: T,
     k: T,
-    solver: &Bisection<T>,
+    solver: &Solver<T>,
 ) -> Result<BrakePlan<T>> {
     let error = finite("error", error)?;
     let velocity = finite("velocity", velocity)?;
@@ -274,9 +278,9 @@ pub fn brake_accel<T: Real>(
     if stop(T::zero()) <= T::zero() {
         return Ok(done(T::zero(), d / u, false, 0));
     }
-    let tol = Bisection {
+    let tol = Solver {
         tolerance: solver.tolerance * a_max,
-        max_iterations: solver.max_iterations,
+        ..*solver
     };
     let r = tol.solve(stop, T::zero(), a_max)?;
     let eta = time_to_speed(u, vd, -r.x, k).unwrap_or(d / u);

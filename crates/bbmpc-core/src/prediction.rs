@@ -96,11 +96,17 @@ pub fn phi2<T: Real>(k: T, t: T) -> T {
 pub fn propagate<T: Real>(state: AxisState<T>, accel: T, k: T, duration: T) -> AxisState<T> {
     let t = duration.max(T::zero());
     let z = k * t;
-    let p1 = t * e1(z);
-    let p2 = t * t * e2(z);
+    // One transcendental call serves φ1, φ2 and the decay: e^{−z} = 1 + expm1(−z).
+    let em = (-z).exp_m1();
+    let p1 = if z == T::zero() { t } else { -em / k };
+    let p2 = if z < c(0.5) {
+        t * t * e2(z)
+    } else {
+        (z + em) / (k * k)
+    };
     AxisState {
         position: state.position + state.velocity * p1 + accel * p2,
-        velocity: state.velocity * (-z).exp() + accel * p1,
+        velocity: state.velocity * (T::one() + em) + accel * p1,
     }
 }
 

@@ -2,8 +2,8 @@
 //! chaining the predicted segments (accelerate for t_s, then brake until v = v_d).
 
 use bbmpc_core::{
-    braking_distance, min_effort_accel, plan_axis, propagate, time_to_speed, AxisState, Bisection,
-    LinearLoss, PlanStatus, Real, Vehicle,
+    braking_distance, min_effort_accel, plan_axis, propagate, time_to_speed, AxisState, LinearLoss,
+    PlanStatus, Real, Solver, Vehicle,
 };
 
 fn grid_check<T: Real + Into<f64>>(tol_pos: f64) -> (usize, [usize; 4]) {
@@ -11,10 +11,7 @@ fn grid_check<T: Real + Into<f64>>(tol_pos: f64) -> (usize, [usize; 4]) {
     let veh = Vehicle::<T>::new(c(0.42), c(0.56), c(30f64.to_radians()), c(9.80665)).unwrap();
     let (a, k) = (veh.pitch_accel(veh.max_pitch), veh.drag_rate());
     let zero = LinearLoss::zero();
-    let solver = Bisection {
-        tolerance: c(1e-9),
-        max_iterations: 200,
-    };
+    let solver = Solver::new(c(1e-9), 200);
     let mut count = 0;
     let mut by_status = [0usize; 4];
     for &d in &[0.1, 0.5, 1.0, 2.5, 4.5, 10.0, 20.0] {
@@ -82,7 +79,7 @@ fn grid_f32() {
 #[test]
 fn zero_distance_at_desired_speed_is_at_target() {
     let z = LinearLoss::zero();
-    let p = plan_axis(0.0_f64, 0.0, 0.0, 5.0, 1.0, &z, &z, &Bisection::default()).unwrap();
+    let p = plan_axis(0.0_f64, 0.0, 0.0, 5.0, 1.0, &z, &z, &Solver::default()).unwrap();
     assert_eq!(p.status, PlanStatus::AtTarget);
     assert_eq!((p.switch_time, p.eta), (0.0, 0.0));
 }
@@ -108,7 +105,7 @@ fn min_effort_arrives_at_eta() {
 fn bad_inputs_are_typed_errors() {
     use bbmpc_core::Error;
     let z = LinearLoss::zero();
-    let b = Bisection::default();
+    let b = Solver::default();
     assert_eq!(
         plan_axis(f64::NAN, 0.0, 0.0, 5.0, 1.0, &z, &z, &b),
         Err(Error::NonFinite { field: "error" })

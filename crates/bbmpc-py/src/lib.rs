@@ -284,6 +284,16 @@ impl RegressionTransition {
     }
 }
 
+fn method(name: &str) -> PyResult<core_::Method> {
+    match name {
+        "illinois" => Ok(core_::Method::Illinois),
+        "bisection" => Ok(core_::Method::Bisection),
+        _ => Err(BbmpcError::new_err(format!(
+            "root_finder: expected 'illinois' or 'bisection', got {name:?}"
+        ))),
+    }
+}
+
 fn status_name(s: core_::PlanStatus) -> &'static str {
     match s {
         core_::PlanStatus::Nominal => "nominal",
@@ -365,7 +375,7 @@ impl Controller {
     #[new]
     #[pyo3(signature = (vehicle, *, transition=None, dt=1.0/512.0, tolerance=1e-4, max_iterations=64,
         axis_hysteresis=0.2, capture_radius=0.2, arrival_margin=0.03, hold_gains=(2.0, 2.5, 0.2), altitude_gains=(6.0, 4.0),
-        max_thrust=0.0))]
+        max_thrust=0.0, root_finder="illinois"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         vehicle: &Vehicle,
@@ -379,6 +389,7 @@ impl Controller {
         hold_gains: (f64, f64, f64),
         altitude_gains: (f64, f64),
         max_thrust: f64,
+        root_finder: &str,
     ) -> PyResult<Self> {
         let tr = match transition {
             None => core_::Transition::None,
@@ -396,9 +407,10 @@ impl Controller {
         };
         let config = core_::ControllerConfig {
             dt,
-            solver: core_::Bisection {
+            solver: core_::Solver {
                 tolerance,
                 max_iterations,
+                method: method(root_finder)?,
             },
             axis_hysteresis,
             capture_radius,
@@ -543,7 +555,7 @@ fn predict<'py>(
 
 /// Algorithm 1 along the pitch axis (or the roll axis with `axis="y"`, at zero pitch).
 #[pyfunction]
-#[pyo3(signature = (p0, v0, target, target_speed, vehicle, *, axis="x", transition=None, tolerance=1e-6, max_iterations=100))]
+#[pyo3(signature = (p0, v0, target, target_speed, vehicle, *, axis="x", transition=None, tolerance=1e-6, max_iterations=100, root_finder="illinois"))]
 #[allow(clippy::too_many_arguments)]
 fn plan_axis(
     p0: f64,
@@ -555,6 +567,7 @@ fn plan_axis(
     transition: Option<&Bound<'_, PyAny>>,
     tolerance: f64,
     max_iterations: u32,
+    root_finder: &str,
 ) -> PyResult<AxisPlan> {
     let veh = &vehicle.inner;
     let tilt = match axis {
@@ -591,9 +604,10 @@ fn plan_axis(
             }
         }
     };
-    let solver = core_::Bisection {
+    let solver = core_::Solver {
         tolerance,
         max_iterations,
+        method: method(root_finder)?,
     };
     if !(p0.is_finite() && target.is_finite()) {
         return Err(BbmpcError::new_err("p0/target: value is NaN or infinite"));
