@@ -1,9 +1,13 @@
 //! Criterion benchmarks of the control path, f32 and f64.
 //! Run: `cargo bench -p bbmpc-core` (HTML reports under target/criterion).
+//!
+//! `controller_update/flight/*` replays every tick of a forward maneuver (accelerate, rotate,
+//! brake, hold) and reports the time per tick averaged over the flight; the other
+//! `controller_update/*` benches time one accelerate-phase tick (the most expensive phase).
 
 use bbmpc_core::{
-    min_effort_accel, plan_axis, propagate, AxisState, Controller, ControllerConfig, LinearLoss,
-    RateLimitedTransition, Solver, Transition, Vehicle,
+    min_effort_accel, min_effort_profile, plan_axis, propagate, AxisState, Controller,
+    ControllerConfig, LinearLoss, Method, RateLimitedTransition, Solver, Transition, Vehicle,
 };
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -15,7 +19,6 @@ macro_rules! bench_float {
         let k = veh.drag_rate();
         let a = veh.pitch_accel(veh.max_pitch);
         let zero = LinearLoss::<$t>::zero();
-        let solver = Solver::<$t>::default();
         c.bench_function(concat!("predict/", $name), |b| {
             b.iter(|| {
                 propagate(
@@ -26,21 +29,40 @@ macro_rules! bench_float {
                 )
             })
         });
-        c.bench_function(concat!("plan_axis/", $name), |b| {
-            b.iter(|| {
-                plan_axis(
-                    black_box(4.5),
-                    black_box(0.3),
-                    0.0,
-                    a,
-                    k,
-                    &zero,
-                    &zero,
-                    &solver,
-                )
-            })
-        });
-        c.bench_function(concat!("min_effort/", $name), |b| {
+        for (label, method) in [
+            ("bisection", Method::Bisection),
+            ("illinois", Method::Illinois),
+        ] {
+            let solver = Solver::<$t>::default().with_method(method);
+            c.bench_function(&format!("plan_axis/{}/{}", label, $name), |b| {
+                b.iter(|| {
+                    plan_axis(
+                        black_box(4.5),
+                        black_box(0.3),
+                        0.0,
+                        a,
+                        k,
+                        &zero,
+                        &zero,
+                        &solver,
+                    )
+                })
+            });
+            c.bench_function(&format!("min_effort_profile/{}/{}", label, $name), |b| {
+                b.iter(|| {
+                    min_effort_profile(
+                        black_box(3.0),
+                        black_box(0.1),
+                        0.0,
+                        black_box(1.4),
+                        k,
+                        a,
+                        &solver,
+                    )
+                })
+            });
+        }
+        c.bench_function(concat!("min_effort_constant/", $name), |b| {
             b.iter(|| min_effort_accel(black_box(3.0), black_box(0.1), black_box(1.4), k, a))
         });
         for (label, transition) in [
@@ -69,6 +91,36 @@ macro_rules! bench_float {
                     )
                 })
             });
+            // Record the states of a forward-sideways flight under the instantaneous model.
+            let mut states = Vec::new();
+            let mut fly = Controller::new(veh, cfg).unwrap();
+            let (mut p, mut v) = ([-2.0 as $t, -2.0, 1.5], [0.0 as $t; 3]);
+            let dt = cfg.dt;
+            for _ in 0..(3.0 / dt) as usize {
+                states.push((p, v));
+                let cmd = fly.update(p, v, [2.0, 1.0, 1.5], 0.0, 0.0).unwrap();
+                let acc = [
+                    veh.pitch_accel(cmd.pitch),
+                    veh.roll_accel(cmd.roll, cmd.pitch),
+                ];
+                for j in 0..2 {
+                    let s = propagate(AxisState::new(p[j], v[j]), acc[j], k, dt);
+                    p[j] = s.position;
+                    v[j] = s.velocity;
+                }
+            }
+            c.bench_function(
+                &format!("controller_update/flight/{}/{}", label, $name),
+                |b| {
+                    b.iter(|| {
+                        let mut ctrl = Controller::new(veh, cfg).unwrap();
+                        for &(p, v) in &states {
+                            black_box(ctrl.update(p, v, [2.0, 1.0, 1.5], 0.0, 0.0).ok());
+                        }
+                        states.len()
+                    })
+                },
+            );
         }
     }};
 }

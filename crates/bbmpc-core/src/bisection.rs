@@ -68,12 +68,40 @@ impl<T: Real> Solver<T> {
     /// assert!(r.converged && r.iterations <= 35);
     /// ```
     pub fn solve_bisection<F: FnMut(T) -> T>(&self, mut f: F, lo: T, hi: T) -> Result<Root<T>> {
-        if !(lo.is_finite() && hi.is_finite()) {
-            return Err(Error::NonFinite { field: "bracket" });
+        let (lo, hi) = ordered(lo, hi)?;
+        let (flo, fhi) = (f(lo), f(hi));
+        self.bisection_known(f, lo, flo, hi, fhi)
+    }
+
+    /// Solves on `[lo, hi]` (lo ≤ hi) whose end values are already known, with the
+    /// configured method; saves two evaluations when the caller bracketed the root itself.
+    pub fn solve_known<F: FnMut(T) -> T>(
+        &self,
+        f: F,
+        lo: T,
+        flo: T,
+        hi: T,
+        fhi: T,
+    ) -> Result<Root<T>> {
+        let (lo2, hi2) = ordered(lo, hi)?;
+        if lo2 != lo || hi2 != hi {
+            return Err(Error::NoBracket);
         }
-        let (mut lo, mut hi) = if lo <= hi { (lo, hi) } else { (hi, lo) };
-        let flo = f(lo);
-        let fhi = f(hi);
+        match self.method {
+            Method::Bisection => self.bisection_known(f, lo, flo, hi, fhi),
+            Method::Illinois => self.illinois_known(f, lo, flo, hi, fhi),
+        }
+    }
+
+    fn bisection_known<F: FnMut(T) -> T>(
+        &self,
+        mut f: F,
+        lo: T,
+        flo: T,
+        hi: T,
+        fhi: T,
+    ) -> Result<Root<T>> {
+        let (mut lo, mut hi) = (lo, hi);
         if !(flo.is_finite() && fhi.is_finite()) {
             return Err(Error::NoBracket);
         }
@@ -130,6 +158,14 @@ impl<T: Real> Solver<T> {
     }
 }
 
+/// Checks a bracket is finite and returns it ordered.
+fn ordered<T: Real>(lo: T, hi: T) -> Result<(T, T)> {
+    if !(lo.is_finite() && hi.is_finite()) {
+        return Err(Error::NonFinite { field: "bracket" });
+    }
+    Ok(if lo <= hi { (lo, hi) } else { (hi, lo) })
+}
+
 /// Which bracketing root finder a search uses. Both keep every iterate inside the bracket
 /// and stop at the same tolerance and iteration bound.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -154,12 +190,20 @@ impl<T: Real> Solver<T> {
     /// assert!(r.converged && r.iterations < 15);
     /// ```
     pub fn solve_illinois<F: FnMut(T) -> T>(&self, mut f: F, lo: T, hi: T) -> Result<Root<T>> {
-        if !(lo.is_finite() && hi.is_finite()) {
-            return Err(Error::NonFinite { field: "bracket" });
-        }
-        let (mut a, mut b) = if lo <= hi { (lo, hi) } else { (hi, lo) };
-        let mut fa = f(a);
-        let mut fb = f(b);
+        let (lo, hi) = ordered(lo, hi)?;
+        let (flo, fhi) = (f(lo), f(hi));
+        self.illinois_known(f, lo, flo, hi, fhi)
+    }
+
+    fn illinois_known<F: FnMut(T) -> T>(
+        &self,
+        mut f: F,
+        lo: T,
+        flo: T,
+        hi: T,
+        fhi: T,
+    ) -> Result<Root<T>> {
+        let (mut a, mut b, mut fa, mut fb) = (lo, hi, flo, fhi);
         if !(fa.is_finite() && fb.is_finite()) {
             return Err(Error::NoBracket);
         }

@@ -3,8 +3,8 @@
 
 use crate::bisection::Solver;
 use crate::error::{bounded, finite, positive, Error, Result};
-use crate::min_effort::{min_effort_accel, min_effort_profile};
-use crate::plan::{brake_accel, plan_axis, PlanStatus};
+use crate::min_effort::{min_effort_accel, min_effort_profile_near};
+use crate::plan::{brake_accel, plan_axis_near, PlanStatus};
 use crate::transition::{LinearLoss, Transition};
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
@@ -168,6 +168,8 @@ struct State<T> {
     brake_eta: T,
     /// The non-critical axis has flipped into its braking segment.
     nc_braking: bool,
+    /// Last tick's switching times (critical, non-critical) [s]: warm starts for the MPC.
+    warm: [Option<T>; 2],
     integral: [T; 2],
     last_pitch: T,
 }
@@ -183,6 +185,7 @@ impl<T: Real> State<T> {
             brake_elapsed: T::zero(),
             brake_eta: T::zero(),
             nc_braking: false,
+            warm: [None; 2],
             integral: [T::zero(); 2],
             last_pitch: T::zero(),
         }
@@ -397,6 +400,7 @@ impl<T: Real> Controller<T> {
         let ni = 1 - ci;
         if st.critical != Some(crit) {
             st.critical = Some(crit);
+            st.warm = [None; 2];
             st.direction = if e[ci] >= T::zero() {
                 T::one()
             } else {
@@ -466,7 +470,8 @@ impl<T: Real> Controller<T> {
             // Re-plan the switch only while accelerating; once braking, the braking tilt is
             // re-optimised instead (paper §3.2.2), which is all the MPC needs.
             let crit_accel = if st.phase == Phase::Accelerate {
-                let plan = plan_axis(
+                let hint = st.warm[0].map(|t| t - cfg.dt);
+                let plan = plan_axis_near(
                     ec,
                     vh[ci],
                     vd,
@@ -475,7 +480,9 @@ impl<T: Real> Controller<T> {
                     pos_loss,
                     neg_loss,
                     &cfg.solver,
+                    hint,
                 )?;
+                st.warm[0] = (plan.status == PlanStatus::Nominal).then_some(plan.switch_time);
                 status = plan.status;
                 iterations += plan.iterations;
                 eta = plan.eta;
@@ -520,7 +527,8 @@ impl<T: Real> Controller<T> {
                 b.accel
             } else if target_speed == T::zero() {
                 // Arrive at rest on both axes (beyond the paper's position-only constant angle).
-                let prof = min_effort_profile(
+                let hint = st.warm[1].map(|t| t - cfg.dt);
+                let prof = min_effort_profile_near(
                     aim(e[ni]),
                     vh[ni],
                     T::zero(),
@@ -528,7 +536,9 @@ impl<T: Real> Controller<T> {
                     k,
                     a_nc_max,
                     &cfg.solver,
+                    hint,
                 )?;
+                st.warm[1] = Some(prof.switch_time);
                 iterations += prof.iterations;
                 // Flip early by the attitude loop's effective delay for this flip, then latch.
                 let lead = self.flip_delay(veh.pitch_for_accel(prof.accel).abs() * c(2.0));

@@ -50,8 +50,10 @@ pub mod vehicle;
 pub use bisection::{Method, Root, Solver};
 pub use controller::{AxisId, Command, Controller, ControllerConfig, HoldGains, Phase};
 pub use error::{Error, Result};
-pub use min_effort::{min_effort_accel, min_effort_profile, EffortProfile};
-pub use plan::{brake_accel, plan_axis, AxisPlan, PlanStatus};
+pub use min_effort::{
+    min_effort_accel, min_effort_profile, min_effort_profile_near, EffortProfile,
+};
+pub use plan::{brake_accel, plan_axis, plan_axis_near, AxisPlan, PlanStatus};
 pub use prediction::{braking_distance, propagate, time_to_speed, AxisState};
 pub use transition::{
     LinearLoss, RateLimitedTransition, RegressionSet, Transition, TransitionLoss,

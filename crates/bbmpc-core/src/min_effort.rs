@@ -68,6 +68,31 @@ pub fn min_effort_profile<T: Real>(
     accel_max: T,
     solver: &crate::Solver<T>,
 ) -> Result<EffortProfile<T>> {
+    min_effort_profile_near(
+        error,
+        velocity,
+        target_velocity,
+        eta,
+        k,
+        accel_max,
+        solver,
+        None,
+    )
+}
+
+/// [`min_effort_profile`] with a warm start: `hint` is an expected switch time [s] (the
+/// previous tick's minus one tick); a narrow bracket around it is tried first.
+#[allow(clippy::too_many_arguments)]
+pub fn min_effort_profile_near<T: Real>(
+    error: T,
+    velocity: T,
+    target_velocity: T,
+    eta: T,
+    k: T,
+    accel_max: T,
+    solver: &crate::Solver<T>,
+    hint: Option<T>,
+) -> Result<EffortProfile<T>> {
     use crate::prediction::{propagate, AxisState};
     let error = finite("error", error)?;
     let velocity = finite("velocity", velocity)?;
@@ -90,7 +115,23 @@ pub fn min_effort_profile<T: Real>(
         tolerance: solver.tolerance.min(t * c(1e-3)),
         ..*solver
     };
-    let r = tol.solve(g, T::zero(), t)?;
+    let mut warm = None;
+    if let Some(h) = hint.filter(|h| h.is_finite() && *h > T::zero() && *h < t) {
+        let w = (solver.tolerance * c(4.0)).max(c(1e-3));
+        let (a0, b0) = ((h - w).max(T::zero()), (h + w).min(t));
+        let (fa, fb) = (g(a0), g(b0));
+        if (fa > T::zero()) != (fb > T::zero()) || fa == T::zero() || fb == T::zero() {
+            let r = tol.solve_known(g, a0, fa, b0, fb)?;
+            warm = Some(crate::Root {
+                iterations: r.iterations + 2,
+                ..r
+            });
+        }
+    }
+    let r = match warm {
+        Some(r) => r,
+        None => tol.solve(g, T::zero(), t)?,
+    };
     let u = unit(r.x);
     // Divide by the better-conditioned of the two equations (their units differ by 1/T).
     let alpha = if u.position.abs() >= u.velocity.abs() * t * c(0.25) {

@@ -82,6 +82,34 @@ pub fn plan_axis<T: Real>(
     loss_negative: &LinearLoss<T>,
     solver: &Solver<T>,
 ) -> Result<AxisPlan<T>> {
+    plan_axis_near(
+        error,
+        velocity,
+        target_speed,
+        accel_max,
+        k,
+        loss_positive,
+        loss_negative,
+        solver,
+        None,
+    )
+}
+
+/// [`plan_axis`] with a warm start: `hint` is an expected switching time [s] (an MPC passes
+/// the previous tick's, minus one tick). A narrow bracket around it is tried first, which
+/// usually leaves the root finder one or two steps; otherwise the cold search runs.
+#[allow(clippy::too_many_arguments)]
+pub fn plan_axis_near<T: Real>(
+    error: T,
+    velocity: T,
+    target_speed: T,
+    accel_max: T,
+    k: T,
+    loss_positive: &LinearLoss<T>,
+    loss_negative: &LinearLoss<T>,
+    solver: &Solver<T>,
+    hint: Option<T>,
+) -> Result<AxisPlan<T>> {
     let error = finite("error", error)?;
     let velocity = finite("velocity", velocity)?;
     let vd = finite("target_speed", target_speed)?;
@@ -163,8 +191,31 @@ pub fn plan_axis<T: Real>(
         return Ok(plan(t_lo, arrival(t_lo), PlanStatus::Nominal, 0));
     }
 
+    // Warm start: a bracket of a few tolerances (at least 1 ms) around the hint.
+    if let Some(h) = hint.filter(|h| h.is_finite()) {
+        let w = (solver.tolerance * c(4.0)).max(c(1e-3));
+        let (a0, b0) = ((h - w).max(t_lo), (h + w).max(t_lo + w));
+        let (fa, fb) = if a0 == t_lo {
+            (f_lo, stop_error(b0))
+        } else {
+            (stop_error(a0), stop_error(b0))
+        };
+        if fa < T::zero() && fb >= T::zero() {
+            let root = solver.solve_known(stop_error, a0, fa, b0, fb)?;
+            let evals = if a0 == t_lo { 1 } else { 2 };
+            return Ok(plan(
+                root.x,
+                arrival(root.x),
+                PlanStatus::Nominal,
+                evals + root.iterations,
+            ));
+        }
+    }
+
     // Bracket the switching time by doubling from the no-drag estimate.
     let mut lo = t_lo;
+    let mut f_lo_b = f_lo;
+    let f_hi_b;
     let mut span = (d / a).sqrt().max(c(1e-3));
     let mut hi = t_lo + span;
     let mut doublings = 0;
@@ -172,16 +223,18 @@ pub fn plan_axis<T: Real>(
         let f_hi = stop_error(hi);
         doublings += 1;
         if f_hi >= T::zero() {
+            f_hi_b = f_hi;
             break;
         }
         if doublings >= MAX_DOUBLINGS {
             return Err(Error::NoBracket);
         }
         lo = hi;
+        f_lo_b = f_hi;
         span += span;
         hi = t_lo + span;
     }
-    let root = solver.solve(stop_error, lo, hi)?;
+    let root = solver.solve_known(stop_error, lo, f_lo_b, hi, f_hi_b)?;
     let eta = arrival(root.x);
     Ok(plan(
         root.x,
