@@ -4,7 +4,7 @@
 use crate::bisection::Solver;
 use crate::error::{bounded, finite, positive, Error, Result};
 use crate::min_effort::{min_effort_accel, min_effort_profile_near};
-use crate::plan::{brake_accel, plan_axis_near, PlanStatus};
+use crate::plan::{brake_accel_near, plan_axis_near, PlanStatus};
 use crate::transition::{LinearLoss, Transition};
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
@@ -170,6 +170,8 @@ struct State<T> {
     nc_braking: bool,
     /// Last tick's switching times (critical, non-critical) [s]: warm starts for the MPC.
     warm: [Option<T>; 2],
+    /// Last tick's braking decelerations (critical, non-critical) [m/s²]: warm starts.
+    warm_brake: [Option<T>; 2],
     integral: [T; 2],
     last_pitch: T,
 }
@@ -186,6 +188,7 @@ impl<T: Real> State<T> {
             brake_eta: T::zero(),
             nc_braking: false,
             warm: [None; 2],
+            warm_brake: [None; 2],
             integral: [T::zero(); 2],
             last_pitch: T::zero(),
         }
@@ -401,6 +404,7 @@ impl<T: Real> Controller<T> {
         if st.critical != Some(crit) {
             st.critical = Some(crit);
             st.warm = [None; 2];
+            st.warm_brake = [None; 2];
             st.direction = if e[ci] >= T::zero() {
                 T::one()
             } else {
@@ -505,7 +509,9 @@ impl<T: Real> Controller<T> {
                 -a_max[ci] * st.direction
             } else {
                 st.brake_elapsed += cfg.dt;
-                let b = brake_accel(ec, vh[ci], vd, a_max[ci], k, &cfg.solver)?;
+                let b =
+                    brake_accel_near(ec, vh[ci], vd, a_max[ci], k, &cfg.solver, st.warm_brake[0])?;
+                st.warm_brake[0] = b.exact.then_some(b.accel.abs());
                 status = if b.exact {
                     PlanStatus::Nominal
                 } else {
@@ -522,7 +528,16 @@ impl<T: Real> Controller<T> {
             };
             let nc_accel = if target_speed == T::zero() && st.nc_braking {
                 // Second segment: re-optimise the braking like the critical axis does.
-                let b = brake_accel(aim(e[ni]), vh[ni], T::zero(), a_nc_max, k, &cfg.solver)?;
+                let b = brake_accel_near(
+                    aim(e[ni]),
+                    vh[ni],
+                    T::zero(),
+                    a_nc_max,
+                    k,
+                    &cfg.solver,
+                    st.warm_brake[1],
+                )?;
+                st.warm_brake[1] = b.exact.then_some(b.accel.abs());
                 iterations += b.iterations;
                 b.accel
             } else if target_speed == T::zero() {

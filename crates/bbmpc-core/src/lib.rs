@@ -53,7 +53,9 @@ pub use error::{Error, Result};
 pub use min_effort::{
     min_effort_accel, min_effort_profile, min_effort_profile_near, EffortProfile,
 };
-pub use plan::{brake_accel, plan_axis, plan_axis_near, AxisPlan, PlanStatus};
+pub use plan::{
+    brake_accel, brake_accel_near, plan_axis, plan_axis_near, AxisPlan, BrakePlan, PlanStatus,
+};
 pub use prediction::{braking_distance, propagate, time_to_speed, AxisState};
 pub use transition::{
     LinearLoss, RateLimitedTransition, RegressionSet, Transition, TransitionLoss,

@@ -255,11 +255,24 @@ fn time_to_position<T: Real>(
     solver: &Solver<T>,
 ) -> (T, u32) {
     let t_end = time_to_speed(start.velocity, vd, accel, k).unwrap_or(T::zero());
-    let g = |t: T| propagate(start, accel, k, t).position - d;
-    match solver.solve(g, T::zero(), t_end) {
-        Ok(r) => (r.x, r.iterations),
-        Err(_) => (t_end, 0),
+    // Newton from t = 0: while braking, x(t) is increasing and concave, so every tangent
+    // step lands short of the root and the iteration climbs to it monotonically.
+    let mut t = T::zero();
+    let mut n = 0;
+    while n < solver.max_iterations.min(16) {
+        let s = propagate(start, accel, k, t);
+        n += 1;
+        let gap = d - s.position;
+        if s.velocity <= T::zero() || gap <= T::zero() {
+            break;
+        }
+        let step = gap / s.velocity;
+        t = (t + step).min(t_end);
+        if step <= solver.tolerance || t >= t_end {
+            break;
+        }
     }
+    (t, n)
 }
 
 /// The outcome of [`brake_accel`].
@@ -293,6 +306,20 @@ pub fn brake_accel<T: Real>(
     k: T,
     solver: &Solver<T>,
 ) -> Result<BrakePlan<T>> {
+    brake_accel_near(error, velocity, target_speed, accel_max, k, solver, None)
+}
+
+/// [`brake_accel`] with a warm start: `hint` is an expected deceleration magnitude [m/s²]
+/// (the previous tick's); a narrow bracket around it is tried first.
+pub fn brake_accel_near<T: Real>(
+    error: T,
+    velocity: T,
+    target_speed: T,
+    accel_max: T,
+    k: T,
+    solver: &Solver<T>,
+    hint: Option<T>,
+) -> Result<BrakePlan<T>> {
     let error = finite("error", error)?;
     let velocity = finite("velocity", velocity)?;
     let vd = finite("target_speed", target_speed)?;
@@ -324,18 +351,31 @@ pub fn brake_accel<T: Real>(
     }
     let stop = |decel: T| braking_distance(u, vd, decel, k).unwrap_or(T::zero()) - d;
     let start = AxisState::new(T::zero(), u);
-    if stop(a_max) >= T::zero() {
-        let (eta, it) = time_to_position(start, -a_max, k, d, vd, solver);
-        return Ok(done(a_max, eta, false, it));
-    }
-    if stop(T::zero()) <= T::zero() {
-        return Ok(done(T::zero(), d / u, false, 0));
-    }
     let tol = Solver {
         tolerance: solver.tolerance * a_max,
         ..*solver
     };
-    let r = tol.solve(stop, T::zero(), a_max)?;
+    if let Some(h) = hint.filter(|h| h.is_finite() && *h > T::zero() && *h < a_max) {
+        let w = tol.tolerance * c(4.0) + h * c(0.01);
+        let (a0, b0) = ((h - w).max(T::zero()), (h + w).min(a_max));
+        let (fa, fb) = (stop(a0), stop(b0));
+        // The stop point falls as the deceleration grows: f(a0) > 0 ≥ f(b0) brackets it.
+        if fa > T::zero() && fb <= T::zero() {
+            let r = tol.solve_known(stop, a0, fa, b0, fb)?;
+            let eta = time_to_speed(u, vd, -r.x, k).unwrap_or(d / u);
+            return Ok(done(r.x, eta, true, r.iterations + 2));
+        }
+    }
+    let f_max = stop(a_max);
+    if f_max >= T::zero() {
+        let (eta, it) = time_to_position(start, -a_max, k, d, vd, solver);
+        return Ok(done(a_max, eta, false, it + 1));
+    }
+    let f_zero = stop(T::zero());
+    if f_zero <= T::zero() {
+        return Ok(done(T::zero(), d / u, false, 2));
+    }
+    let r = tol.solve_known(stop, T::zero(), f_zero, a_max, f_max)?;
     let eta = time_to_speed(u, vd, -r.x, k).unwrap_or(d / u);
-    Ok(done(r.x, eta, true, r.iterations))
+    Ok(done(r.x, eta, true, r.iterations + 2))
 }

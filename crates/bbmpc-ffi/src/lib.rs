@@ -1,0 +1,307 @@
+//! C ABI of `bbmpc-core` (f32), in the style of an autopilot module: the caller owns all
+//! memory (a fixed-size [`BbmpcController`] it can place in static storage), `init` once,
+//! `update` once per tick. Every call returns a status code (0 = ok) with
+//! [`bbmpc_status_message`]; no call allocates or panics, and a failed update leaves the
+//! controller as it was.
+#![no_std]
+#![warn(missing_docs)]
+
+use bbmpc_core::{
+    AxisId, Controller, ControllerConfig, Error, Phase, RateLimitedTransition, Solver, Transition,
+    Vehicle,
+};
+use core::mem::{align_of, size_of, MaybeUninit};
+
+/// Success.
+pub const BBMPC_OK: i32 = 0;
+/// A pointer argument was NULL.
+pub const BBMPC_ERROR_NULL_POINTER: i32 = 1;
+/// An input was NaN or infinite.
+pub const BBMPC_ERROR_NON_FINITE: i32 = 2;
+/// An input that must be positive was not.
+pub const BBMPC_ERROR_NOT_POSITIVE: i32 = 3;
+/// An input was out of its documented range.
+pub const BBMPC_ERROR_OUT_OF_RANGE: i32 = 4;
+/// The thrust-to-weight ratio cannot hold altitude.
+pub const BBMPC_ERROR_INSUFFICIENT_THRUST: i32 = 5;
+/// Internal: a root search had no bracket.
+pub const BBMPC_ERROR_NO_BRACKET: i32 = 6;
+/// The desired target speed is beyond the terminal speed.
+pub const BBMPC_ERROR_TARGET_SPEED_UNREACHABLE: i32 = 7;
+/// The controller was not initialised with `bbmpc_controller_init`.
+pub const BBMPC_ERROR_UNINITIALIZED: i32 = 8;
+
+/// Size of [`BbmpcController`]'s storage in 64-bit words.
+pub const BBMPC_CONTROLLER_STORAGE_WORDS: usize = 64;
+const MAGIC: u32 = 0xB8B8_4D50;
+
+/// Opaque, caller-owned controller storage (place it anywhere: static, stack, struct).
+#[repr(C)]
+pub struct BbmpcController {
+    magic: u32,
+    storage: [u64; BBMPC_CONTROLLER_STORAGE_WORDS],
+}
+
+// The controller must fit the storage, and its alignment must not exceed a u64's.
+const _: () = assert!(size_of::<Controller<f32>>() <= BBMPC_CONTROLLER_STORAGE_WORDS * 8);
+const _: () = assert!(align_of::<Controller<f32>>() <= align_of::<u64>());
+
+/// Vehicle parameters: mass [kg], linear drag coefficient [N·s/m], tilt limits [rad], g [m/s²].
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct BbmpcVehicle {
+    /// Mass [kg].
+    pub mass: f32,
+    /// Linear drag coefficient Cd [N·s/m].
+    pub drag_coefficient: f32,
+    /// Maximum |pitch| [rad], in (0, π/2).
+    pub max_pitch: f32,
+    /// Maximum |roll| [rad], in (0, π/2).
+    pub max_roll: f32,
+    /// Gravity [m/s²].
+    pub g: f32,
+}
+
+/// Controller settings; fill with `bbmpc_config_default` and change what you need.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct BbmpcConfig {
+    /// Control period [s].
+    pub dt: f32,
+    /// Switching-time tolerance [s].
+    pub tolerance: f32,
+    /// Bound on root-finder evaluations per search.
+    pub max_iterations: u32,
+    /// Attitude rate limit of the inner loop [rad/s] for transition compensation; 0 = off.
+    pub attitude_rate_limit: f32,
+    /// Attitude time constant of the inner loop [s] for transition compensation; 0 = off.
+    pub attitude_time_constant: f32,
+    /// Distance [m] within which the hold PID takes over after stopping.
+    pub capture_radius: f32,
+    /// Aim-short margin for stop targets [m].
+    pub arrival_margin: f32,
+    /// Maximum collective thrust [N]; 0 = unlimited.
+    pub max_thrust: f32,
+}
+
+/// One tick's output (heading frame).
+#[repr(C)]
+#[derive(Clone, Copy, Default)]
+pub struct BbmpcCommand {
+    /// Pitch [rad]; positive accelerates toward +x of the heading frame.
+    pub pitch: f32,
+    /// Roll [rad]; positive accelerates toward +y of the heading frame.
+    pub roll: f32,
+    /// Collective thrust [N].
+    pub thrust: f32,
+    /// Predicted time of arrival [s].
+    pub eta: f32,
+    /// 0 accelerate, 1 brake, 2 hold.
+    pub phase: u32,
+    /// 0 x (pitch) is the bang-bang axis, 1 y (roll).
+    pub critical_axis: u32,
+    /// Root-finder evaluations this tick.
+    pub iterations: u32,
+}
+
+fn status(e: Error) -> i32 {
+    match e {
+        Error::NonFinite { .. } => BBMPC_ERROR_NON_FINITE,
+        Error::NotPositive { .. } => BBMPC_ERROR_NOT_POSITIVE,
+        Error::OutOfRange { .. } => BBMPC_ERROR_OUT_OF_RANGE,
+        Error::InsufficientThrust => BBMPC_ERROR_INSUFFICIENT_THRUST,
+        Error::NoBracket => BBMPC_ERROR_NO_BRACKET,
+        Error::TargetSpeedUnreachable => BBMPC_ERROR_TARGET_SPEED_UNREACHABLE,
+    }
+}
+
+/// Fills `out` with the defaults (512 Hz, 0.1 ms tolerance, compensation off).
+///
+/// # Safety
+/// `out` must be NULL or point to writable memory for one `BbmpcConfig`.
+#[no_mangle]
+pub unsafe extern "C" fn bbmpc_config_default(out: *mut BbmpcConfig) -> i32 {
+    let d = ControllerConfig::<f32>::default();
+    let cfg = BbmpcConfig {
+        dt: d.dt,
+        tolerance: d.solver.tolerance,
+        max_iterations: d.solver.max_iterations,
+        attitude_rate_limit: 0.0,
+        attitude_time_constant: 0.0,
+        capture_radius: d.capture_radius,
+        arrival_margin: d.arrival_margin,
+        max_thrust: d.max_thrust,
+    };
+    match out.as_mut() {
+        Some(o) => {
+            *o = cfg;
+            BBMPC_OK
+        }
+        None => BBMPC_ERROR_NULL_POINTER,
+    }
+}
+
+/// Initialises `ctrl` for `vehicle` and `config` (validated; on error `ctrl` is left unusable).
+///
+/// # Safety
+/// Pointers must be NULL or valid for reads (`vehicle`, `config`) and writes (`ctrl`).
+#[no_mangle]
+pub unsafe extern "C" fn bbmpc_controller_init(
+    ctrl: *mut BbmpcController,
+    vehicle: *const BbmpcVehicle,
+    config: *const BbmpcConfig,
+) -> i32 {
+    let (Some(ctrl), Some(v), Some(c)) = (ctrl.as_mut(), vehicle.as_ref(), config.as_ref()) else {
+        return BBMPC_ERROR_NULL_POINTER;
+    };
+    ctrl.magic = 0;
+    let vehicle =
+        match Vehicle::with_limits(v.mass, v.drag_coefficient, v.max_pitch, v.max_roll, v.g) {
+            Ok(v) => v,
+            Err(e) => return status(e),
+        };
+    let transition = if c.attitude_rate_limit > 0.0 || c.attitude_time_constant > 0.0 {
+        Transition::RateLimited(RateLimitedTransition {
+            max_rate: c.attitude_rate_limit,
+            time_constant: c.attitude_time_constant,
+        })
+    } else {
+        Transition::None
+    };
+    let config = ControllerConfig {
+        dt: c.dt,
+        solver: Solver::new(c.tolerance, c.max_iterations),
+        capture_radius: c.capture_radius,
+        arrival_margin: c.arrival_margin,
+        max_thrust: c.max_thrust,
+        transition,
+        ..ControllerConfig::default()
+    };
+    match Controller::new(vehicle, config) {
+        Ok(inner) => {
+            let slot = ctrl.storage.as_mut_ptr() as *mut MaybeUninit<Controller<f32>>;
+            // SAFETY: size and alignment are checked at compile time above.
+            (*slot).write(inner);
+            ctrl.magic = MAGIC;
+            BBMPC_OK
+        }
+        Err(e) => status(e),
+    }
+}
+
+unsafe fn inner(ctrl: *mut BbmpcController) -> Result<&'static mut Controller<f32>, i32> {
+    let c = ctrl.as_mut().ok_or(BBMPC_ERROR_NULL_POINTER)?;
+    if c.magic != MAGIC {
+        return Err(BBMPC_ERROR_UNINITIALIZED);
+    }
+    // SAFETY: written by `bbmpc_controller_init` (magic set only after the write).
+    Ok(&mut *(c.storage.as_mut_ptr() as *mut Controller<f32>))
+}
+
+unsafe fn read3(p: *const f32) -> Option<[f32; 3]> {
+    if p.is_null() {
+        return None;
+    }
+    Some([*p, *p.add(1), *p.add(2)])
+}
+
+/// One control tick. `position`, `velocity`, `target` point to 3 floats (world frame, z up);
+/// `target_speed` ≥ 0 [m/s]; `yaw` [rad]. Writes `out` only on success.
+///
+/// # Safety
+/// Pointers must be NULL or valid (3 floats each; one `BbmpcCommand` for `out`).
+#[no_mangle]
+pub unsafe extern "C" fn bbmpc_controller_update(
+    ctrl: *mut BbmpcController,
+    position: *const f32,
+    velocity: *const f32,
+    target: *const f32,
+    target_speed: f32,
+    yaw: f32,
+    out: *mut BbmpcCommand,
+) -> i32 {
+    let c = match inner(ctrl) {
+        Ok(c) => c,
+        Err(s) => return s,
+    };
+    let (Some(p), Some(v), Some(t), Some(out)) = (
+        read3(position),
+        read3(velocity),
+        read3(target),
+        out.as_mut(),
+    ) else {
+        return BBMPC_ERROR_NULL_POINTER;
+    };
+    match c.update(p, v, t, target_speed, yaw) {
+        Ok(cmd) => {
+            *out = BbmpcCommand {
+                pitch: cmd.pitch,
+                roll: cmd.roll,
+                thrust: cmd.thrust,
+                eta: cmd.eta,
+                phase: match cmd.phase {
+                    Phase::Accelerate => 0,
+                    Phase::Brake => 1,
+                    Phase::Hold => 2,
+                },
+                critical_axis: match cmd.critical {
+                    AxisId::X => 0,
+                    AxisId::Y => 1,
+                },
+                iterations: cmd.iterations,
+            };
+            BBMPC_OK
+        }
+        Err(e) => status(e),
+    }
+}
+
+/// Forgets the current maneuver.
+///
+/// # Safety
+/// `ctrl` must be NULL or a valid pointer.
+#[no_mangle]
+pub unsafe extern "C" fn bbmpc_controller_reset(ctrl: *mut BbmpcController) -> i32 {
+    match inner(ctrl) {
+        Ok(c) => {
+            c.reset();
+            BBMPC_OK
+        }
+        Err(s) => s,
+    }
+}
+
+/// A static, NUL-terminated description of a status code.
+#[no_mangle]
+pub extern "C" fn bbmpc_status_message(status: i32) -> *const core::ffi::c_char {
+    let s: &'static [u8] = match status {
+        BBMPC_OK => b"ok\0",
+        BBMPC_ERROR_NULL_POINTER => b"a pointer argument was NULL\0",
+        BBMPC_ERROR_NON_FINITE => b"an input was NaN or infinite\0",
+        BBMPC_ERROR_NOT_POSITIVE => b"an input that must be positive was not\0",
+        BBMPC_ERROR_OUT_OF_RANGE => b"an input was out of range\0",
+        BBMPC_ERROR_INSUFFICIENT_THRUST => b"thrust-to-weight cannot hold altitude\0",
+        BBMPC_ERROR_NO_BRACKET => b"internal: root search had no bracket\0",
+        BBMPC_ERROR_TARGET_SPEED_UNREACHABLE => b"target speed beyond terminal speed\0",
+        BBMPC_ERROR_UNINITIALIZED => b"controller not initialised\0",
+        _ => b"unknown status\0",
+    };
+    s.as_ptr() as *const core::ffi::c_char
+}
+
+#[cfg(feature = "panic-link-check")]
+extern "C" {
+    /// Deliberately undefined: referenced only if a panic path survives optimisation.
+    fn bbmpc_panic_path_survived_optimisation() -> !;
+}
+
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
+    #[cfg(feature = "panic-link-check")]
+    // SAFETY: never defined; a link error, not a call, is the point.
+    unsafe {
+        bbmpc_panic_path_survived_optimisation()
+    }
+    #[cfg(not(feature = "panic-link-check"))]
+    loop {}
+}
