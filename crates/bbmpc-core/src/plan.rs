@@ -216,7 +216,7 @@ pub fn plan_axis_near<T: Real>(
     let mut lo = t_lo;
     let mut f_lo_b = f_lo;
     let f_hi_b;
-    let mut span = (d / a).sqrt().max(c(1e-3));
+    let mut span = ((d / a).sqrt() * c(1.5) + u.abs() / a).max(c(1e-3));
     let mut hi = t_lo + span;
     let mut doublings = 0;
     loop {
