@@ -66,6 +66,13 @@ class RegressionTransition:
     @property
     def sideways(self) -> _Set: ...
 
+class OnlineTransition:
+    def __init__(self, duration: float, forgetting: float = 1.0) -> None: ...
+    @property
+    def duration(self) -> float: ...
+    @property
+    def forgetting(self) -> float: ...
+
 class AxisPlan:
     switch_time: float
     eta: float
@@ -89,7 +96,7 @@ class Controller:
         self,
         vehicle: Vehicle,
         *,
-        transition: RateLimitedTransition | RegressionTransition | None = None,
+        transition: RateLimitedTransition | RegressionTransition | OnlineTransition | None = None,
         dt: float = ...,
         tolerance: float = 1e-4,
         max_iterations: int = 64,
@@ -110,9 +117,10 @@ class Controller:
     @property
     def dt(self) -> float: ...
     @property
-    def transition(self) -> RateLimitedTransition | RegressionTransition | None: ...
+    def transition(self) -> RateLimitedTransition | RegressionTransition | OnlineTransition | None: ...
     @property
     def phase(self) -> str: ...
+    def transition_losses(self) -> dict[str, dict[str, list[float]]]: ...
 
 @overload
 def predict(

@@ -206,6 +206,95 @@ def cmd_tune_pid(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_calibrate(a: argparse.Namespace) -> int:
+    from .calibration import SETS
+    from .compensation import calibrate
+    from .transition_io import save_regression
+
+    sim = _sim_config(a)
+    base = default_vehicle(a.tilt_deg)
+
+    def veh(tilt: float) -> Any:
+        from ._bbmpc import Vehicle
+
+        return Vehicle(base.mass, base.drag_coefficient, tilt, base.g)
+
+    tilts = [float(x) for x in a.tilts_deg.split(",")]
+    coeffs, quality, n = calibrate(veh, sim, tilts)
+    save_regression(a.out, coeffs)
+    if a.json:
+        print(json.dumps({"coefficients": coeffs, "quality": quality, "transitions": n, "file": a.out}))
+        return 0
+    print(f"{n} transitions from the calibration set at tilt limits {tilts} deg; fit of Eq. 6:")
+    for s in SETS:
+        q = quality[s]
+        print(f"  {s} (n={q['n']}):")
+        for name, row in zip(("dt", "dy", "dv"), coeffs[s]):
+            print(
+                f"    {name} = {row[0]:+.5f} {row[1]:+.5f}*dTheta {row[2]:+.5f}*v_i   "
+                f"R2={q['r2'][name]:.4f} rms={q['rms'][name]:.2e}"
+            )
+    print(f"written to {a.out}; use it with: bbmpc compare --transition {a.out}")
+    return 0
+
+
+def cmd_compensation(a: argparse.Namespace) -> int:
+    from ._bbmpc import OnlineTransition, RateLimitedTransition, RegressionTransition, Vehicle
+    from .compensation import calibrate, fly_modes
+
+    sim = _sim_config(a)
+    veh = default_vehicle(a.tilt_deg)
+    coeffs, _, _ = calibrate(lambda t: Vehicle(veh.mass, veh.drag_coefficient, t, veh.g), sim)
+    modes = {
+        "pid": "pid",
+        "none": None,
+        "regression (fitted here)": RegressionTransition(
+            coeffs["forward"], coeffs["backward"], coeffs["sideways"]
+        ),
+        f"online RLS (after {a.warmup} rounds)": OnlineTransition(a.online_duration),
+        "model-based": RateLimitedTransition(sim.attitude_rate_limit, sim.attitude_time_constant),
+    }
+    rows = fly_modes(veh, sim, modes, seeds=a.seeds, online_warmup=a.warmup)
+    if a.json:
+        print(json.dumps(rows, indent=1))
+        return 0
+    print(
+        f"{'mode':<28} {'maneuver':<17} {'n':>2} {'arrival[s]':>10} {'overshoot[m]':>12} {'vel.err[m/s]':>12}"
+    )
+    for r in rows:
+        print(
+            f"{r['mode']:<28} {r['maneuver']:<17} {r['n']:>2} {r['arrival_time']:>10.3f} "
+            f"{r['overshoot']:>12.3f} {r['velocity_error']:>12.3f}"
+        )
+    return 0
+
+
+def cmd_sweep(a: argparse.Namespace) -> int:
+    from .compensation import sweep
+
+    sim = _sim_config(a)
+    veh = default_vehicle(a.tilt_deg)
+    factors = np.linspace(0.0, a.max_factor, a.steps)
+    rows = sweep(veh, sim, factors, a.maneuver)
+    if a.json:
+        print(json.dumps(rows))
+    else:
+        print(
+            f"{'factor':>6} {'forced brake[s]':>15} {'vel.err[m/s]':>12} {'overshoot[m]':>12} "
+            f"{'stop short[m]':>13}"
+        )
+        for r in rows:
+            print(
+                f"{r['factor']:>6.2f} {r['forced_braking_s']:>15.3f} {r['velocity_error']:>12.3f} "
+                f"{r['overshoot']:>12.3f} {r['stop_short']:>13.3f}"
+            )
+    if a.plot:
+        from . import plots
+
+        plots.sweep_figure(rows, a.plot)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="bbmpc", description="Bang-bang MPC for quadcopters")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -237,6 +326,33 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("tune-pid", help="sweep the PID gains over the paper set")
     _sim_args(t)
     t.set_defaults(func=cmd_tune_pid)
+    cal = sub.add_parser("calibrate", help="fly a calibration set, fit the transition regression, save it")
+    _sim_args(cal)
+    cal.add_argument("--out", default="transition.toml", help="coefficient file (.toml or .json)")
+    cal.add_argument("--tilts-deg", default="25,30,35", help="tilt limits to calibrate at (comma-separated)")
+    cal.add_argument("--json", action="store_true")
+    cal.set_defaults(func=cmd_calibrate)
+    comp = sub.add_parser("compensation", help="Table 3 for each transition-compensation mode")
+    _sim_args(comp)
+    comp.add_argument("--seeds", type=int, default=1)
+    comp.add_argument(
+        "--warmup", type=int, default=2, help="rounds of the set flown before the online mode counts"
+    )
+    comp.add_argument(
+        "--online-duration", type=float, default=0.335, help="forced braking of the online mode [s]"
+    )
+    comp.add_argument("--json", action="store_true")
+    comp.set_defaults(func=cmd_compensation)
+    sw = sub.add_parser(
+        "sweep-compensation", help="Fig. 8: velocity error against the amount of compensation"
+    )
+    _sim_args(sw)
+    sw.add_argument("--maneuver", default="forward")
+    sw.add_argument("--max-factor", type=float, default=2.0)
+    sw.add_argument("--steps", type=int, default=11)
+    sw.add_argument("--plot", help="write the figure (.png)")
+    sw.add_argument("--json", action="store_true")
+    sw.set_defaults(func=cmd_sweep)
     return ap
 
 

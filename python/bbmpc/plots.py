@@ -114,3 +114,17 @@ def eta_figure(records: dict[str, FlightRecord], path: str | os.PathLike[str]) -
     ax.legend(fontsize=8)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def sweep_figure(rows: list[dict[str, float]], path: str | os.PathLike[str]) -> Path:
+    """Velocity error at the target against the amount of compensation (like Fig. 8)."""
+    fig, ax = plt.subplots(figsize=(6.5, 3.5))
+    f = [r["factor"] for r in rows]
+    ax.plot(f, [r["velocity_error"] for r in rows], "o-", label="velocity error at target [m/s]")
+    ax.plot(f, [r["overshoot"] for r in rows], "s-", label="overshoot [m]")
+    ax.plot(f, [r["stop_short"] for r in rows], "^-", label="stopped short [m]")
+    ax.axvline(1.0, color="k", lw=0.5)
+    ax.set_xlabel("compensation (× model-based losses, incl. forced braking time)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)

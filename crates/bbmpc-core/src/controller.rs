@@ -5,7 +5,7 @@ use crate::bisection::Solver;
 use crate::error::{bounded, finite, positive, Error, Result};
 use crate::min_effort::{min_effort_accel, min_effort_profile_near};
 use crate::plan::{brake_accel_near, plan_axis_near, PlanStatus};
-use crate::transition::{LinearLoss, Transition};
+use crate::transition::{LinearLoss, Rls2, Transition};
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
 
@@ -172,6 +172,11 @@ struct State<T> {
     warm: [Option<T>; 2],
     /// Last tick's braking decelerations (critical, non-critical) [m/s²]: warm starts.
     warm_brake: [Option<T>; 2],
+    /// At the switch, for the online estimator: (axis, direction, critical error, speed
+    /// toward the target, time since the switch [s]).
+    switch_snapshot: Option<(usize, T, T, T, T)>,
+    /// A finished transition measurement: (axis, direction index, v_i, Δx, Δv).
+    measured: Option<(usize, usize, T, T, T)>,
     integral: [T; 2],
     last_pitch: T,
 }
@@ -189,6 +194,8 @@ impl<T: Real> State<T> {
             nc_braking: false,
             warm: [None; 2],
             warm_brake: [None; 2],
+            switch_snapshot: None,
+            measured: None,
             integral: [T::zero(); 2],
             last_pitch: T::zero(),
         }
@@ -206,6 +213,8 @@ pub struct Controller<T> {
     losses: Losses<T>,
     /// How long braking is forced at full tilt after the switch, per axis [s].
     transition_time: [T; 2],
+    /// Online transition estimators per axis, direction and quantity ([Δx, Δv]).
+    online: Option<[[[Rls2<T>; 2]; 2]; 2]>,
     state: State<T>,
 }
 
@@ -243,6 +252,14 @@ impl<T: Real> Controller<T> {
                     [fx.dt[0].max(T::zero()), sy.dt[0].max(T::zero())],
                 )
             }
+            Transition::Online { duration, .. } => {
+                // Start uncompensated but force braking for `duration`; the RLS fills in Δx, Δv.
+                let l = LinearLoss {
+                    dt: [duration, T::zero()],
+                    ..zero
+                };
+                ([[l; 2]; 2], [duration; 2])
+            }
             Transition::RateLimited(m) => {
                 let lx = m.loss(tilts[0], tilts[0], vehicle.g, k);
                 let ly = m.loss(tilts[1], tilts[1], vehicle.g, k);
@@ -258,14 +275,27 @@ impl<T: Real> Controller<T> {
             config,
             losses,
             transition_time,
+            online: match config.transition {
+                Transition::Online {
+                    duration,
+                    forgetting,
+                } => {
+                    // Priors: coasting through the flip (Δx ≈ v·Δt, Δv ≈ 0), with a weak
+                    // intercept and a slope held within ~0.1 of it until data spread in speed.
+                    let dx = Rls2::new([T::zero(), duration], c(1.0e4), c(1.0e-2), forgetting);
+                    let dv = Rls2::new([T::zero(), T::zero()], c(1.0e4), c(1.0e-2), forgetting);
+                    Some([[[dx, dv]; 2]; 2])
+                }
+                _ => None,
+            },
             state: State::new(),
         })
     }
 
     /// Effective delay [s] of the attitude response to a tilt step of `step` [rad]: the
-    /// centroid of a rate-limited ramp (step/2r) plus the first-order lag τ. Zero unless the
-    /// rate-limited transition model is configured.
-    fn flip_delay(&self, step: T) -> T {
+    /// centroid of a rate-limited ramp (step/2r) plus the first-order lag τ with the rate-limited
+    /// model; otherwise estimated from the flip duration (none without compensation).
+    fn flip_delay(&self, step: T, axis: usize) -> T {
         match self.config.transition {
             Transition::RateLimited(m) => {
                 let ramp = if m.max_rate > T::zero() {
@@ -275,7 +305,15 @@ impl<T: Real> Controller<T> {
                 };
                 ramp + m.time_constant
             }
-            _ => T::zero(),
+            // Data-driven modes know only the duration of a full flip: take the centroid of a
+            // ramp of that duration, scaled to this flip's size.
+            _ => {
+                let full = self.transition_time.get(axis).copied().unwrap_or(T::zero());
+                let max_step = [self.vehicle.max_pitch, self.vehicle.max_roll]
+                    .get(axis)
+                    .map_or(T::one(), |t| *t * c(2.0));
+                full * c(0.5) * (step / max_step).min(T::one())
+            }
         }
     }
 
@@ -287,6 +325,12 @@ impl<T: Real> Controller<T> {
     /// The settings.
     pub fn config(&self) -> &ControllerConfig<T> {
         &self.config
+    }
+
+    /// Transition losses in use, per axis (x, y) and direction (+, −). With
+    /// [`Transition::Online`] these are the current RLS estimates.
+    pub fn transition_losses(&self) -> [[LinearLoss<T>; 2]; 2] {
+        self.losses
     }
 
     /// The current phase.
@@ -349,6 +393,19 @@ impl<T: Real> Controller<T> {
             finite("command", v)?;
         }
         st.last_pitch = cmd.pitch;
+        if let (Some((axis, dir, v_i, dx, dv)), Some(online)) =
+            (st.measured.take(), self.online.as_mut())
+        {
+            if let (Some(est), Some(loss)) = (
+                online.get_mut(axis).and_then(|a| a.get_mut(dir)),
+                self.losses.get_mut(axis).and_then(|a| a.get_mut(dir)),
+            ) {
+                est[0].update(v_i, dx);
+                est[1].update(v_i, dv);
+                loss.dx = est[0].theta;
+                loss.dv = est[1].theta;
+            }
+        }
         self.state = st;
         Ok(cmd)
     }
@@ -414,6 +471,26 @@ impl<T: Real> Controller<T> {
         }
         // The desired speed must stay below the terminal speed at full tilt.
         let vd = target_speed.min(a_max[ci] / k * c(0.95));
+
+        // Online estimator: once the rotation after a switch is over (whatever the phase by
+        // then), measure what it really cost along the axis of that move.
+        if let Some((axis, dir, e_s, u_s, since)) = st.switch_snapshot {
+            let since = since + cfg.dt;
+            let done = self.transition_time.get(axis).is_none_or(|t| since >= *t);
+            if let (true, Some(e_now), Some(v_now)) = (done, e.get(axis), vh.get(axis)) {
+                let dir_index = if dir > T::zero() { 0 } else { 1 };
+                st.measured = Some((
+                    axis,
+                    dir_index,
+                    u_s,
+                    (e_s - *e_now) * dir,
+                    *v_now * dir - u_s,
+                ));
+                st.switch_snapshot = None;
+            } else {
+                st.switch_snapshot = Some((axis, dir, e_s, u_s, since));
+            }
+        }
 
         // Handover (paper §6.3): target position or desired speed crossed.
         if st.phase != Phase::Hold {
@@ -496,6 +573,10 @@ impl<T: Real> Controller<T> {
                     st.phase = Phase::Brake;
                     st.brake_elapsed = cfg.dt;
                     st.brake_eta = plan.eta;
+                    if self.online.is_some() {
+                        st.switch_snapshot =
+                            Some((ci, st.direction, e[ci], vh[ci] * st.direction, T::zero()));
+                    }
                     -a_max[ci] * st.direction
                 } else {
                     plan.accel
@@ -556,7 +637,7 @@ impl<T: Real> Controller<T> {
                 st.warm[1] = Some(prof.switch_time);
                 iterations += prof.iterations;
                 // Flip early by the attitude loop's effective delay for this flip, then latch.
-                let lead = self.flip_delay(veh.pitch_for_accel(prof.accel).abs() * c(2.0));
+                let lead = self.flip_delay(veh.pitch_for_accel(prof.accel).abs() * c(2.0), ni);
                 if prof.switch_time > cfg.dt * c(0.5) + lead {
                     prof.accel
                 } else {

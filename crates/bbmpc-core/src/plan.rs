@@ -155,7 +155,11 @@ pub fn plan_axis_near<T: Real>(
     let stop_error = |ts: T| -> T {
         let s1 = propagate(start, a, k, ts);
         let l = loss.at(s1.velocity);
-        let (xt, vt) = (s1.position + l.dx, s1.velocity + l.dv);
+        // A rotation slows the vehicle but cannot reverse it: clamp bad loss models there.
+        let (xt, vt) = (
+            s1.position + l.dx,
+            (s1.velocity + l.dv).max(s1.velocity.min(T::zero())),
+        );
         match braking_distance(vt, vd, a, k) {
             Some(dist) => xt + dist - d,
             None => xt - d,

@@ -244,6 +244,84 @@ pub enum Transition<T> {
     },
     /// Losses derived from the inner loop's rate limit and time constant.
     RateLimited(RateLimitedTransition<T>),
+    /// Losses learnt in flight (the paper's future work): after each accelerate → brake
+    /// switch the controller measures the distance and speed change over `duration` and
+    /// updates a recursive-least-squares fit of `Δx = c0 + cv·v_i`, `Δv = c0 + cv·v_i`
+    /// per axis and direction. Starts from zero losses (uncompensated).
+    Online {
+        /// Transition duration Δt [s] (forced braking time), e.g. read off a step response.
+        duration: T,
+        /// RLS forgetting factor in (0, 1]; 1 = ordinary least squares.
+        forgetting: T,
+    },
+}
+
+/// Recursive least squares for `y = θ0 + θ1·x`, fixed size and allocation-free.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rls2<T> {
+    /// Current estimate [θ0, θ1].
+    pub theta: [T; 2],
+    /// Covariance (scaled).
+    p: [[T; 2]; 2],
+    /// Forgetting factor λ ∈ (0, 1].
+    pub forgetting: T,
+    /// Number of updates so far.
+    pub updates: u32,
+}
+
+impl<T: Real> Rls2<T> {
+    /// A fresh estimator at `theta` with prior variances `p0` (intercept) and `p1` (slope);
+    /// large = weak prior. A firm slope prior keeps the fit sane when every observation comes
+    /// at nearly the same regressor (the data then pin only the intercept).
+    pub fn new(theta: [T; 2], p0: T, p1: T, forgetting: T) -> Self {
+        Rls2 {
+            theta,
+            p: [[p0, T::zero()], [T::zero(), p1]],
+            forgetting,
+            updates: 0,
+        }
+    }
+
+    /// Adds one observation `y` at regressor `x`; non-finite observations are ignored.
+    ///
+    /// ```
+    /// use bbmpc_core::transition::Rls2;
+    /// let mut r = Rls2::new([0.0_f64, 0.0], 1e6, 1e6, 1.0);
+    /// for x in [0.0, 1.0, 2.0, 3.0] { r.update(x, 0.5 + 2.0 * x); }
+    /// assert!((r.theta[0] - 0.5).abs() < 1e-4 && (r.theta[1] - 2.0).abs() < 1e-4);
+    /// ```
+    pub fn update(&mut self, x: T, y: T) {
+        if !(x.is_finite() && y.is_finite()) {
+            return;
+        }
+        let phi = [T::one(), x];
+        let pphi = [
+            self.p[0][0] + self.p[0][1] * x,
+            self.p[1][0] + self.p[1][1] * x,
+        ];
+        let denom = self.forgetting + phi[0] * pphi[0] + phi[1] * pphi[1];
+        if denom <= T::zero() || !denom.is_finite() {
+            return;
+        }
+        let gain = [pphi[0] / denom, pphi[1] / denom];
+        let err = y - (self.theta[0] + self.theta[1] * x);
+        let theta = [self.theta[0] + gain[0] * err, self.theta[1] + gain[1] * err];
+        let mut p = self.p;
+        for (i, row) in p.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = (self.p[i][j] - gain[i] * pphi[j]) / self.forgetting;
+            }
+        }
+        if theta
+            .iter()
+            .chain(p.iter().flatten())
+            .all(|v| v.is_finite())
+        {
+            self.theta = theta;
+            self.p = p;
+            self.updates = self.updates.saturating_add(1);
+        }
+    }
 }
 
 impl<T: Real> Transition<T> {
@@ -288,6 +366,25 @@ impl<T: Real> Transition<T> {
                 sideways.validate()
             }
             Transition::RateLimited(m) => m.validate(),
+            Transition::Online {
+                duration,
+                forgetting,
+            } => {
+                if finite("duration", *duration)? < T::zero() {
+                    return Err(Error::OutOfRange {
+                        field: "duration",
+                        expected: ">= 0",
+                    });
+                }
+                let f = finite("forgetting", *forgetting)?;
+                if !(f > T::zero() && f <= T::one()) {
+                    return Err(Error::OutOfRange {
+                        field: "forgetting",
+                        expected: "0 < forgetting <= 1",
+                    });
+                }
+                Ok(())
+            }
         }
     }
 }
@@ -381,5 +478,44 @@ mod tests {
         };
         let l = forward.at_angle(1.2).at(3.0);
         assert!((l.dt - (0.29214 - 0.029929 * 1.2 - 0.011755 * 3.0)).abs() < 1e-12);
+    }
+}
+
+#[cfg(test)]
+mod rls_tests {
+    use super::Rls2;
+
+    /// Ordinary least squares for y = a + b·x (the batch fit).
+    fn batch(xs: &[f64], ys: &[f64]) -> [f64; 2] {
+        let n = xs.len() as f64;
+        let (sx, sy) = (xs.iter().sum::<f64>(), ys.iter().sum::<f64>());
+        let sxx = xs.iter().map(|x| x * x).sum::<f64>();
+        let sxy = xs.iter().zip(ys).map(|(x, y)| x * y).sum::<f64>();
+        let b = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+        [(sy - b * sx) / n, b]
+    }
+
+    #[test]
+    fn rls_converges_to_batch_fit() {
+        // Deterministic pseudo-noise.
+        let xs: Vec<f64> = (0..40).map(|i| 1.0 + 0.1 * i as f64).collect();
+        let ys: Vec<f64> = xs
+            .iter()
+            .enumerate()
+            .map(|(i, x)| 0.3 + 0.25 * x + 0.01 * ((i * 7 % 11) as f64 - 5.0))
+            .collect();
+        let mut r = Rls2::new([0.0, 0.0], 1e8, 1e8, 1.0);
+        for (x, y) in xs.iter().zip(&ys) {
+            r.update(*x, *y);
+        }
+        let b = batch(&xs, &ys);
+        assert!(
+            (r.theta[0] - b[0]).abs() < 1e-5 && (r.theta[1] - b[1]).abs() < 1e-5,
+            "{:?} vs {b:?}",
+            r.theta
+        );
+        assert_eq!(r.updates, 40);
+        r.update(f64::NAN, 1.0);
+        assert_eq!(r.updates, 40);
     }
 }

@@ -25,7 +25,7 @@ fn illinois_matches_bisection_with_fewer_evaluations() {
     };
     let losses = [
         LinearLoss::zero(),
-        rate.loss(0.5236, 0.5236, 9.80665, 0.56 / 0.42),
+        rate.loss(30f64.to_radians(), 30f64.to_radians(), 9.80665, 0.56 / 0.42),
     ];
     for tol in [1e-3, 1e-4, 1e-6, 1e-9] {
         let (mut eb, mut ei) = (0u32, 0u32);

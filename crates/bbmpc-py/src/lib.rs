@@ -184,6 +184,49 @@ impl RateLimitedTransition {
     }
 }
 
+/// Losses learnt in flight by recursive least squares (the paper's future work): braking is
+/// forced for `duration` [s] after each switch, and the distance and speed change over it
+/// are fitted as linear in the switch speed, per axis and direction.
+#[pyclass(module = "bbmpc._bbmpc", frozen, from_py_object)]
+#[derive(Clone, Copy)]
+struct OnlineTransition {
+    duration: f64,
+    forgetting: f64,
+}
+
+#[pymethods]
+impl OnlineTransition {
+    #[new]
+    #[pyo3(signature = (duration, forgetting=1.0))]
+    fn new(duration: f64, forgetting: f64) -> PyResult<Self> {
+        core(
+            core_::Transition::Online {
+                duration,
+                forgetting,
+            }
+            .validate(),
+        )?;
+        Ok(OnlineTransition {
+            duration,
+            forgetting,
+        })
+    }
+    #[getter]
+    fn duration(&self) -> f64 {
+        self.duration
+    }
+    #[getter]
+    fn forgetting(&self) -> f64 {
+        self.forgetting
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "OnlineTransition(duration={}, forgetting={})",
+            self.duration, self.forgetting
+        )
+    }
+}
+
 type Set = [[f64; 3]; 3];
 
 /// The paper's regression (Eq. 6): for each of forward, backward, sideways, three rows
@@ -398,9 +441,14 @@ impl Controller {
                     core_::Transition::RateLimited(r.inner)
                 } else if let Ok(r) = t.extract::<RegressionTransition>() {
                     r.to_core()
+                } else if let Ok(o) = t.extract::<OnlineTransition>() {
+                    core_::Transition::Online {
+                        duration: o.duration,
+                        forgetting: o.forgetting,
+                    }
                 } else {
                     return Err(BbmpcError::new_err(
-                        "transition: expected None, RateLimitedTransition or RegressionTransition",
+                        "transition: expected None, RateLimitedTransition, RegressionTransition or OnlineTransition",
                     ));
                 }
             }
@@ -485,6 +533,23 @@ impl Controller {
     #[getter]
     fn phase(&self) -> &'static str {
         phase_name(self.inner.phase())
+    }
+
+    /// Losses in use: {"x+": {"dt": [c0, cv], "dx": [...], "dv": [...]}, "x-": ..., "y+", "y-"}
+    /// (each `c0 + cv·v_i`). With OnlineTransition these are the current RLS estimates.
+    fn transition_losses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let out = PyDict::new(py);
+        for (ai, axis) in ["x", "y"].iter().enumerate() {
+            for (di, sign) in ["+", "-"].iter().enumerate() {
+                let l = self.inner.transition_losses()[ai][di];
+                let d = PyDict::new(py);
+                d.set_item("dt", l.dt)?;
+                d.set_item("dx", l.dx)?;
+                d.set_item("dv", l.dv)?;
+                out.set_item(format!("{axis}{sign}"), d)?;
+            }
+        }
+        Ok(out)
     }
 }
 
@@ -681,6 +746,7 @@ fn _bbmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Vehicle>()?;
     m.add_class::<RateLimitedTransition>()?;
     m.add_class::<RegressionTransition>()?;
+    m.add_class::<OnlineTransition>()?;
     m.add_class::<AxisPlan>()?;
     m.add_class::<Command>()?;
     m.add_class::<Controller>()?;
