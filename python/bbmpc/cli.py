@@ -34,7 +34,7 @@ from .comparison import (
     parse_transition,
     speedup_summary,
 )
-from .metrics import record_arrival_metrics
+from .metrics import arrival_metrics, record_arrival_metrics
 from .pid import PidController, PidGains
 from .sim import SimConfig, Simulator
 
@@ -295,6 +295,85 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     return 0
 
 
+def table1_data(a: argparse.Namespace) -> dict[str, Any]:
+    from . import reference as ref
+
+    veh = default_vehicle(a.tilt_deg)
+    sim = _sim_config(a)
+    out: dict[str, Any] = {}
+    for name in ("straight", "corners"):
+        m = mv.get(name)
+        wps = [w.position for w in m.waypoints]
+        row: dict[str, Any] = {}
+        recs = {}
+        for c in ("bangbang-comp", "pid"):
+            rec = Simulator(veh, sim).fly(make_controller(c, veh, sim), m)
+            recs[c] = rec
+            row[c] = record_arrival_metrics(rec, m.start, m.target.position).arrival_time
+        radius = m.threshold if len(wps) > 1 else 0.0
+        snap = ref.min_snap(veh, m.start, wps, thrust_to_weight=sim.thrust_to_weight)
+        simp = ref.min_time(veh, m.start, wps, model="simplified", intervals=a.intervals, pass_radius=radius)
+        full = ref.min_time(
+            veh,
+            m.start,
+            wps,
+            model="full",
+            intervals=a.intervals,
+            pass_radius=radius,
+            thrust_to_weight=sim.thrust_to_weight,
+            attitude_rate=sim.attitude_rate_limit,
+        )
+        # Same arrival definition for every entry: first time within 5 cm along track.
+        for label, tr in (("min-snap", snap), ("min-time (simplified)", simp), ("min-time (full)", full)):
+            row[label] = arrival_metrics(
+                tr.time, tr.position, tr.velocity, m.start, m.target.position
+            ).arrival_time
+            row[label + " duration"] = tr.duration
+        row["solve_time_s"] = {
+            "min-snap": snap.solve_time,
+            "min-time (simplified)": simp.solve_time,
+            "min-time (full)": full.solve_time,
+        }
+        out[name] = {"times": row, "records": recs, "references": [snap, simp, full]}
+    return out
+
+
+def cmd_table1(a: argparse.Namespace) -> int:
+    data = table1_data(a)
+    keys = ("bangbang-comp", "pid", "min-snap", "min-time (simplified)", "min-time (full)")
+    if a.json:
+        js = {}
+        for name, d in data.items():
+            t = d["times"]
+            js[name] = {
+                k: {
+                    "time": t[k],
+                    "ratio_to_min_time": t[k] / t["min-time (full)"],
+                    "ratio_to_simplified_min_time": t[k] / t["min-time (simplified)"],
+                }
+                for k in keys
+            }
+            js[name]["solve_time_s"] = t["solve_time_s"]
+        print(json.dumps(js, indent=1))
+    else:
+        print("Table 1 (flight times [s]; ratio to the full minimum time, and to the simplified one)")
+        print(f"{'':<24}" + "".join(f"{n:>26}" for n in data))
+        for k in keys:
+            cells = ""
+            for d in data.values():
+                t = d["times"]
+                full, simp = t[k] / t["min-time (full)"], t[k] / t["min-time (simplified)"]
+                cells += f"{t[k]:>14.3f} ({full:.2f}, {simp:.2f})"
+            print(f"{k:<24}{cells}")
+        st = data["straight"]["times"]["solve_time_s"]
+        print("solve times (straight): " + ", ".join(f"{k} {v:.2f} s" for k, v in st.items()))
+    if a.plot:
+        from . import plots
+
+        plots.table1_figure(data, a.plot)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="bbmpc", description="Bang-bang MPC for quadcopters")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -326,6 +405,12 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("tune-pid", help="sweep the PID gains over the paper set")
     _sim_args(t)
     t.set_defaults(func=cmd_tune_pid)
+    t1 = sub.add_parser("table1", help="Table 1: bang-bang and PID against minimum snap and minimum time")
+    _sim_args(t1)
+    t1.add_argument("--intervals", type=int, default=60, help="shooting intervals per leg")
+    t1.add_argument("--plot", help="write the trajectories figure (.png), like Fig. 5")
+    t1.add_argument("--json", action="store_true")
+    t1.set_defaults(func=cmd_table1)
     cal = sub.add_parser("calibrate", help="fly a calibration set, fit the transition regression, save it")
     _sim_args(cal)
     cal.add_argument("--out", default="transition.toml", help="coefficient file (.toml or .json)")
@@ -363,6 +448,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.error("--seeds must be >= 1")
     try:
         return int(a.func(a))
+    except ImportError as e:
+        print(f"bbmpc: error: {e}", file=sys.stderr)
+        return 3
     except (BbmpcError, ValueError) as e:
         print(f"bbmpc: error: {e}", file=sys.stderr)
         return 2

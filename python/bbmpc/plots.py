@@ -128,3 +128,38 @@ def sweep_figure(rows: list[dict[str, float]], path: str | os.PathLike[str]) -> 
     ax.legend(fontsize=8)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def table1_figure(data: dict[str, Any], path: str | os.PathLike[str]) -> Path:
+    """Trajectories of the Table 1 maneuvers (like Fig. 5): x(t) for straight, top view for corners."""
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    ref_colors = {"min-snap": "tab:purple", "min-time (simplified)": "tab:orange", "min-time (full)": "k"}
+    st = data["straight"]
+    for c, rec in st["records"].items():
+        ax[0].plot(rec.time, rec.position[:, 0], color=COLORS.get(c), label=c)
+    for tr in st["references"]:
+        ax[0].plot(
+            tr.time,
+            tr.position[:, 0],
+            color=ref_colors.get(tr.name.replace(" ", " ")),
+            ls="--",
+            label=tr.name,
+        )
+    ax[0].set_xlabel("time [s]")
+    ax[0].set_ylabel("x [m]")
+    ax[0].set_title("straight")
+    ax[0].legend(fontsize=7)
+    co = data["corners"]
+    for c, rec in co["records"].items():
+        ax[1].plot(rec.position[:, 0], rec.position[:, 1], color=COLORS.get(c), label=c)
+    for tr in co["references"]:
+        ax[1].plot(
+            tr.position[:, 0], tr.position[:, 1], color=ref_colors.get(tr.name), ls="--", label=tr.name
+        )
+    ax[1].set_aspect("equal")
+    ax[1].set_xlabel("x [m]")
+    ax[1].set_ylabel("y [m]")
+    ax[1].set_title("corners (top view)")
+    ax[1].legend(fontsize=7)
+    fig.tight_layout()
+    return _save(fig, path)
