@@ -76,7 +76,60 @@ def _sim_config(a: argparse.Namespace) -> SimConfig:
     )
 
 
+def cmd_compare_rotorpy(a: argparse.Namespace) -> int:
+    from . import rotorpy_compare as rc
+
+    t0 = time.perf_counter()
+    rows, recs, idn = rc.fly_set(
+        a.vehicle, a.tilt_deg, rate=a.rotorpy_rate, progress=lambda j: _progress(list(j), not a.quiet)
+    )
+    circle = rc.fly_circle(a.vehicle, a.tilt_deg, rate=a.rotorpy_rate) if a.circle else []
+    earlier = rc.summary(rows)
+    if a.json:
+        print(
+            json.dumps(
+                {
+                    "identified": vars(idn),
+                    "table3": [r.as_dict() for r in rows],
+                    "earlier_than_pid": earlier,
+                    "circle": circle,
+                },
+                indent=1,
+            )
+        )
+    else:
+        print(
+            f"RotorPy ({a.vehicle}); identified: mass {idn.mass:.4f} kg, "
+            f"Cd {idn.drag_coefficient:.4f} N s/m, attitude {idn.max_rate:.2f} rad/s, "
+            f"tau {idn.time_constant:.3f} s"
+        )
+        print(format_table(rows))
+        print("\nArrival relative to PID (positive = earlier):")
+        for k, v in earlier.items():
+            print(f"  {k:<36} {100 * v:+6.1f} %")
+        for c in circle:
+            print(
+                f"circle {c['controller']:<14} laps={c['laps']} mean lap {c['mean_lap_time']:.3f} s, "
+                f"mean min. distance {c['mean_min_distance']:.3f} m"
+            )
+        print(f"({time.perf_counter() - t0:.0f} s)")
+    if not a.no_plots:
+        from . import plots
+
+        out = Path(a.out)
+        plots.comparison_figure(rows, out / "rotorpy-comparison.png")
+        for m in PAPER_SET:
+            plots.maneuver_figure(
+                f"RotorPy {m}",
+                {c: recs[(mm, c)] for (mm, c) in recs if mm == m},
+                out / f"rotorpy-maneuver-{m}.png",
+            )
+    return 0
+
+
 def cmd_compare(a: argparse.Namespace) -> int:
+    if a.sim == "rotorpy":
+        return cmd_compare_rotorpy(a)
     veh = default_vehicle(a.tilt_deg)
     sim = _sim_config(a)
     tr = parse_transition(a.transition)
@@ -177,30 +230,55 @@ def cmd_plan(a: argparse.Namespace) -> int:
 
 
 def cmd_tune_pid(a: argparse.Namespace) -> int:
-    """Grid over (kp_pos, kp_vel): the fastest mean arrival over the paper set with PID-level
-    accuracy on every maneuver (overshoot <= 5 cm and velocity error <= 0.2 m/s)."""
-    veh = default_vehicle(a.tilt_deg)
-    sim = _sim_config(a)
-    best: tuple[float, float, float] | None = None
-    for kp in (1.5, 2.0, 2.25, 2.5, 2.75, 3.0, 3.5):
-        for kv in (4.0, 5.0, 6.0, 7.0, 8.0, 10.0):
-            arr, over, verr = [], [], []
-            for name in PAPER_SET:
-                m = mv.get(name)
-                ctrl = PidController(veh, PidGains(kp_pos=kp, kp_vel=kv), dt=1 / sim.control_rate)
-                met = record_arrival_metrics(Simulator(veh, sim).fly(ctrl, m), m.start, m.target.position)
-                arr.append(met.arrival_time)
-                over.append(met.overshoot)
-                verr.append(met.velocity_error)
-            mean, worst, worst_v = float(np.mean(arr)), float(np.max(over)), float(np.max(verr))
-            ok = worst <= 0.05 and worst_v <= 0.2 and np.isfinite(mean)
-            print(
-                f"kp_pos={kp:<4} kp_vel={kv:<5} mean arrival {mean:.3f} s, worst overshoot {worst:.3f} m, "
-                f"worst velocity error {worst_v:.3f} m/s"
-                f"{'' if ok else '  (rejected)'}"
+    """Grid over (kp_pos, kp_vel): the fastest mean arrival with PID-level accuracy on every
+    maneuver flown (overshoot <= 5 cm and velocity error <= 0.2 m/s). In this package's
+    simulator it flies the six paper maneuvers; in RotorPy forward and sideways."""
+    if a.sim == "rotorpy":
+        from . import rotorpy_compare as rc
+        from . import rotorpy_sim as rs
+
+        veh, _ = rc.setup(a.vehicle, a.tilt_deg)
+        names = ("forward", "sideways")
+        grid = [(1.4, 3.5), (1.8, 5.0), (2.0, 5.0), (2.0, 6.0), (2.2, 6.0), (2.5, 8.0)]
+
+        def fly_one(gains: PidGains, m: Any) -> Any:
+            return rs.fly(
+                PidController(veh, gains, dt=1 / a.rotorpy_rate),
+                m,
+                vehicle=a.vehicle,
+                rate=a.rotorpy_rate,
+                duration=5.0,
             )
-            if ok and (best is None or mean < best[0]):
-                best = (mean, kp, kv)
+    else:
+        veh = default_vehicle(a.tilt_deg)
+        sim = _sim_config(a)
+        names = PAPER_SET
+        grid = [
+            (kp, kv) for kp in (1.5, 2.0, 2.25, 2.5, 2.75, 3.0, 3.5) for kv in (4.0, 5.0, 6.0, 7.0, 8.0, 10.0)
+        ]
+
+        def fly_one(gains: PidGains, m: Any) -> Any:
+            return Simulator(veh, sim).fly(PidController(veh, gains, dt=1 / sim.control_rate), m)
+
+    best: tuple[float, float, float] | None = None
+    for kp, kv in grid:
+        arr, over, verr = [], [], []
+        for name in names:
+            m = mv.get(name)
+            met = record_arrival_metrics(
+                fly_one(PidGains(kp_pos=kp, kp_vel=kv), m), m.start, m.target.position
+            )
+            arr.append(met.arrival_time)
+            over.append(met.overshoot)
+            verr.append(met.velocity_error)
+        mean, worst, worst_v = float(np.mean(arr)), float(np.max(over)), float(np.max(verr))
+        ok = worst <= 0.05 and worst_v <= 0.2 and np.isfinite(mean)
+        print(
+            f"kp_pos={kp:<4} kp_vel={kv:<5} mean arrival {mean:.3f} s, worst overshoot {worst:.3f} m, "
+            f"worst velocity error {worst_v:.3f} m/s{'' if ok else '  (rejected)'}"
+        )
+        if ok and (best is None or mean < best[0]):
+            best = (mean, kp, kv)
     if best:
         print(f"best: kp_pos={best[1]} kp_vel={best[2]} (mean arrival {best[0]:.3f} s)")
     return 0
@@ -385,6 +463,15 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true")
     c.add_argument("--csv", action="store_true")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
+    c.add_argument(
+        "--sim",
+        choices=("bbmpc", "rotorpy"),
+        default="bbmpc",
+        help="simulator: this package's (default) or RotorPy (needs the [rotorpy] extra)",
+    )
+    c.add_argument("--vehicle", default="hummingbird", help="RotorPy vehicle (hummingbird, crazyflie)")
+    c.add_argument("--rotorpy-rate", type=float, default=250.0, help="RotorPy control/step rate [Hz]")
+    c.add_argument("--circle", action="store_true", help="RotorPy: also fly the circle (slow)")
     c.set_defaults(func=cmd_compare)
     f = sub.add_parser("fly", help="fly one maneuver (a name or a .toml file)")
     f.add_argument("maneuver")
@@ -404,6 +491,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_plan)
     t = sub.add_parser("tune-pid", help="sweep the PID gains over the paper set")
     _sim_args(t)
+    t.add_argument("--sim", choices=("bbmpc", "rotorpy"), default="bbmpc")
+    t.add_argument("--vehicle", default="hummingbird")
+    t.add_argument("--rotorpy-rate", type=float, default=250.0)
     t.set_defaults(func=cmd_tune_pid)
     t1 = sub.add_parser("table1", help="Table 1: bang-bang and PID against minimum snap and minimum time")
     _sim_args(t1)

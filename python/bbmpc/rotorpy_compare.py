@@ -1,0 +1,113 @@
+"""The maneuver set and the circle in RotorPy: bang-bang (uncompensated, model-based from
+identified parameters, online RLS) against a PID tuned in RotorPy and RotorPy's own SE3
+controller on its minimum-snap trajectory at the same tilt limit."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any, Callable
+
+import numpy as np
+
+from . import maneuvers as mv
+from . import rotorpy_sim as rs
+from ._bbmpc import Controller, OnlineTransition, RateLimitedTransition, Vehicle
+from .comparison import PAPER_SET, Row
+from .metrics import lap_metrics, record_arrival_metrics
+from .pid import PidController, PidGains
+from .sim import FlightRecord
+
+CONTROLLERS = ("pid", "bangbang", "bangbang-comp", "bangbang-online", "se3-minsnap")
+
+# Found by `bbmpc tune-pid --sim rotorpy` (Hummingbird, 30°): the fastest gains of the sweep
+# with overshoot <= 5 cm and velocity error <= 0.2 m/s on forward and sideways. The Crazyflie
+# entry is untuned (its attitude loop is too slow for this comparison).
+PID_GAINS = {"hummingbird": PidGains(kp_pos=2.0, kp_vel=5.0), "crazyflie": PidGains(kp_pos=1.1, kp_vel=3.5)}
+
+
+def setup(vehicle: str, tilt_deg: float) -> tuple[Vehicle, rs.Identified]:
+    """Identify the RotorPy vehicle and build the controller's model from it."""
+    idn = rs.identify(vehicle, tilt=math.radians(tilt_deg))
+    return Vehicle(idn.mass, idn.drag_coefficient, math.radians(tilt_deg), 9.81), idn
+
+
+def controller(kind: str, veh: Vehicle, idn: rs.Identified, rate: float, vehicle: str) -> Any:
+    dt = 1.0 / rate
+    if kind == "pid":
+        return PidController(veh, PID_GAINS.get(vehicle, PidGains()), dt=dt)
+    if kind == "bangbang":
+        return Controller(veh, dt=dt)
+    if kind == "bangbang-comp":
+        return Controller(veh, transition=RateLimitedTransition(idn.max_rate, idn.time_constant), dt=dt)
+    if kind == "bangbang-online":
+        duration = RateLimitedTransition(idn.max_rate, idn.time_constant).losses(veh.max_pitch, 0.0, veh)[0]
+        return Controller(veh, transition=OnlineTransition(duration), dt=dt)
+    raise ValueError(f"unknown controller {kind!r}")
+
+
+def fly_set(
+    vehicle: str = "hummingbird",
+    tilt_deg: float = 30.0,
+    names: Iterable[str] = PAPER_SET,
+    controllers: Iterable[str] = CONTROLLERS,
+    rate: float = 250.0,
+    duration: float = 5.0,
+    progress: Callable[[Iterable[Any]], Iterable[Any]] = lambda x: x,
+) -> tuple[list[Row], dict[tuple[str, str], FlightRecord], rs.Identified]:
+    """Table 3 in RotorPy. The online controller first flies one warm-up round of the set."""
+    veh, idn = setup(vehicle, tilt_deg)
+    names = list(names)
+    rows, recs = [], {}
+    online = None
+    for c in controllers:
+        if c == "bangbang-online":
+            online = controller(c, veh, idn, rate, vehicle)
+            for n in names:
+                rs.fly(online, mv.get(n), vehicle=vehicle, rate=rate, duration=duration)
+    jobs = [(n, c) for n in names for c in controllers]
+    for n, c in progress(jobs):
+        m = mv.get(n)
+        if c == "se3-minsnap":
+            rec, _ = rs.fly_se3_minsnap(
+                m, math.radians(tilt_deg), vehicle=vehicle, rate=rate, duration=duration
+            )
+        else:
+            ctrl = online if c == "bangbang-online" else controller(c, veh, idn, rate, vehicle)
+            rec = rs.fly(ctrl, m, vehicle=vehicle, rate=rate, duration=duration)
+        recs[(n, c)] = rec
+        r = record_arrival_metrics(rec, m.start, m.target.position)
+        rows.append(Row(n, c, 1, r.arrival_time, r.overshoot, r.velocity_error, r.final_error, r.settled))
+    return rows, recs, idn
+
+
+def fly_circle(
+    vehicle: str = "hummingbird",
+    tilt_deg: float = 30.0,
+    rate: float = 250.0,
+    controllers: Iterable[str] = ("pid", "bangbang-comp"),
+) -> list[dict[str, Any]]:
+    veh, idn = setup(vehicle, tilt_deg)
+    m = mv.circle()
+    out = []
+    for c in controllers:
+        rec = rs.fly(controller(c, veh, idn, rate, vehicle), m, vehicle=vehicle, rate=rate)
+        lm = lap_metrics(rec, [w.position for w in m.waypoints], m.lap_length)
+        out.append(
+            {
+                "controller": c,
+                "laps": len(lm.lap_times),
+                "mean_lap_time": lm.mean_lap_time,
+                "mean_min_distance": lm.mean_min_distance,
+            }
+        )
+    return out
+
+
+def summary(rows: list[Row]) -> dict[str, Any]:
+    pid = {r.maneuver: r.arrival_time for r in rows if r.controller == "pid"}
+    return {
+        r.maneuver + "/" + r.controller: 1 - r.arrival_time / pid[r.maneuver]
+        for r in rows
+        if r.controller != "pid" and r.maneuver in pid and np.isfinite(r.arrival_time)
+    }
