@@ -105,6 +105,7 @@ class Controller:
         arrival_margin: float = 0.03,
         hold_gains: tuple[float, float, float] = (2.0, 2.5, 0.2),
         altitude_gains: tuple[float, float] = (6.0, 4.0),
+        altitude_ki: float = 3.0,
         max_thrust: float = 0.0,
         root_finder: str = "illinois",
     ) -> None: ...

@@ -41,6 +41,8 @@ class PidGains:
     """Speed saturation [m/s]."""
     kp_z: float = 6.0
     kd_z: float = 4.0
+    ki_z: float = 3.0
+    """Altitude loop: the same PID as the bang-bang controller's altitude hold."""
 
 
 class PidController:
@@ -58,6 +60,7 @@ class PidController:
 
     def reset(self) -> None:
         self._integral = [0.0, 0.0]
+        self._z_integral = 0.0
 
     def update(
         self,
@@ -84,6 +87,10 @@ class PidController:
             acc[i] = g.kp_vel * err + g.ki_vel * self._integral[i]
         pitch = max(-veh.max_pitch, min(veh.max_pitch, math.atan(acc[0] / veh.g)))
         roll = max(-veh.max_roll, min(veh.max_roll, math.atan(acc[1] * math.cos(pitch) / veh.g)))
-        az = max(-0.8 * veh.g, min(veh.g, g.kp_z * (target[2] - position[2]) - g.kd_z * velocity[2]))
+        ez = target[2] - position[2]
+        if abs(ez) <= 0.2:  # conditional integration, as in the bang-bang controller
+            self._z_integral = max(-1.0, min(1.0, self._z_integral + ez * self.dt))
+        az = g.kp_z * ez - g.kd_z * velocity[2] + g.ki_z * self._z_integral
+        az = max(-0.8 * veh.g, min(veh.g, az))
         thrust = veh.mass * (veh.g + az) / (math.cos(pitch) * math.cos(roll))
         return PidCommand(pitch, roll, thrust)

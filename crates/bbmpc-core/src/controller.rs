@@ -69,6 +69,9 @@ pub struct ControllerConfig<T> {
     pub altitude_kp: T,
     /// See `altitude_kp`.
     pub altitude_kd: T,
+    /// Altitude integral gain [1/s³] on ∫e_z (bounded to ±1 m·s): removes the steady offset
+    /// left by a mass or thrust mismatch. Integrates only within `capture_radius` of the altitude.
+    pub altitude_ki: T,
     /// Maximum collective thrust [N]; 0 = unlimited.
     pub max_thrust: T,
     /// Transition compensation (paper §5).
@@ -91,6 +94,7 @@ impl<T: Real> Default for ControllerConfig<T> {
             },
             altitude_kp: c(6.0),
             altitude_kd: c(4.0),
+            altitude_ki: c(3.0),
             max_thrust: T::zero(),
             transition: Transition::None,
         }
@@ -118,6 +122,7 @@ impl<T: Real> ControllerConfig<T> {
             ("hold.integral_limit", self.hold.integral_limit),
             ("altitude_kp", self.altitude_kp),
             ("altitude_kd", self.altitude_kd),
+            ("altitude_ki", self.altitude_ki),
             ("max_thrust", self.max_thrust),
         ] {
             if finite(field, v)? < T::zero() {
@@ -178,6 +183,8 @@ struct State<T> {
     /// A finished transition measurement: (axis, direction index, v_i, Δx, Δv).
     measured: Option<(usize, usize, T, T, T)>,
     integral: [T; 2],
+    /// ∫ e_z dt of the altitude hold [m·s].
+    z_integral: T,
     last_pitch: T,
 }
 
@@ -197,6 +204,7 @@ impl<T: Real> State<T> {
             switch_snapshot: None,
             measured: None,
             integral: [T::zero(); 2],
+            z_integral: T::zero(),
             last_pitch: T::zero(),
         }
     }
@@ -219,8 +227,8 @@ pub struct Controller<T> {
 }
 
 /// Vertical acceleration demanded by the altitude hold [m/s²].
-fn cfg_az<T: Real>(cfg: &ControllerConfig<T>, ez: T, vz: T) -> T {
-    cfg.altitude_kp * ez - cfg.altitude_kd * vz
+fn cfg_az<T: Real>(cfg: &ControllerConfig<T>, ez: T, vz: T, integral: T) -> T {
+    cfg.altitude_kp * ez - cfg.altitude_kd * vz + cfg.altitude_ki * integral
 }
 
 /// Largest accepted |position| or |target| component [m]: beyond this the model is meaningless.
@@ -387,6 +395,7 @@ impl<T: Real> Controller<T> {
             st.target = target;
             st.has_target = true;
             st.last_pitch = self.state.last_pitch;
+            st.z_integral = self.state.z_integral;
         }
         let cmd = self.step(&mut st, position, velocity, target_speed, yaw)?;
         for v in [cmd.pitch, cmd.roll, cmd.thrust, cmd.eta] {
@@ -422,7 +431,12 @@ impl<T: Real> Controller<T> {
         // (g + a_z)·tanθ with the altitude hold's a_z was tried and measured slightly slower.
         let veh = &self.vehicle;
         let g0 = veh.g;
-        let az = cfg_az(&self.config, st.target[2] - p[2], v[2]).clamp(-g0 * c(0.8), g0);
+        let ez = st.target[2] - p[2];
+        // Conditional integration (near the altitude only), so climbs do not wind it up.
+        if ez.abs() <= self.config.capture_radius {
+            st.z_integral = (st.z_integral + ez * self.config.dt).clamp(-T::one(), T::one());
+        }
+        let az = cfg_az(&self.config, ez, v[2], st.z_integral).clamp(-g0 * c(0.8), g0);
         let cfg = &self.config;
         let k = veh.drag_rate();
         let (s, co) = yaw.sin_cos();

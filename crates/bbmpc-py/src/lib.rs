@@ -417,7 +417,7 @@ struct Controller {
 impl Controller {
     #[new]
     #[pyo3(signature = (vehicle, *, transition=None, dt=1.0/512.0, tolerance=1e-4, max_iterations=64,
-        axis_hysteresis=0.2, capture_radius=0.2, arrival_margin=0.03, hold_gains=(2.0, 2.5, 0.2), altitude_gains=(6.0, 4.0),
+        axis_hysteresis=0.2, capture_radius=0.2, arrival_margin=0.03, hold_gains=(2.0, 2.5, 0.2), altitude_gains=(6.0, 4.0), altitude_ki=3.0,
         max_thrust=0.0, root_finder="illinois"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -431,6 +431,7 @@ impl Controller {
         arrival_margin: f64,
         hold_gains: (f64, f64, f64),
         altitude_gains: (f64, f64),
+        altitude_ki: f64,
         max_thrust: f64,
         root_finder: &str,
     ) -> PyResult<Self> {
@@ -471,6 +472,7 @@ impl Controller {
             },
             altitude_kp: altitude_gains.0,
             altitude_kd: altitude_gains.1,
+            altitude_ki,
             max_thrust,
             transition: tr,
         };
