@@ -452,6 +452,61 @@ def cmd_table1(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_campaign(a: argparse.Namespace) -> int:
+    from . import campaign
+
+    if a.replay is not None:
+        r = campaign.fly(a.replay)
+        print(json.dumps(r | {"spec": vars(campaign.draw(a.replay))}, indent=1, default=str))
+        return 0 if r["success"] else 1
+
+    def bar(it: Any, total: int) -> Any:
+        if a.quiet:
+            return it
+        from tqdm import tqdm
+
+        return tqdm(it, total=total, file=sys.stderr, leave=False)
+
+    t0 = time.perf_counter()
+    res = campaign.run(a.n, base_seed=a.seed, progress=bar)
+    el = time.perf_counter() - t0
+    summary = {
+        "flights": res.n,
+        "success_rate": res.success_rate,
+        "crashes_or_nonfinite": res.crashes,
+        "arrival_ratio_p5_p50_p95": res.percentiles("arrival_ratio"),
+        "overshoot_p5_p50_p95": res.percentiles("overshoot"),
+        "failing_seeds": res.failing_seeds,
+        "wall_time_s": el,
+    }
+    if a.json:
+        print(json.dumps(summary))
+    else:
+        print(
+            f"{res.n} flights in {el:.0f} s: success {100 * res.success_rate:.2f} %, "
+            f"crashes/non-finite commands {res.crashes}"
+        )
+        ar, ov = summary["arrival_ratio_p5_p50_p95"], summary["overshoot_p5_p50_p95"]
+        print(f"arrival / analytic optimum: p5 {ar[0]:.2f}, median {ar[1]:.2f}, p95 {ar[2]:.2f}")
+        print(f"overshoot [m]: p5 {ov[0]:.3f}, median {ov[1]:.3f}, p95 {ov[2]:.3f}")
+        fs = res.failing_seeds
+        print(f"failing seeds ({len(fs)}): {fs[:50]}{' ...' if len(fs) > 50 else ''}")
+        if fs:
+            print(f"replay one with: bbmpc campaign --replay {fs[0]}")
+    if a.plot:
+        from . import plots
+
+        plots.campaign_figure(res, a.plot)
+    if a.csv:
+        import csv as _csv
+
+        with open(a.csv, "w", newline="") as f:
+            w = _csv.DictWriter(f, fieldnames=list(res.flights[0]))
+            w.writeheader()
+            w.writerows(res.flights)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="bbmpc", description="Bang-bang MPC for quadcopters")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -495,6 +550,15 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--vehicle", default="hummingbird")
     t.add_argument("--rotorpy-rate", type=float, default=250.0)
     t.set_defaults(func=cmd_tune_pid)
+    mc = sub.add_parser("campaign", help="Monte Carlo campaign under faults (parallel)")
+    mc.add_argument("-n", type=int, default=1000, help="number of flights")
+    mc.add_argument("--seed", type=int, default=0, help="first seed")
+    mc.add_argument("--replay", type=int, help="fly one seed and print its spec and result")
+    mc.add_argument("--plot", help="distributions figure (.png)")
+    mc.add_argument("--csv", help="per-flight results (.csv)")
+    mc.add_argument("--json", action="store_true")
+    mc.add_argument("--quiet", action="store_true")
+    mc.set_defaults(func=cmd_campaign)
     t1 = sub.add_parser("table1", help="Table 1: bang-bang and PID against minimum snap and minimum time")
     _sim_args(t1)
     t1.add_argument("--intervals", type=int, default=60, help="shooting intervals per leg")

@@ -88,7 +88,7 @@ class PidController:
         pitch = max(-veh.max_pitch, min(veh.max_pitch, math.atan(acc[0] / veh.g)))
         roll = max(-veh.max_roll, min(veh.max_roll, math.atan(acc[1] * math.cos(pitch) / veh.g)))
         ez = target[2] - position[2]
-        if abs(ez) <= 0.2:  # conditional integration, as in the bang-bang controller
+        if abs(ez) <= 1.0 and abs(velocity[2]) <= 0.25:  # conditional, as in the bang-bang controller
             self._z_integral = max(-1.0, min(1.0, self._z_integral + ez * self.dt))
         az = g.kp_z * ez - g.kd_z * velocity[2] + g.ki_z * self._z_integral
         az = max(-0.8 * veh.g, min(veh.g, az))

@@ -163,3 +163,17 @@ def table1_figure(data: dict[str, Any], path: str | os.PathLike[str]) -> Path:
     ax[1].legend(fontsize=7)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def campaign_figure(res: Any, path: str | os.PathLike[str]) -> Path:
+    """Distributions of the arrival ratio and overshoot of a Monte Carlo campaign."""
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
+    ar = np.array([f["arrival_ratio"] for f in res.flights if np.isfinite(f["arrival_ratio"])])
+    ov = np.array([f["overshoot"] for f in res.flights if np.isfinite(f["overshoot"])])
+    ax[0].hist(ar, bins=50, color="tab:green")
+    ax[0].set_xlabel("arrival time / analytic optimum")
+    ax[1].hist(ov, bins=50, color="tab:blue")
+    ax[1].set_xlabel("overshoot [m]")
+    fig.suptitle(f"{res.n} flights, success {100 * res.success_rate:.1f} %")
+    fig.tight_layout()
+    return _save(fig, path)

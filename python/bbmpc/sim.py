@@ -247,8 +247,10 @@ class Simulator:
         maneuver: Maneuver,
         duration: float | None = None,
         yaw: float = 0.0,
+        initial_velocity: Sequence[float] = (0.0, 0.0, 0.0),
     ) -> FlightRecord:
-        """Fly `maneuver` with `controller` for `duration` seconds (default: the maneuver's)."""
+        """Fly `maneuver` with `controller` for `duration` seconds (default: the maneuver's),
+        starting at the maneuver's start with `initial_velocity` [m/s] and level attitude."""
         cfg = self.config
         veh = self.vehicle
         duration = maneuver.duration if duration is None else duration
@@ -272,7 +274,9 @@ class Simulator:
         cy, sy = math.cos(yaw), math.sin(yaw)
 
         p = [float(x) for x in maneuver.start]
-        v = [0.0, 0.0, 0.0]
+        v = [float(x) for x in initial_velocity]
+        if len(v) != 3 or not all(math.isfinite(x) for x in v):
+            raise ValueError(f"initial_velocity must be 3 finite numbers, got {initial_velocity!r}")
         roll = pitch = 0.0
         hover = mass * g
         queue: deque[tuple[float, float, float]] = deque([(0.0, 0.0, hover)] * delay)

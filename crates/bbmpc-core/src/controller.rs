@@ -70,7 +70,7 @@ pub struct ControllerConfig<T> {
     /// See `altitude_kp`.
     pub altitude_kd: T,
     /// Altitude integral gain [1/s³] on ∫e_z (bounded to ±1 m·s): removes the steady offset
-    /// left by a mass or thrust mismatch. Integrates only within `capture_radius` of the altitude.
+    /// left by a mass or thrust mismatch. Integrates only in quasi-steady flight (|e_z| ≤ 1 m, |v_z| ≤ 0.25 m/s).
     pub altitude_ki: T,
     /// Maximum collective thrust [N]; 0 = unlimited.
     pub max_thrust: T,
@@ -432,8 +432,10 @@ impl<T: Real> Controller<T> {
         let veh = &self.vehicle;
         let g0 = veh.g;
         let ez = st.target[2] - p[2];
-        // Conditional integration (near the altitude only), so climbs do not wind it up.
-        if ez.abs() <= self.config.capture_radius {
+        // Conditional integration: only in quasi-steady flight near the altitude (within 1 m,
+        // climbing slower than 0.25 m/s), so climbs do not wind it up but a 30 % mass error
+        // is still trimmed out.
+        if ez.abs() <= T::one() && v[2].abs() <= c(0.25) {
             st.z_integral = (st.z_integral + ez * self.config.dt).clamp(-T::one(), T::one());
         }
         let az = cfg_az(&self.config, ez, v[2], st.z_integral).clamp(-g0 * c(0.8), g0);

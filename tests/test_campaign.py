@@ -1,0 +1,33 @@
+"""The Monte Carlo campaign: reproducible draws, a local process pool, replayable failures."""
+
+from concurrent.futures import ProcessPoolExecutor
+
+import pytest
+
+from bbmpc import campaign
+
+
+def test_draw_is_reproducible_and_in_range():
+    a, b = campaign.draw(7), campaign.draw(7)
+    assert a == b and campaign.draw(8) != a
+    for seed in range(50):
+        s = campaign.draw(seed)
+        d = sum((x - y) ** 2 for x, y in zip(s.start[:2], s.target[:2])) ** 0.5
+        assert 0.2 <= d <= 15.0
+        assert 0.7 <= s.mass_scale <= 1.3 and 0.7 <= s.drag_scale <= 1.3
+        assert 0 <= s.latency <= 0.03 and 1.3 <= s.thrust_to_weight <= 2.5
+        assert sum(v * v for v in s.initial_velocity) ** 0.5 <= 5.0 + 1e-12
+
+
+def test_campaign_on_a_process_pool():
+    with ProcessPoolExecutor(max_workers=2) as ex:
+        res = campaign.run(8, executor=ex, chunksize=2)
+    assert res.n == 8 and [f["seed"] for f in res.flights] == list(range(8))
+    assert res.crashes == 0
+    assert all(f["max_tilt"] <= 0.5236 for f in res.flights)
+    assert res.success_rate >= 0.75
+    # A flight replays exactly from its seed.
+    again = campaign.fly(res.flights[3]["seed"])
+    assert again["final_error"] == pytest.approx(res.flights[3]["final_error"])
+    with pytest.raises(ValueError, match="n must be"):
+        campaign.run(0)
