@@ -2,9 +2,10 @@
 
 import math
 
-import bbmpc
 import numpy as np
 import pytest
+
+import bbmpc
 from bbmpc import maneuvers as mv
 from bbmpc.calibration import TransitionSample, fit_regression, measure_transitions
 from bbmpc.comparison import default_vehicle

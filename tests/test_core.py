@@ -2,9 +2,10 @@
 
 import math
 
-import bbmpc
 import numpy as np
 import pytest
+
+import bbmpc
 
 VEH = bbmpc.Vehicle(mass=0.42, drag_coefficient=0.56, max_tilt=math.radians(30), g=9.80665)
 

@@ -3,8 +3,9 @@
 import json
 import math
 
-import bbmpc
 import pytest
+
+import bbmpc
 from bbmpc import maneuvers as mv
 from bbmpc.cli import main
 from bbmpc.comparison import PAPER_SET, default_vehicle, make_controller

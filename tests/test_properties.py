@@ -2,9 +2,10 @@
 
 import math
 
-import bbmpc
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import bbmpc
 
 finite = st.floats(min_value=-1e4, max_value=1e4, allow_nan=False)
 anyfloat = st.floats(allow_nan=True, allow_infinity=True)

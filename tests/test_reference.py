@@ -2,9 +2,10 @@
 
 import math
 
-import bbmpc
 import numpy as np
 import pytest
+
+import bbmpc
 
 casadi = pytest.importorskip("casadi", reason="the [reference] extra (CasADi) is not installed")
 from bbmpc import reference as ref  # noqa: E402

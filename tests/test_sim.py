@@ -2,9 +2,10 @@
 
 import math
 
-import bbmpc
 import numpy as np
 import pytest
+
+import bbmpc
 from bbmpc import maneuvers as mv
 from bbmpc.sim import FlightRecord, SimConfig, Simulator
 
