@@ -153,3 +153,11 @@ def plan_axis(
 def min_effort_tilt(
     error: float, velocity: float, eta: float, vehicle: Vehicle, *, axis: str = "y", pitch: float = 0.0
 ) -> float: ...
+def bench_update(
+    controller: Controller,
+    positions: npt.NDArray[np.float64],
+    velocities: npt.NDArray[np.float64],
+    target: _Vec3,
+    target_speed: float = 0.0,
+    repeat: int = 5,
+) -> npt.NDArray[np.float64]: ...

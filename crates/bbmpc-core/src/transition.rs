@@ -498,12 +498,10 @@ mod rls_tests {
     #[test]
     fn rls_converges_to_batch_fit() {
         // Deterministic pseudo-noise.
-        let xs: Vec<f64> = (0..40).map(|i| 1.0 + 0.1 * i as f64).collect();
-        let ys: Vec<f64> = xs
-            .iter()
-            .enumerate()
-            .map(|(i, x)| 0.3 + 0.25 * x + 0.01 * ((i * 7 % 11) as f64 - 5.0))
-            .collect();
+        // Fixed arrays: these tests also run without `std` (no Vec).
+        let xs: [f64; 40] = core::array::from_fn(|i| 1.0 + 0.1 * i as f64);
+        let ys: [f64; 40] =
+            core::array::from_fn(|i| 0.3 + 0.25 * xs[i] + 0.01 * ((i * 7 % 11) as f64 - 5.0));
         let mut r = Rls2::new([0.0, 0.0], 1e8, 1e8, 1.0);
         for (x, y) in xs.iter().zip(&ys) {
             r.update(*x, *y);

@@ -742,6 +742,60 @@ fn min_effort_tilt(
     }
 }
 
+/// Times `Controller::update` in Rust (no Python in the loop) over recorded states: for each
+/// of `repeat` passes a fresh controller replays the `(N, 3)` positions and velocities
+/// toward `target`; returns the `(repeat, N)` nanoseconds of each update.
+#[pyfunction]
+#[pyo3(signature = (controller, positions, velocities, target, target_speed=0.0, repeat=5))]
+fn bench_update<'py>(
+    py: Python<'py>,
+    controller: &Controller,
+    positions: numpy::PyReadonlyArray2<'py, f64>,
+    velocities: numpy::PyReadonlyArray2<'py, f64>,
+    target: &Bound<'py, PyAny>,
+    target_speed: f64,
+    repeat: usize,
+) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let p = positions.as_array();
+    let v = velocities.as_array();
+    if p.ncols() != 3 || v.ncols() != 3 || p.nrows() != v.nrows() {
+        return Err(PyValueError::new_err(format!(
+            "positions and velocities must both be (N, 3); got {:?} and {:?}",
+            p.shape(),
+            v.shape()
+        )));
+    }
+    let t = vec3("target", target)?;
+    let n = p.nrows();
+    let repeat = repeat.max(1);
+    let states: Vec<([f64; 3], [f64; 3])> = (0..n)
+        .map(|i| {
+            (
+                [p[[i, 0]], p[[i, 1]], p[[i, 2]]],
+                [v[[i, 0]], v[[i, 1]], v[[i, 2]]],
+            )
+        })
+        .collect();
+    let template = controller.inner.clone();
+    let mut out = vec![0.0; repeat * n];
+    py.detach(|| {
+        for r in 0..repeat {
+            let mut c = template.clone();
+            c.reset();
+            for (i, (pi, vi)) in states.iter().enumerate() {
+                let t0 = std::time::Instant::now();
+                let cmd = c.update(*pi, *vi, t, target_speed, 0.0);
+                let dt = t0.elapsed();
+                std::hint::black_box(&cmd);
+                out[r * n + i] = dt.as_nanos() as f64;
+            }
+        }
+    });
+    let arr = numpy::ndarray::Array2::from_shape_vec((repeat, n), out)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(numpy::PyArray2::from_owned_array(py, arr))
+}
+
 #[pymodule]
 fn _bbmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("BbmpcError", m.py().get_type::<BbmpcError>())?;
@@ -755,5 +809,6 @@ fn _bbmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(predict, m)?)?;
     m.add_function(wrap_pyfunction!(plan_axis, m)?)?;
     m.add_function(wrap_pyfunction!(min_effort_tilt, m)?)?;
+    m.add_function(wrap_pyfunction!(bench_update, m)?)?;
     Ok(())
 }
