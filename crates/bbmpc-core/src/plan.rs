@@ -110,6 +110,48 @@ pub fn plan_axis_near<T: Real>(
     solver: &Solver<T>,
     hint: Option<T>,
 ) -> Result<AxisPlan<T>> {
+    for l in [loss_positive, loss_negative] {
+        for x in l.dt.iter().chain(l.dx.iter()).chain(l.dv.iter()) {
+            finite("transition loss", *x)?;
+        }
+    }
+    let p = plan_unchecked(
+        error,
+        velocity,
+        target_speed,
+        accel_max,
+        k,
+        loss_positive,
+        loss_negative,
+        solver,
+        hint,
+    )?;
+    // Extreme inputs (found by fuzzing: 1e101 m/s with 1e178 s losses) can overflow even
+    // when every input is finite; the caller gets an error, never an infinite plan.
+    if p.switch_time.is_finite()
+        && p.eta.is_finite()
+        && p.switch_time >= T::zero()
+        && p.eta >= T::zero()
+    {
+        Ok(p)
+    } else {
+        Err(Error::NonFinite { field: "plan" })
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments)]
+fn plan_unchecked<T: Real>(
+    error: T,
+    velocity: T,
+    target_speed: T,
+    accel_max: T,
+    k: T,
+    loss_positive: &LinearLoss<T>,
+    loss_negative: &LinearLoss<T>,
+    solver: &Solver<T>,
+    hint: Option<T>,
+) -> Result<AxisPlan<T>> {
     let error = finite("error", error)?;
     let velocity = finite("velocity", velocity)?;
     let vd = finite("target_speed", target_speed)?;
@@ -316,6 +358,25 @@ pub fn brake_accel<T: Real>(
 /// [`brake_accel`] with a warm start: `hint` is an expected deceleration magnitude [m/s²]
 /// (the previous tick's); a narrow bracket around it is tried first.
 pub fn brake_accel_near<T: Real>(
+    error: T,
+    velocity: T,
+    target_speed: T,
+    accel_max: T,
+    k: T,
+    solver: &Solver<T>,
+    hint: Option<T>,
+) -> Result<BrakePlan<T>> {
+    let b = brake_unchecked(error, velocity, target_speed, accel_max, k, solver, hint)?;
+    if b.accel.is_finite() && b.eta.is_finite() {
+        Ok(b)
+    } else {
+        Err(Error::NonFinite {
+            field: "brake plan",
+        })
+    }
+}
+
+fn brake_unchecked<T: Real>(
     error: T,
     velocity: T,
     target_speed: T,

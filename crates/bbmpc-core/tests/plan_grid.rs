@@ -126,3 +126,27 @@ fn bad_inputs_are_typed_errors() {
         Err(Error::InsufficientThrust)
     );
 }
+
+#[test]
+fn fuzzer_finding_overflow_is_an_error_not_an_infinite_plan() {
+    // Found by `cargo fuzz run plan_axis`: finite but extreme inputs overflowed the ETA.
+    let l = LinearLoss {
+        dt: [3.3502389922309875e178, 2.7744800176268267e180],
+        dx: [0.0; 2],
+        dv: [0.0; 2],
+    };
+    let r = plan_axis(
+        4.03e-265_f64,
+        4.575682163245344e101,
+        3.38e-308,
+        4.03e175,
+        9.1e-260,
+        &l,
+        &l,
+        &Solver::default(),
+    );
+    match r {
+        Ok(p) => assert!(p.eta.is_finite() && p.switch_time.is_finite()),
+        Err(e) => assert!(!e.to_string().is_empty()),
+    }
+}
