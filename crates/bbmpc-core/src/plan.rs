@@ -140,7 +140,6 @@ pub fn plan_axis_near<T: Real>(
 }
 
 #[allow(clippy::too_many_arguments)]
-#[allow(clippy::too_many_arguments)]
 fn plan_unchecked<T: Real>(
     error: T,
     velocity: T,
