@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Sets up and runs the main job: fly the paper's maneuver set and the circle with the PID,
-# the bang-bang MPC and the compensated bang-bang MPC; print Table 3; write figures to out/.
+# the bang-bang MPC and the compensated bang-bang MPC (Table 3, figures in out/), then the
+# paper's Table 1 against minimum-snap and CasADi minimum-time references.
 # Usage: bash scripts/main.sh [extra `bbmpc compare` options]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -9,5 +10,7 @@ VENV="${BBMPC_VENV:-.venv}"
 # shellcheck disable=SC1091
 . "$VENV/bin/activate"
 python -m pip install -q --upgrade pip
-python -m pip install -q .
+python -m pip install -q ".[reference]"
 bbmpc compare --out out "$@"
+echo
+bbmpc table1 --plot out/table1.png
