@@ -57,8 +57,18 @@ def axis_problem(veh: bbmpc.Vehicle, states: np.ndarray) -> dict:
     e = math.exp(-k * dt)
     A = [[1.0, (1 - e) / k], [0.0, e]]
     B = [[(dt - (1 - e) / k) / k], [(1 - e) / k]]
-    return {"A": A, "B": B, "Q": [10.0, 1.0], "R": [0.1], "N": 40, "rho": 1.0, "max_iter": 100,
-            "u_max": veh.g * math.tan(veh.max_pitch), "x_ref": [2.5, 0.0], "states": states.tolist()}
+    return {
+        "A": A,
+        "B": B,
+        "Q": [10.0, 1.0],
+        "R": [0.1],
+        "N": 40,
+        "rho": 1.0,
+        "max_iter": 100,
+        "u_max": veh.g * math.tan(veh.max_pitch),
+        "x_ref": [2.5, 0.0],
+        "states": states.tolist(),
+    }
 
 
 def osqp_solver(p: dict):
@@ -96,7 +106,9 @@ def osqp_solver(p: dict):
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--tinympc-python", help="python of a venv with tinympc installed")
-    ap.add_argument("--make-tinympc-venv", action="store_true", help="create .venv-tinympc and install tinympc")
+    ap.add_argument(
+        "--make-tinympc-venv", action="store_true", help="create .venv-tinympc and install tinympc"
+    )
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
 
@@ -108,6 +120,9 @@ def main() -> int:
     ns = bbmpc.bench_update(ctrl, pos, vel, target, repeat=5)
     rows["bbmpc update (Rust, f64)"] = float(np.median(ns) / 1e3)
     rows["bbmpc update (Rust, f64) p99"] = float(np.percentile(ns, 99) / 1e3)
+    probe = bbmpc.Controller(veh, transition=bbmpc.RateLimitedTransition(6.0, 0.04))
+    moving = np.array([probe.update(p, v, target).phase != "hold" for p, v in zip(pos, vel)])
+    rows["bbmpc update (Rust, f64), accelerate/brake ticks"] = float(np.median(ns[:, moving]) / 1e3)
 
     def py_update(p, v):
         ctrl.update(p, v, target)
@@ -134,7 +149,8 @@ def main() -> int:
         script = Path(__file__).with_name("peers") / "tinympc_axis.py"
         out = subprocess.run([tiny_py, str(script)], input=json.dumps(prob), capture_output=True, text=True)
         if out.returncode == 0:
-            rows["TinyMPC (same axis problem)"] = json.loads(out.stdout)["median_us"]
+            # TinyMPC's C++ core prints a line per solve; our JSON is the last line.
+            rows["TinyMPC (same axis problem)"] = json.loads(out.stdout.strip().splitlines()[-1])["median_us"]
         else:
             print(out.stderr, file=sys.stderr)
             rows["TinyMPC (same axis problem)"] = float("nan")
@@ -154,9 +170,9 @@ def main() -> int:
     if a.json:
         print(json.dumps({k: {"median_us": v, "ratio": v / base} for k, v in rows.items()}, indent=1))
     else:
-        print(f"{'':<36} {'median [µs]':>12} {'× bbmpc Rust':>13}")
+        print(f"{'':<50} {'median [µs]':>12} {'× bbmpc Rust':>13}")
         for k, v in rows.items():
-            print(f"{k:<36} {v:>12.3f} {v / base:>13.1f}")
+            print(f"{k:<50} {v:>12.3f} {v / base:>13.1f}")
     return 0
 
 

@@ -15,8 +15,17 @@ def main() -> None:
     p = json.load(sys.stdin)
     A, B = np.array(p["A"]), np.array(p["B"])
     prob = tinympc.TinyMPC()
-    prob.setup(A, B, np.diag(p["Q"]), np.diag(p["R"]), p["N"], rho=p["rho"], max_iter=p["max_iter"],
-               u_min=np.array([-p["u_max"]]), u_max=np.array([p["u_max"]]))
+    prob.setup(
+        A,
+        B,
+        np.diag(p["Q"]),
+        np.diag(p["R"]),
+        p["N"],
+        rho=p["rho"],
+        max_iter=p["max_iter"],
+        u_min=np.array([-p["u_max"]]),
+        u_max=np.array([p["u_max"]]),
+    )
     prob.set_x_ref(np.array(p["x_ref"]))
     times = []
     for x0 in p["states"]:
