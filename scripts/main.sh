@@ -5,12 +5,7 @@
 # Usage: bash scripts/main.sh [extra `bbmpc compare` options]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-VENV="${BBMPC_VENV:-.venv}"
-[ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
-# shellcheck disable=SC1091
-. "$VENV/bin/activate"
-python -m pip install -q --upgrade pip
-python -m pip install -q ".[reference]"
+. scripts/_venv.sh "[reference]"
 bbmpc compare --out out "$@"
 echo
 bbmpc table1 --plot out/table1.png

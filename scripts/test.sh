@@ -3,12 +3,7 @@
 # (ruff, pytest through the installed wheel). Usage: bash scripts/test.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-VENV="${BBMPC_VENV:-.venv}"
-[ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
-# shellcheck disable=SC1091
-. "$VENV/bin/activate"
-python -m pip install -q --upgrade pip
-python -m pip install -q ".[test]"
+. scripts/_venv.sh "[test]"
 
 echo "== cargo fmt";     cargo fmt --all -- --check
 echo "== cargo clippy";  cargo clippy --workspace --all-targets -- -D warnings

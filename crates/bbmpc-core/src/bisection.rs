@@ -101,27 +101,10 @@ impl<T: Real> Solver<T> {
         hi: T,
         fhi: T,
     ) -> Result<Root<T>> {
+        if let Some(root) = check_bracket(lo, flo, hi, fhi)? {
+            return Ok(root);
+        }
         let (mut lo, mut hi) = (lo, hi);
-        if !(flo.is_finite() && fhi.is_finite()) {
-            return Err(Error::NoBracket);
-        }
-        if flo == T::zero() {
-            return Ok(Root {
-                x: lo,
-                iterations: 0,
-                converged: true,
-            });
-        }
-        if fhi == T::zero() {
-            return Ok(Root {
-                x: hi,
-                iterations: 0,
-                converged: true,
-            });
-        }
-        if (flo > T::zero()) == (fhi > T::zero()) {
-            return Err(Error::NoBracket);
-        }
         let lo_positive = flo > T::zero();
         let half: T = c(0.5);
         let mut iterations = 0;
@@ -166,6 +149,31 @@ fn ordered<T: Real>(lo: T, hi: T) -> Result<(T, T)> {
     Ok(if lo <= hi { (lo, hi) } else { (hi, lo) })
 }
 
+/// Validates end values: an error if they do not bracket a root, the root itself if an end
+/// already is one, `None` if a search is needed.
+fn check_bracket<T: Real>(lo: T, flo: T, hi: T, fhi: T) -> Result<Option<Root<T>>> {
+    if !(flo.is_finite() && fhi.is_finite()) {
+        return Err(Error::NoBracket);
+    }
+    let done = |x| {
+        Ok(Some(Root {
+            x,
+            iterations: 0,
+            converged: true,
+        }))
+    };
+    if flo == T::zero() {
+        return done(lo);
+    }
+    if fhi == T::zero() {
+        return done(hi);
+    }
+    if (flo > T::zero()) == (fhi > T::zero()) {
+        return Err(Error::NoBracket);
+    }
+    Ok(None)
+}
+
 /// Which bracketing root finder a search uses. Both keep every iterate inside the bracket
 /// and stop at the same tolerance and iteration bound.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -203,27 +211,10 @@ impl<T: Real> Solver<T> {
         hi: T,
         fhi: T,
     ) -> Result<Root<T>> {
+        if let Some(root) = check_bracket(lo, flo, hi, fhi)? {
+            return Ok(root);
+        }
         let (mut a, mut b, mut fa, mut fb) = (lo, hi, flo, fhi);
-        if !(fa.is_finite() && fb.is_finite()) {
-            return Err(Error::NoBracket);
-        }
-        if fa == T::zero() {
-            return Ok(Root {
-                x: a,
-                iterations: 0,
-                converged: true,
-            });
-        }
-        if fb == T::zero() {
-            return Ok(Root {
-                x: b,
-                iterations: 0,
-                converged: true,
-            });
-        }
-        if (fa > T::zero()) == (fb > T::zero()) {
-            return Err(Error::NoBracket);
-        }
         let half: T = c(0.5);
         let mut side = 0i8; // which end was replaced last: −1 = a, +1 = b
         let mut width_before = b - a;
