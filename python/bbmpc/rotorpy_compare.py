@@ -32,16 +32,37 @@ def setup(vehicle: str, tilt_deg: float) -> tuple[Vehicle, rs.Identified]:
     return Vehicle(idn.mass, idn.drag_coefficient, math.radians(tilt_deg), 9.81), idn
 
 
-def controller(kind: str, veh: Vehicle, idn: rs.Identified, rate: float, vehicle: str) -> Any:
+# Aim-short margin of the compensated controllers in RotorPy [m]. RotorPy's attitude loop is a
+# second-order PD that the rate-limited first-order model captures only roughly, so the braking
+# prediction keeps ~0.2 m of error; measured on forward/sideways: 0.03 m (the default
+# elsewhere) overshoots 0.20 m, 0.15 m overshoots 0.002 m and costs 0.08–0.10 s. Applies to
+# the model-based mode only.
+ARRIVAL_MARGIN = 0.15
+
+
+def controller(
+    kind: str,
+    veh: Vehicle,
+    idn: rs.Identified,
+    rate: float,
+    vehicle: str,
+    arrival_margin: float = ARRIVAL_MARGIN,
+) -> Any:
     dt = 1.0 / rate
     if kind == "pid":
         return PidController(veh, PID_GAINS.get(vehicle, PidGains()), dt=dt)
     if kind == "bangbang":
         return Controller(veh, dt=dt)
     if kind == "bangbang-comp":
-        return Controller(veh, transition=RateLimitedTransition(idn.max_rate, idn.time_constant), dt=dt)
+        return Controller(
+            veh,
+            transition=RateLimitedTransition(idn.max_rate, idn.time_constant),
+            dt=dt,
+            arrival_margin=arrival_margin,
+        )
     if kind == "bangbang-online":
         duration = RateLimitedTransition(idn.max_rate, idn.time_constant).losses(veh.max_pitch, 0.0, veh)[0]
+        # The learnt losses need no extra margin (measured: 0.15 m made it stop short and crawl).
         return Controller(veh, transition=OnlineTransition(duration), dt=dt)
     raise ValueError(f"unknown controller {kind!r}")
 
