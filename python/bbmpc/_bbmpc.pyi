@@ -2,19 +2,36 @@
 
 from collections.abc import Sequence
 from os import PathLike
-from typing import overload
+from typing import final, overload
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import Self
 
 _Vec3 = Sequence[float] | npt.NDArray[np.float64]
 _Set = list[list[float]]
 
+__all__ = [
+    "AxisPlan",
+    "BbmpcError",
+    "Command",
+    "Controller",
+    "OnlineTransition",
+    "RateLimitedTransition",
+    "RegressionTransition",
+    "Vehicle",
+    "bench_update",
+    "min_effort_tilt",
+    "plan_axis",
+    "predict",
+]
+
 class BbmpcError(ValueError): ...
 
+@final
 class Vehicle:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         mass: float,
         drag_coefficient: float,
         max_tilt: float | None = None,
@@ -22,7 +39,7 @@ class Vehicle:
         *,
         max_pitch: float | None = None,
         max_roll: float | None = None,
-    ) -> None: ...
+    ) -> Self: ...
     @staticmethod
     def from_thrust_to_weight(
         mass: float, drag_coefficient: float, thrust_to_weight: float, margin: float = 0.0, g: float = 9.80665
@@ -44,16 +61,18 @@ class Vehicle:
     @property
     def terminal_speed(self) -> float: ...
 
+@final
 class RateLimitedTransition:
-    def __init__(self, max_rate: float, time_constant: float = 0.0) -> None: ...
+    def __new__(cls, max_rate: float, time_constant: float = 0.0) -> Self: ...
     @property
     def max_rate(self) -> float: ...
     @property
     def time_constant(self) -> float: ...
     def losses(self, tilt: float, speed: float, vehicle: Vehicle) -> tuple[float, float, float]: ...
 
+@final
 class RegressionTransition:
-    def __init__(self, forward: _Set, backward: _Set, sideways: _Set) -> None: ...
+    def __new__(cls, forward: _Set, backward: _Set, sideways: _Set) -> Self: ...
     @staticmethod
     def preset(name: str) -> RegressionTransition: ...
     @staticmethod
@@ -66,13 +85,15 @@ class RegressionTransition:
     @property
     def sideways(self) -> _Set: ...
 
+@final
 class OnlineTransition:
-    def __init__(self, duration: float, forgetting: float = 1.0) -> None: ...
+    def __new__(cls, duration: float, forgetting: float = 1.0) -> Self: ...
     @property
     def duration(self) -> float: ...
     @property
     def forgetting(self) -> float: ...
 
+@final
 class AxisPlan:
     switch_time: float
     eta: float
@@ -81,6 +102,7 @@ class AxisPlan:
     status: str
     iterations: int
 
+@final
 class Command:
     pitch: float
     roll: float
@@ -91,9 +113,10 @@ class Command:
     status: str
     iterations: int
 
+@final
 class Controller:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         vehicle: Vehicle,
         *,
         transition: RateLimitedTransition | RegressionTransition | OnlineTransition | None = None,
@@ -103,12 +126,12 @@ class Controller:
         axis_hysteresis: float = 0.2,
         capture_radius: float = 0.2,
         arrival_margin: float = 0.03,
-        hold_gains: tuple[float, float, float] = (2.0, 2.5, 0.2),
-        altitude_gains: tuple[float, float] = (6.0, 4.0),
+        hold_gains: tuple[float, float, float] = ...,  # (2.0, 2.5, 0.2)
+        altitude_gains: tuple[float, float] = ...,  # (6.0, 4.0)
         altitude_ki: float = 3.0,
         max_thrust: float = 0.0,
         root_finder: str = "illinois",
-    ) -> None: ...
+    ) -> Self: ...
     def update(
         self, position: _Vec3, velocity: _Vec3, target: _Vec3, target_speed: float = 0.0, yaw: float = 0.0
     ) -> Command: ...
