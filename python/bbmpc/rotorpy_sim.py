@@ -19,7 +19,6 @@ toward +y, thrust direction ``[cosφ·sinθ, sinφ, cosφ·cosθ]``) is the rota
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -280,12 +279,10 @@ def identify(vehicle: str = "hummingbird", tilt: float = math.radians(30), rate:
     for _ in range(hold):
         s = veh.step(s, {"cmd_thrust": mass * 9.81 / math.cos(tilt), "cmd_q": q_pos}, dt)
         vx.append(s["v"][0])
-    pitch, vflip = [], []
-    v_switch = float(s["v"][0])
+    pitch = []
     for _ in range(int(1.0 * rate)):
         s = veh.step(s, {"cmd_thrust": mass * 9.81 / math.cos(tilt), "cmd_q": q_neg}, dt)
         pitch.append(quat_to_tilt(s["q"])[0])
-        vflip.append(s["v"][0])
     t = np.arange(1, hold + 1) * dt
     a_h = 9.81 * math.tan(tilt)
     settled = t > 0.5
@@ -298,17 +295,13 @@ def identify(vehicle: str = "hummingbird", tilt: float = math.radians(30), rate:
     pitch_a = np.array(pitch)
     tf = np.arange(1, len(pitch_a) + 1) * dt
 
-    k_fit = float(k)
-
-    def response(r: float, tau: float) -> tuple[np.ndarray, np.ndarray]:
-        th, v, ths, vs = tilt, v_switch, [], []
+    def response(r: float, tau: float) -> np.ndarray:
+        th, ths = tilt, []
         for _ in tf:
             step = (-tilt - th) * (1 - math.exp(-dt / tau)) if tau > 0 else -tilt - th
             th += max(-r * dt, min(r * dt, step))
-            v += dt * (9.81 * math.tan(th) - k_fit * v)
             ths.append(th)
-            vs.append(v)
-        return np.array(ths), np.array(vs)
+        return np.array(ths)
 
     # Fit the tilt response through the flip. (Fitting the speed lost through it instead was
     # tried: it matched the speed better but compensated worse in closed loop.)
@@ -316,8 +309,7 @@ def identify(vehicle: str = "hummingbird", tilt: float = math.radians(30), rate:
     best = (float("inf"), 0.0, 0.0)
     for r in np.linspace(1.0, 30.0, 59):
         for tau in np.linspace(0.0, 0.2, 41):
-            ths, _ = response(r, tau)
-            err = float(np.sqrt(np.mean((ths[window] - pitch_a[window]) ** 2)))
+            err = float(np.sqrt(np.mean((response(r, tau)[window] - pitch_a[window]) ** 2)))
             if err < best[0]:
                 best = (err, float(r), float(tau))
     return Identified(
@@ -327,9 +319,3 @@ def identify(vehicle: str = "hummingbird", tilt: float = math.radians(30), rate:
         time_constant=best[2],
         fit_rms={"drag_speed": drag_rms, "attitude": best[0]},
     )
-
-
-def timed(fn: Any, *a: Any, **k: Any) -> tuple[Any, float]:
-    t0 = time.perf_counter()
-    r = fn(*a, **k)
-    return r, time.perf_counter() - t0
