@@ -98,3 +98,21 @@ def test_cli_calibrate_round_trip(tmp_path, capsys):
     m = mv.get("forward")
     rec = Simulator(VEH, SIM).fly(bbmpc.Controller(VEH, transition=tr), m)
     assert record_arrival_metrics(rec, m.start, m.target.position).overshoot < 0.02
+
+
+def test_latency_compensation():
+    m = mv.get("forward")
+    sim = SimConfig(latency=0.03)
+    tr = bbmpc.RateLimitedTransition(6.0, 0.04)
+    blind = record_arrival_metrics(
+        Simulator(VEH, sim).fly(bbmpc.Controller(VEH, transition=tr), m), m.start, m.target.position
+    )
+    aware = record_arrival_metrics(
+        Simulator(VEH, sim).fly(bbmpc.Controller(VEH, transition=tr, latency=0.03), m),
+        m.start,
+        m.target.position,
+    )
+    assert blind.overshoot > 0.1  # 30 ms of delay undoes the compensation ...
+    assert aware.overshoot < 0.01 and aware.velocity_error < 0.05  # ... unless it is predicted across
+    with pytest.raises(ValueError, match="latency"):
+        bbmpc.Controller(VEH, latency=-0.01)

@@ -131,6 +131,7 @@ class Controller:
         altitude_ki: float = 3.0,
         max_thrust: float = 0.0,
         root_finder: str = "illinois",
+        latency: float = 0.0,
     ) -> Self: ...
     def update(
         self, position: _Vec3, velocity: _Vec3, target: _Vec3, target_speed: float = 0.0, yaw: float = 0.0

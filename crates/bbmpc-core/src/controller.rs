@@ -5,6 +5,7 @@ use crate::bisection::Solver;
 use crate::error::{bounded, finite, positive, Error, Result};
 use crate::min_effort::{min_effort_accel, min_effort_profile_near};
 use crate::plan::{brake_accel_near, plan_axis_near, PlanStatus};
+use crate::prediction::{propagate, AxisState};
 use crate::transition::{LinearLoss, Rls2, Transition};
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
@@ -76,6 +77,10 @@ pub struct ControllerConfig<T> {
     pub max_thrust: T,
     /// Transition compensation (paper §5).
     pub transition: Transition<T>,
+    /// Known delay [s] between a command and its effect (estimation plus transport). The
+    /// measured state is first predicted that far ahead with the last command's acceleration,
+    /// so the plan starts where the vehicle will be when this command acts. 0 disables.
+    pub latency: T,
 }
 
 impl<T: Real> Default for ControllerConfig<T> {
@@ -97,6 +102,7 @@ impl<T: Real> Default for ControllerConfig<T> {
             altitude_ki: c(3.0),
             max_thrust: T::zero(),
             transition: Transition::None,
+            latency: T::zero(),
         }
     }
 }
@@ -124,6 +130,7 @@ impl<T: Real> ControllerConfig<T> {
             ("altitude_kd", self.altitude_kd),
             ("altitude_ki", self.altitude_ki),
             ("max_thrust", self.max_thrust),
+            ("latency", self.latency),
         ] {
             if finite(field, v)? < T::zero() {
                 return Err(Error::OutOfRange {
@@ -186,6 +193,8 @@ struct State<T> {
     /// ∫ e_z dt of the altitude hold [m·s].
     z_integral: T,
     last_pitch: T,
+    /// Horizontal acceleration of the last command in the heading frame [m/s²].
+    last_accel: [T; 2],
 }
 
 impl<T: Real> State<T> {
@@ -206,6 +215,7 @@ impl<T: Real> State<T> {
             integral: [T::zero(); 2],
             z_integral: T::zero(),
             last_pitch: T::zero(),
+            last_accel: [T::zero(); 2],
         }
     }
 }
@@ -396,12 +406,17 @@ impl<T: Real> Controller<T> {
             st.has_target = true;
             st.last_pitch = self.state.last_pitch;
             st.z_integral = self.state.z_integral;
+            st.last_accel = self.state.last_accel;
         }
         let cmd = self.step(&mut st, position, velocity, target_speed, yaw)?;
         for v in [cmd.pitch, cmd.roll, cmd.thrust, cmd.eta] {
             finite("command", v)?;
         }
         st.last_pitch = cmd.pitch;
+        st.last_accel = [
+            self.vehicle.pitch_accel(cmd.pitch),
+            self.vehicle.roll_accel(cmd.roll, cmd.pitch),
+        ];
         if let (Some((axis, dir, v_i, dx, dv)), Some(online)) =
             (st.measured.take(), self.online.as_mut())
         {
@@ -446,6 +461,25 @@ impl<T: Real> Controller<T> {
         // World → heading frame (rotate by −yaw).
         let e = [co * ew[0] + s * ew[1], -s * ew[0] + co * ew[1]];
         let vh = [co * v[0] + s * v[1], -s * v[0] + co * v[1]];
+        // Latency compensation: plan from the state the vehicle will have when this command
+        // takes effect, assuming the last command's acceleration until then.
+        let (e, vh) = if cfg.latency > T::zero() {
+            let mut e2 = e;
+            let mut v2 = vh;
+            for i in 0..2 {
+                let ahead = propagate(
+                    AxisState::new(T::zero(), vh[i]),
+                    st.last_accel[i],
+                    k,
+                    cfg.latency,
+                );
+                e2[i] = e[i] - ahead.position;
+                v2[i] = ahead.velocity;
+            }
+            (e2, v2)
+        } else {
+            (e, vh)
+        };
         let max_tilt = [veh.max_pitch, veh.max_roll];
         // Acceleration at full tilt per axis: Eq. 3 for pitch, Eq. 5 (with the current pitch) for roll.
         let a_max = [

@@ -101,6 +101,10 @@ typedef struct {
    * Maximum collective thrust [N]; 0 = unlimited.
    */
   float max_thrust;
+  /**
+   * Known command-to-effect delay [s] to predict across; 0 = off.
+   */
+  float latency;
 } BbmpcConfig;
 
 /**

@@ -82,6 +82,8 @@ pub struct BbmpcConfig {
     pub arrival_margin: f32,
     /// Maximum collective thrust [N]; 0 = unlimited.
     pub max_thrust: f32,
+    /// Known command-to-effect delay [s] to predict across; 0 = off.
+    pub latency: f32,
 }
 
 /// One tick's output (heading frame).
@@ -131,6 +133,7 @@ pub unsafe extern "C" fn bbmpc_config_default(out: *mut BbmpcConfig) -> i32 {
         capture_radius: d.capture_radius,
         arrival_margin: d.arrival_margin,
         max_thrust: d.max_thrust,
+        latency: d.latency,
     };
     match out.as_mut() {
         Some(o) => {
@@ -174,6 +177,7 @@ pub unsafe extern "C" fn bbmpc_controller_init(
         capture_radius: c.capture_radius,
         arrival_margin: c.arrival_margin,
         max_thrust: c.max_thrust,
+        latency: c.latency,
         transition,
         ..ControllerConfig::default()
     };

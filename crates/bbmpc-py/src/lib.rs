@@ -418,7 +418,7 @@ impl Controller {
     #[new]
     #[pyo3(signature = (vehicle, *, transition=None, dt=1.0/512.0, tolerance=1e-4, max_iterations=64,
         axis_hysteresis=0.2, capture_radius=0.2, arrival_margin=0.03, hold_gains=(2.0, 2.5, 0.2), altitude_gains=(6.0, 4.0), altitude_ki=3.0,
-        max_thrust=0.0, root_finder="illinois"))]
+        max_thrust=0.0, root_finder="illinois", latency=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         vehicle: &Vehicle,
@@ -434,6 +434,7 @@ impl Controller {
         altitude_ki: f64,
         max_thrust: f64,
         root_finder: &str,
+        latency: f64,
     ) -> PyResult<Self> {
         let tr = match transition {
             None => core_::Transition::None,
@@ -475,6 +476,7 @@ impl Controller {
             altitude_ki,
             max_thrust,
             transition: tr,
+            latency,
         };
         Ok(Controller {
             inner: core(core_::Controller::new(vehicle.inner, config))?,
