@@ -40,3 +40,39 @@ def test_bad_values_raise_value_error(x, y):
         assert str(e)
     else:
         assert math.isfinite(cmd.pitch) and math.isfinite(cmd.roll)
+
+
+@settings(max_examples=300, deadline=None)
+@given(p0=anyfloat, v0=anyfloat, target=anyfloat, vd=anyfloat, tilt=st.floats(0.05, 1.4))
+def test_plan_axis_is_total(p0, v0, target, vd, tilt):
+    veh = bbmpc.Vehicle(0.42, 0.56, tilt)
+    try:
+        plan = bbmpc.plan_axis(p0, v0, target, vd, veh)
+    except ValueError as e:
+        assert str(e)
+    else:
+        assert math.isfinite(plan.switch_time) and math.isfinite(plan.eta)
+        assert 0.0 <= plan.switch_time <= plan.eta + 1e-9 or plan.status == "brake_now"
+
+
+@settings(max_examples=200, deadline=None)
+@given(p0=anyfloat, v0=anyfloat, tilt=anyfloat, t=anyfloat)
+def test_predict_is_total(p0, v0, tilt, t):
+    veh = bbmpc.Vehicle(0.42, 0.56, 0.5)
+    try:
+        p, v = bbmpc.predict(p0, v0, tilt, t, veh)
+    except ValueError as e:
+        assert str(e)
+    else:
+        assert not (math.isnan(p) or math.isnan(v))
+
+
+@settings(max_examples=100, deadline=None)
+@given(mass=anyfloat, cd=anyfloat, tilt=anyfloat, g=anyfloat)
+def test_vehicle_rejects_or_accepts_cleanly(mass, cd, tilt, g):
+    try:
+        veh = bbmpc.Vehicle(mass, cd, tilt, g)
+    except ValueError as e:
+        assert str(e)
+    else:
+        assert veh.mass > 0 and veh.drag_coefficient > 0 and 0 < veh.max_tilt < math.pi / 2

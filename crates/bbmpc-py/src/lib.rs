@@ -598,12 +598,23 @@ fn predict<'py>(
             )))
         }
     };
+    // Finite inputs can still overflow (t near 1e308): report it instead of returning NaN.
+    let run = |ti: f64| -> PyResult<core_::AxisState<f64>> {
+        let s = core_::propagate(start, accel, k, check(ti)?);
+        if s.position.is_finite() && s.velocity.is_finite() {
+            Ok(s)
+        } else {
+            Err(BbmpcError::new_err(format!(
+                "t: the prediction overflows at t = {ti} s"
+            )))
+        }
+    };
     if let Ok(arr) = t.extract::<PyReadonlyArray1<'py, f64>>() {
         let ts = arr.as_array();
         let mut pos = Vec::with_capacity(ts.len());
         let mut vel = Vec::with_capacity(ts.len());
         for &ti in ts.iter() {
-            let s = core_::propagate(start, accel, k, check(ti)?);
+            let s = run(ti)?;
             pos.push(s.position);
             vel.push(s.velocity);
         }
@@ -615,7 +626,7 @@ fn predict<'py>(
     let ti: f64 = t
         .extract()
         .map_err(|_| PyValueError::new_err("t: expected a float or a 1-D float64 array"))?;
-    let s = core_::propagate(start, accel, k, check(ti)?);
+    let s = run(ti)?;
     Ok((
         s.position.into_pyobject(py)?.into_any(),
         s.velocity.into_pyobject(py)?.into_any(),
