@@ -32,6 +32,7 @@ macro_rules! bench_float {
         for (label, method) in [
             ("bisection", Method::Bisection),
             ("illinois", Method::Illinois),
+            ("newton", Method::Newton),
         ] {
             let solver = Solver::<$t>::default().with_method(method);
             c.bench_function(&format!("plan_axis/{}/{}", label, $name), |b| {

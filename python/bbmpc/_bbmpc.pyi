@@ -130,7 +130,7 @@ class Controller:
         altitude_gains: tuple[float, float] = ...,  # (6.0, 4.0)
         altitude_ki: float = 3.0,
         max_thrust: float = 0.0,
-        root_finder: str = "illinois",
+        root_finder: str = "newton",
         latency: float = 0.0,
     ) -> Self: ...
     def update(
@@ -172,7 +172,7 @@ def plan_axis(
     transition: RateLimitedTransition | RegressionTransition | None = None,
     tolerance: float = 1e-6,
     max_iterations: int = 100,
-    root_finder: str = "illinois",
+    root_finder: str = "newton",
 ) -> AxisPlan: ...
 def min_effort_tilt(
     error: float, velocity: float, eta: float, vehicle: Vehicle, *, axis: str = "y", pitch: float = 0.0

@@ -28,19 +28,19 @@ pub struct Root<T> {
 }
 
 impl<T: Real> Default for Solver<T> {
-    /// 0.1 ms (1/20 of a 512 Hz tick) with at most 64 Illinois evaluations.
+    /// 0.1 ms (1/20 of a 512 Hz tick) with at most 64 evaluations per search.
     fn default() -> Self {
         Solver::new(c(1e-4), 64)
     }
 }
 
 impl<T: Real> Solver<T> {
-    /// Illinois with the given tolerance and bound.
+    /// Newton where a derivative is supplied, Illinois elsewhere, with this tolerance and bound.
     pub fn new(tolerance: T, max_iterations: u32) -> Self {
         Solver {
             tolerance,
             max_iterations,
-            method: Method::Illinois,
+            method: Method::Newton,
         }
     }
 
@@ -49,12 +49,89 @@ impl<T: Real> Solver<T> {
         Solver { method, ..self }
     }
 
-    /// Finds `x` in `[lo, hi]` with `f(x) = 0` using the configured [`Method`].
+    /// Finds `x` in `[lo, hi]` with `f(x) = 0` using the configured [`Method`] (Newton
+    /// needs a derivative, so here it means Illinois).
     pub fn solve<F: FnMut(T) -> T>(&self, f: F, lo: T, hi: T) -> Result<Root<T>> {
         match self.method {
             Method::Bisection => self.solve_bisection(f, lo, hi),
-            Method::Illinois => self.solve_illinois(f, lo, hi),
+            Method::Illinois | Method::Newton => self.solve_illinois(f, lo, hi),
         }
+    }
+
+    /// Like [`Solver::solve_known`] for a function that also returns its derivative,
+    /// `fdf(x) = (f(x), f'(x))`; only [`Method::Newton`] uses the derivative.
+    ///
+    /// ```
+    /// use bbmpc_core::{Method, Solver};
+    /// let s = Solver::new(1e-12_f64, 50).with_method(Method::Newton);
+    /// let r = s.solve_known_with_derivative(|x| (x * x - 2.0, 2.0 * x), 0.0, -2.0, 2.0, 2.0).unwrap();
+    /// assert!((r.x - 2f64.sqrt()).abs() < 1e-12 && r.iterations < 10);
+    /// ```
+    pub fn solve_known_with_derivative<F: FnMut(T) -> (T, T)>(
+        &self,
+        mut fdf: F,
+        lo: T,
+        flo: T,
+        hi: T,
+        fhi: T,
+    ) -> Result<Root<T>> {
+        if self.method != Method::Newton {
+            return self.solve_known(|x| fdf(x).0, lo, flo, hi, fhi);
+        }
+        let (lo, hi) = match ordered(lo, hi)? {
+            o if o == (lo, hi) => o,
+            _ => return Err(Error::NoBracket),
+        };
+        if let Some(root) = check_bracket(lo, flo, hi, fhi)? {
+            return Ok(root);
+        }
+        // Orient so that f(xl) < 0 < f(xh).
+        let (mut xl, mut xh) = if flo < T::zero() { (lo, hi) } else { (hi, lo) };
+        let half: T = c(0.5);
+        let mut x = (lo + hi) * half;
+        let mut dx_old = (hi - lo).abs();
+        let mut dx = dx_old;
+        let (mut f, mut df) = fdf(x);
+        let mut iterations = 1;
+        while iterations < self.max_iterations {
+            let newton_leaves = ((x - xh) * df - f) * ((x - xl) * df - f) > T::zero();
+            let too_slow = (f + f).abs() > (dx_old * df).abs();
+            if newton_leaves || too_slow || !(df.is_finite() && f.is_finite()) {
+                dx_old = dx;
+                dx = (xh - xl) * half;
+                x = xl + dx;
+            } else {
+                dx_old = dx;
+                dx = f / df;
+                x -= dx;
+            }
+            if dx.abs() <= self.tolerance * half {
+                return Ok(Root {
+                    x,
+                    iterations,
+                    converged: true,
+                });
+            }
+            (f, df) = fdf(x);
+            iterations += 1;
+            if f == T::zero() {
+                return Ok(Root {
+                    x,
+                    iterations,
+                    converged: true,
+                });
+            }
+            if f < T::zero() {
+                xl = x;
+            } else {
+                xh = x;
+            }
+        }
+        Ok(Root {
+            x,
+            iterations,
+            converged: (xh - xl).abs() <= self.tolerance,
+        })
     }
 
     /// Bisection: finds `x` in `[lo, hi]` with `f(x) = 0`, given `f(lo)` and `f(hi)` of
@@ -89,7 +166,7 @@ impl<T: Real> Solver<T> {
         }
         match self.method {
             Method::Bisection => self.bisection_known(f, lo, flo, hi, fhi),
-            Method::Illinois => self.illinois_known(f, lo, flo, hi, fhi),
+            Method::Illinois | Method::Newton => self.illinois_known(f, lo, flo, hi, fhi),
         }
     }
 
@@ -183,8 +260,13 @@ pub enum Method {
     /// Illinois (modified regula falsi): superlinear on smooth monotone functions like the
     /// stop-point error, with a bisection step whenever an iterate would leave the bracket
     /// or the bracket fails to halve over two steps.
-    #[default]
     Illinois,
+    /// Safeguarded Newton on an analytic derivative (Numerical Recipes' `rtsafe`), for
+    /// searches that supply one ([`Solver::solve_known_with_derivative`]); a bisection step
+    /// whenever Newton would leave the bracket or stops halving it. Searches without a
+    /// derivative use Illinois.
+    #[default]
+    Newton,
 }
 
 impl<T: Real> Solver<T> {

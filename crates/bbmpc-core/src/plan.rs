@@ -206,6 +206,26 @@ fn plan_unchecked<T: Real>(
             None => xt - d,
         }
     };
+    // The same with its derivative in `ts`, for Newton. With v1 the speed at the switch and
+    // a1 = a − k·v1 its rate, the loss terms are linear in v1 and the braking distance has
+    // dD/dv = v/(a + k·v), so f' = v1 + cvx·a1 + D'(v_T)·(1 + cvv)·a1 — no extra transcendental.
+    let stop_error_d = |ts: T| -> (T, T) {
+        let s1 = propagate(start, a, k, ts);
+        let (v1, a1) = (s1.velocity, a - k * s1.velocity);
+        let l = loss.at(v1);
+        let floor = v1.min(T::zero());
+        let (xt, raw_vt) = (s1.position + l.dx, v1 + l.dv);
+        let (vt, dvt) = if raw_vt >= floor {
+            (raw_vt, (T::one() + loss.dv[1]) * a1)
+        } else {
+            (floor, T::zero())
+        };
+        let dxt = v1 + loss.dx[1] * a1;
+        match braking_distance(vt, vd, a, k) {
+            Some(dist) => (xt + dist - d, dxt + vt / (a + k * vt) * dvt),
+            None => (xt - d, dxt),
+        }
+    };
     // Arrival time for a switch after `ts`: accelerate, rotate, brake down to v_d.
     let arrival = |ts: T| -> T {
         let s1 = propagate(start, a, k, ts);
@@ -246,7 +266,7 @@ fn plan_unchecked<T: Real>(
             (stop_error(a0), stop_error(b0))
         };
         if fa < T::zero() && fb >= T::zero() {
-            let root = solver.solve_known(stop_error, a0, fa, b0, fb)?;
+            let root = solver.solve_known_with_derivative(stop_error_d, a0, fa, b0, fb)?;
             let evals = if a0 == t_lo { 1 } else { 2 };
             return Ok(plan(
                 root.x,
@@ -279,7 +299,7 @@ fn plan_unchecked<T: Real>(
         span += span;
         hi = t_lo + span;
     }
-    let root = solver.solve_known(stop_error, lo, f_lo_b, hi, f_hi_b)?;
+    let root = solver.solve_known_with_derivative(stop_error_d, lo, f_lo_b, hi, f_hi_b)?;
     let eta = arrival(root.x);
     Ok(plan(
         root.x,

@@ -18,7 +18,7 @@ fn plan_with(
 }
 
 #[test]
-fn illinois_matches_bisection_with_fewer_evaluations() {
+fn illinois_and_newton_match_bisection_with_fewer_evaluations() {
     let rate = RateLimitedTransition {
         max_rate: 6.0,
         time_constant: 0.04,
@@ -28,28 +28,32 @@ fn illinois_matches_bisection_with_fewer_evaluations() {
         rate.loss(30f64.to_radians(), 30f64.to_radians(), 9.80665, 0.56 / 0.42),
     ];
     for tol in [1e-3, 1e-4, 1e-6, 1e-9] {
-        let (mut eb, mut ei) = (0u32, 0u32);
+        let mut evals = [0u32; 3];
         for loss in &losses {
             for &d in &[0.3, 1.0, 2.5, 4.5, 10.0, 20.0] {
                 for &v0 in &[-4.0, -1.0, 0.0, 1.0, 3.0] {
                     for &vd in &[0.0, 1.0, 2.5] {
                         let (xb, nb) = plan_with(Method::Bisection, d, v0, vd, tol, loss);
-                        let (xi, ni) = plan_with(Method::Illinois, d, v0, vd, tol, loss);
-                        assert!(
-                            (xb - xi).abs() <= tol,
-                            "d={d} v0={v0} vd={vd} tol={tol}: {xb} vs {xi}"
-                        );
-                        eb += nb;
-                        ei += ni;
+                        for (slot, m) in [(1, Method::Illinois), (2, Method::Newton)] {
+                            let (x, n) = plan_with(m, d, v0, vd, tol, loss);
+                            assert!(
+                                (xb - x).abs() <= tol,
+                                "{m:?} d={d} v0={v0} vd={vd} tol={tol}: {xb} vs {x}"
+                            );
+                            evals[slot] += n;
+                        }
+                        evals[0] += nb;
                     }
                 }
             }
         }
-        let ratio = eb as f64 / ei as f64;
+        let ri = evals[0] as f64 / evals[1] as f64;
+        let rn = evals[0] as f64 / evals[2] as f64;
         println!(
-            "tolerance {tol:e}: bisection {eb} evaluations, Illinois {ei} ({ratio:.2}x fewer)"
+            "tolerance {tol:e}: bisection {} evaluations, Illinois {} ({ri:.2}x fewer), Newton {} ({rn:.2}x fewer)",
+            evals[0], evals[1], evals[2]
         );
-        assert!(ratio > 1.5, "tol {tol}: only {ratio:.2}x");
+        assert!(ri > 1.5 && rn > 1.5, "tol {tol}: {ri:.2}x / {rn:.2}x");
     }
 }
 
@@ -59,6 +63,8 @@ proptest! {
         let z = LinearLoss::zero();
         let (xb, _) = plan_with(Method::Bisection, d, v0, vd, 1e-7, &z);
         let (xi, _) = plan_with(Method::Illinois, d, v0, vd, 1e-7, &z);
+        let (xn, _) = plan_with(Method::Newton, d, v0, vd, 1e-7, &z);
         prop_assert!((xb - xi).abs() <= 1e-7);
+        prop_assert!((xb - xn).abs() <= 1e-7);
     }
 }

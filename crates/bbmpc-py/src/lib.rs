@@ -329,10 +329,11 @@ impl RegressionTransition {
 
 fn method(name: &str) -> PyResult<core_::Method> {
     match name {
+        "newton" => Ok(core_::Method::Newton),
         "illinois" => Ok(core_::Method::Illinois),
         "bisection" => Ok(core_::Method::Bisection),
         _ => Err(BbmpcError::new_err(format!(
-            "root_finder: expected 'illinois' or 'bisection', got {name:?}"
+            "root_finder: expected 'newton', 'illinois' or 'bisection', got {name:?}"
         ))),
     }
 }
@@ -418,7 +419,7 @@ impl Controller {
     #[new]
     #[pyo3(signature = (vehicle, *, transition=None, dt=1.0/512.0, tolerance=1e-4, max_iterations=64,
         axis_hysteresis=0.2, capture_radius=0.2, arrival_margin=0.03, hold_gains=(2.0, 2.5, 0.2), altitude_gains=(6.0, 4.0), altitude_ki=3.0,
-        max_thrust=0.0, root_finder="illinois", latency=0.0))]
+        max_thrust=0.0, root_finder="newton", latency=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         vehicle: &Vehicle,
@@ -635,7 +636,7 @@ fn predict<'py>(
 
 /// Algorithm 1 along the pitch axis (or the roll axis with `axis="y"`, at zero pitch).
 #[pyfunction]
-#[pyo3(signature = (p0, v0, target, target_speed, vehicle, *, axis="x", transition=None, tolerance=1e-6, max_iterations=100, root_finder="illinois"))]
+#[pyo3(signature = (p0, v0, target, target_speed, vehicle, *, axis="x", transition=None, tolerance=1e-6, max_iterations=100, root_finder="newton"))]
 #[allow(clippy::too_many_arguments)]
 fn plan_axis(
     p0: f64,
