@@ -127,6 +127,19 @@ def _make_vehicle(
     return Multirotor(qp, initial_state=state, control_abstraction=abstraction), qp, dict(state)
 
 
+def _columns(n: int) -> dict[str, np.ndarray]:
+    """Empty (n, 3) columns of a FlightRecord."""
+    return {c: np.empty((n, 3)) for c in ("position", "velocity", "attitude", "command", "target")}
+
+
+def _log_state(cols: dict[str, np.ndarray], i: int, s: dict[str, Any]) -> None:
+    """Row i of position, velocity and (roll, pitch, yaw) from a RotorPy state."""
+    cols["position"][i] = s["x"]
+    cols["velocity"][i] = s["v"]
+    pitch, roll, yaw = quat_to_tilt(s["q"])
+    cols["attitude"][i] = (roll, pitch, yaw)
+
+
 def fly(
     controller: Any,
     maneuver: Maneuver,
@@ -144,17 +157,14 @@ def fly(
     wrapper.reset()
     n = int(math.ceil(duration * rate))
     dt = 1.0 / rate
-    cols = {c: np.empty((n, 3)) for c in ("position", "velocity", "attitude", "command", "target")}
+    cols = _columns(n)
     eta = np.full(n, np.nan)
     phase = np.full(n, -1, dtype=int)
     wps = np.empty(n, dtype=int)
     for i in range(n):
         out = wrapper.update(i * dt, s)
         cmd = wrapper.last
-        cols["position"][i] = s["x"]
-        cols["velocity"][i] = s["v"]
-        pitch, roll, yw = quat_to_tilt(s["q"])
-        cols["attitude"][i] = (roll, pitch, yw)
+        _log_state(cols, i, s)
         cols["command"][i] = (cmd.pitch, cmd.roll, cmd.thrust)
         cols["target"][i] = maneuver.waypoints[wrapper.waypoint].position
         wps[i] = wrapper.waypoint
@@ -213,14 +223,11 @@ def fly_se3_minsnap(
     ctrl = SE3Control(qp)
     n = int(math.ceil(duration * rate))
     dt = 1.0 / rate
-    cols = {c: np.empty((n, 3)) for c in ("position", "velocity", "attitude", "command", "target")}
+    cols = _columns(n)
     for i in range(n):
         flat = traj.update(i * dt)
         out = ctrl.update(i * dt, s, flat)
-        cols["position"][i] = s["x"]
-        cols["velocity"][i] = s["v"]
-        pitch, roll, yw = quat_to_tilt(s["q"])
-        cols["attitude"][i] = (roll, pitch, yw)
+        _log_state(cols, i, s)
         cp, cr, _ = quat_to_tilt(out["cmd_q"])
         cols["command"][i] = (cp, cr, out["cmd_thrust"])
         cols["target"][i] = flat["x"]
