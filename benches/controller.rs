@@ -6,8 +6,9 @@
 //! `controller_update/*` benches time one accelerate-phase tick (the most expensive phase).
 
 use bbmpc_core::{
-    min_effort_accel, min_effort_profile, plan_axis, propagate, AxisState, Controller,
-    ControllerConfig, LinearLoss, Method, RateLimitedTransition, Solver, Transition, Vehicle,
+    min_effort_accel, min_effort_profile, plan_axis, propagate, AxisLosses, AxisModel, AxisProblem,
+    AxisState, Controller, ControllerConfig, Method, RateLimitedTransition, Solver, Transition,
+    Vehicle,
 };
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -18,7 +19,8 @@ macro_rules! bench_float {
         let veh = Vehicle::<$t>::new(0.42, 0.56, (30.0 as $t).to_radians(), 9.80665).unwrap();
         let k = veh.drag_rate();
         let a = veh.pitch_accel(veh.max_pitch);
-        let zero = LinearLoss::<$t>::zero();
+        let model = AxisModel::pitch(&veh);
+        let none = AxisLosses::<$t>::none();
         c.bench_function(concat!("predict/", $name), |b| {
             b.iter(|| {
                 propagate(
@@ -38,13 +40,9 @@ macro_rules! bench_float {
             c.bench_function(&format!("plan_axis/{}/{}", label, $name), |b| {
                 b.iter(|| {
                     plan_axis(
-                        black_box(4.5),
-                        black_box(0.3),
-                        0.0,
-                        a,
-                        k,
-                        &zero,
-                        &zero,
+                        &AxisProblem::new(black_box(4.5), black_box(0.3), 0.0),
+                        &model,
+                        &none,
                         &solver,
                     )
                 })
@@ -52,19 +50,22 @@ macro_rules! bench_float {
             c.bench_function(&format!("min_effort_profile/{}/{}", label, $name), |b| {
                 b.iter(|| {
                     min_effort_profile(
-                        black_box(3.0),
-                        black_box(0.1),
-                        0.0,
+                        &AxisProblem::new(black_box(3.0), black_box(0.1), 0.0),
                         black_box(1.4),
-                        k,
-                        a,
+                        &model,
                         &solver,
                     )
                 })
             });
         }
         c.bench_function(concat!("min_effort_constant/", $name), |b| {
-            b.iter(|| min_effort_accel(black_box(3.0), black_box(0.1), black_box(1.4), k, a))
+            b.iter(|| {
+                min_effort_accel(
+                    &AxisProblem::new(black_box(3.0), black_box(0.1), 0.0),
+                    black_box(1.4),
+                    &model,
+                )
+            })
         });
         for (label, transition) in [
             ("none", Transition::None),

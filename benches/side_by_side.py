@@ -117,7 +117,7 @@ def main() -> int:
     target = (2.5, 0.0, 1.5)
     rows = {}
     ctrl = bbmpc.Controller(veh, transition=bbmpc.RateLimitedTransition(6.0, 0.04))
-    ns = bbmpc.bench_update(ctrl, pos, vel, target, repeat=5)
+    ns = bbmpc._bbmpc._bench_update(ctrl, pos, vel, target, repeat=5)
     rows["bbmpc update (Rust, f64)"] = float(np.median(ns) / 1e3)
     rows["bbmpc update (Rust, f64) p99"] = float(np.percentile(ns, 99) / 1e3)
     probe = bbmpc.Controller(veh, transition=bbmpc.RateLimitedTransition(6.0, 0.04))

@@ -130,14 +130,16 @@ def test_controller_errors_keep_state():
     ctrl.update([0, 0, 0], [0, 0, 0], [3, 0, 0])
     with pytest.raises(bbmpc.BbmpcError, match=r"position\[0\]"):
         ctrl.update([float("nan"), 0, 0], [0, 0, 0], [3, 0, 0])
-    with pytest.raises(ValueError, match="3 components"):
+    with pytest.raises(bbmpc.BbmpcError, match="position: expected 3 components"):
         ctrl.update([0, 0], [0, 0, 0], [3, 0, 0])
-    with pytest.raises(ValueError, match="target_speed"):
+    with pytest.raises(bbmpc.BbmpcError, match="target_speed"):
         ctrl.update([0, 0, 0], [0, 0, 0], [3, 0, 0], target_speed=-1)
-    with pytest.raises(ValueError, match="transition"):
+    with pytest.raises(bbmpc.BbmpcError, match="transition"):
         bbmpc.Controller(VEH, transition="fast")
-    with pytest.raises(ValueError, match="t: times"):
+    with pytest.raises(bbmpc.BbmpcError, match="t: value is out of range"):
         bbmpc.predict(0, 0, 0.1, np.array([0.0, -1.0]), VEH)
+    with pytest.raises(bbmpc.BbmpcError, match="prediction"):
+        bbmpc.predict(0, 0, 0.5, 1e308, VEH)
     assert ctrl.update([0, 0, 0], [0, 0, 0], [3, 0, 0]).phase == "accelerate"
 
 
@@ -157,4 +159,17 @@ def test_regression_presets_and_files(tmp_path):
     bad.write_text("[forward]\ndt = [1, 2]\n")
     with pytest.raises(ValueError, match="forward"):
         bbmpc.RegressionTransition.from_file(bad)
+    assert isinstance(back, bbmpc.RegressionTransition)
     bbmpc.Controller(VEH, transition=r)
+
+
+def test_unset_keywords_take_the_core_defaults():
+    d = bbmpc.default_config()
+    assert d["dt"] == 1 / 512 and d["tolerance"] == 1e-4 and d["root_finder"] == "newton"
+    explicit = bbmpc.Controller(VEH, **d)
+    implicit = bbmpc.Controller(VEH)
+    assert implicit.dt == explicit.dt
+    for _ in range(600):
+        a = implicit.update([-2, 0, 1], [0, 0, 0], [2.5, 0, 1])
+        b = explicit.update([-2, 0, 1], [0, 0, 0], [2.5, 0, 1])
+        assert (a.pitch, a.roll, a.thrust, a.eta) == (b.pitch, b.roll, b.thrust, b.eta)

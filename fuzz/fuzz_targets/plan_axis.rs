@@ -1,6 +1,6 @@
 //! Arbitrary bytes → one critical-axis plan; any panic or a non-finite plan is a finding.
 #![no_main]
-use bbmpc_core::{plan_axis, LinearLoss, Solver};
+use bbmpc_core::{plan_axis, AxisLosses, AxisModel, AxisProblem, LinearLoss, Solver};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
@@ -8,7 +8,9 @@ fuzz_target!(|data: &[u8]| {
     let mut next = || it.next().unwrap_or(0.0);
     let (e, v, vd, a, k) = (next(), next(), next(), next(), next());
     let loss = LinearLoss { dt: [next(), next()], dx: [next(), next()], dv: [next(), next()] };
-    if let Ok(p) = plan_axis(e, v, vd, a, k, &loss, &loss, &Solver::default()) {
+    let model = AxisModel { accel_max: a, drag_rate: k };
+    let losses = AxisLosses::symmetric(loss);
+    if let Ok(p) = plan_axis(&AxisProblem::new(e, v, vd), &model, &losses, &Solver::default()) {
         assert!(p.switch_time.is_finite() && p.eta.is_finite() && p.switch_time >= 0.0);
     }
 });

@@ -2,6 +2,9 @@
 
 Conventions: world frame x, y horizontal, z up; SI units, angles in radians. Positive pitch
 accelerates toward +x and positive roll toward +y of the heading frame (paper Eq. 3-5).
+
+The library is this package's top level (controller, simulator, records, metrics, PID,
+maneuvers, plots, references); ``bbmpc.experiments`` holds the studies the CLI runs.
 """
 
 from ._bbmpc import (
@@ -11,13 +14,13 @@ from ._bbmpc import (
     Controller,
     OnlineTransition,
     RateLimitedTransition,
-    RegressionTransition,
     Vehicle,
-    bench_update,
+    default_config,
     min_effort_tilt,
     plan_axis,
     predict,
 )
+from .transition import RegressionTransition
 
 __all__ = [
     "AxisPlan",
@@ -28,7 +31,7 @@ __all__ = [
     "RateLimitedTransition",
     "RegressionTransition",
     "Vehicle",
-    "bench_update",
+    "default_config",
     "min_effort_tilt",
     "plan_axis",
     "predict",

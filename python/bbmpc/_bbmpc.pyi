@@ -1,8 +1,7 @@
 """Type stubs of the Rust extension (crates/bbmpc-py)."""
 
 from collections.abc import Sequence
-from os import PathLike
-from typing import final, overload
+from typing import Any, final, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -20,10 +19,11 @@ __all__ = [
     "RateLimitedTransition",
     "RegressionTransition",
     "Vehicle",
-    "bench_update",
+    "default_config",
     "min_effort_tilt",
     "plan_axis",
     "predict",
+    "propagate",
 ]
 
 class BbmpcError(ValueError): ...
@@ -70,13 +70,10 @@ class RateLimitedTransition:
     def time_constant(self) -> float: ...
     def losses(self, tilt: float, speed: float, vehicle: Vehicle) -> tuple[float, float, float]: ...
 
-@final
 class RegressionTransition:
     def __new__(cls, forward: _Set, backward: _Set, sideways: _Set) -> Self: ...
     @staticmethod
     def preset(name: str) -> RegressionTransition: ...
-    @staticmethod
-    def from_file(path: str | PathLike[str]) -> RegressionTransition: ...
     def to_dict(self) -> dict[str, _Set]: ...
     @property
     def forward(self) -> _Set: ...
@@ -120,18 +117,18 @@ class Controller:
         vehicle: Vehicle,
         *,
         transition: RateLimitedTransition | RegressionTransition | OnlineTransition | None = None,
-        dt: float = ...,
-        tolerance: float = 1e-4,
-        max_iterations: int = 64,
-        axis_hysteresis: float = 0.2,
-        capture_radius: float = 0.2,
-        arrival_margin: float = 0.03,
-        hold_gains: tuple[float, float, float] = ...,  # (2.0, 2.5, 0.2)
-        altitude_gains: tuple[float, float] = ...,  # (6.0, 4.0)
-        altitude_ki: float = 3.0,
-        max_thrust: float = 0.0,
-        root_finder: str = "newton",
-        latency: float = 0.0,
+        dt: float | None = None,
+        tolerance: float | None = None,
+        max_iterations: int | None = None,
+        axis_hysteresis: float | None = None,
+        capture_radius: float | None = None,
+        arrival_margin: float | None = None,
+        hold_gains: tuple[float, float, float] | None = None,
+        altitude_gains: tuple[float, float] | None = None,
+        altitude_ki: float | None = None,
+        max_thrust: float | None = None,
+        root_finder: str | None = None,
+        latency: float | None = None,
     ) -> Self: ...
     def update(
         self, position: _Vec3, velocity: _Vec3, target: _Vec3, target_speed: float = 0.0, yaw: float = 0.0
@@ -169,7 +166,7 @@ def plan_axis(
     vehicle: Vehicle,
     *,
     axis: str = "x",
-    transition: RateLimitedTransition | RegressionTransition | None = None,
+    transition: RateLimitedTransition | RegressionTransition | OnlineTransition | None = None,
     tolerance: float = 1e-6,
     max_iterations: int = 100,
     root_finder: str = "newton",
@@ -177,7 +174,11 @@ def plan_axis(
 def min_effort_tilt(
     error: float, velocity: float, eta: float, vehicle: Vehicle, *, axis: str = "y", pitch: float = 0.0
 ) -> float: ...
-def bench_update(
+def default_config() -> dict[str, Any]: ...
+def propagate(
+    position: float, velocity: float, accel: float, drag_rate: float, t: float
+) -> tuple[float, float]: ...
+def _bench_update(
     controller: Controller,
     positions: npt.NDArray[np.float64],
     velocities: npt.NDArray[np.float64],

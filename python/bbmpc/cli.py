@@ -317,8 +317,9 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
 
 
 def cmd_compensation(a: argparse.Namespace) -> int:
-    from ._bbmpc import OnlineTransition, RateLimitedTransition, RegressionTransition, Vehicle
+    from ._bbmpc import OnlineTransition, RateLimitedTransition, Vehicle
     from .compensation import calibrate, fly_modes
+    from .transition import RegressionTransition
 
     sim = _sim_config(a)
     veh = default_vehicle(a.tilt_deg)

@@ -10,10 +10,11 @@ from typing import Any, Callable
 import numpy as np
 
 from . import maneuvers as mv
-from ._bbmpc import Controller, RateLimitedTransition, RegressionTransition, Vehicle
+from ._bbmpc import Controller, RateLimitedTransition, Vehicle
 from .metrics import lap_metrics, record_arrival_metrics
 from .pid import PidController
 from .sim import FlightRecord, SimConfig, Simulator
+from .transition import RegressionTransition
 
 PAPER_SET = ("forward", "backward", "sideways", "forward-sideways", "forward-up", "forward-down")
 

@@ -10,11 +10,12 @@ from typing import Any, Callable
 import numpy as np
 
 from . import maneuvers as mv
-from ._bbmpc import Controller, OnlineTransition, RateLimitedTransition, RegressionTransition, Vehicle
+from ._bbmpc import Controller, OnlineTransition, RateLimitedTransition, Vehicle
 from .calibration import calibration_maneuvers, fit_regression, measure_transitions
 from .metrics import record_arrival_metrics
 from .pid import PidController
 from .sim import SimConfig, Simulator
+from .transition import RegressionTransition
 
 TABLE3_SET = ("forward", "backward", "sideways", "forward-sideways")
 

@@ -25,8 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from .attitude import step_response
 from .maneuvers import Maneuver
-from .sim import PHASES, FlightRecord
+from .record import FlightRecord, phase_code
 
 VEHICLES = ("hummingbird", "crazyflie")
 
@@ -170,8 +171,7 @@ def fly(
         wps[i] = wrapper.waypoint
         e = getattr(cmd, "eta", None)
         eta[i] = e if e is not None else np.nan
-        ph = getattr(cmd, "phase", None)
-        phase[i] = PHASES.get(ph, -1) if isinstance(ph, str) else -1
+        phase[i] = phase_code(getattr(cmd, "phase", None))
         s = veh.step(s, out, dt)
     return FlightRecord(
         time=np.arange(n) * dt,
@@ -303,12 +303,7 @@ def identify(vehicle: str = "hummingbird", tilt: float = math.radians(30), rate:
     tf = np.arange(1, len(pitch_a) + 1) * dt
 
     def response(r: float, tau: float) -> np.ndarray:
-        th, ths = tilt, []
-        for _ in tf:
-            step = (-tilt - th) * (1 - math.exp(-dt / tau)) if tau > 0 else -tilt - th
-            th += max(-r * dt, min(r * dt, step))
-            ths.append(th)
-        return np.array(ths)
+        return step_response(tilt, -tilt, tau, r, dt, len(tf))
 
     # Fit the tilt response through the flip. (Fitting the speed lost through it instead was
     # tried: it matched the speed better but compensated worse in closed loop.)

@@ -11,8 +11,10 @@ Plant (world frame, z up):
   instantaneous-attitude model of the controller exactly.
 
 Between attitude updates the acceleration is constant, so each physics step propagates the
-translation in closed form (exact for linear drag); the attitude is advanced exactly for the
-first-order lag and by the rate limit, and the step uses the mid-step attitude.
+translation in closed form (exact for linear drag) with the core's own prediction
+(``bbmpc._bbmpc.propagate``: one implementation for the plant and the controller); the
+attitude is advanced by :func:`bbmpc.attitude.track` (exact for the first-order lag, then the
+rate limit), and the step uses the mid-step attitude.
 
 Any object with ``update(position, velocity, target, target_speed, yaw)`` returning something
 with ``pitch``, ``roll``, ``thrust`` (and optionally ``eta``, ``phase``) can be flown, plus
@@ -21,21 +23,20 @@ with ``pitch``, ``roll``, ``thrust`` (and optionally ``eta``, ``phase``) can be 
 
 from __future__ import annotations
 
-import csv
 import math
-import os
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import asdict, dataclass
 from typing import Any, Protocol
 
 import numpy as np
 
-from ._bbmpc import Vehicle
+from ._bbmpc import Vehicle, propagate
+from .attitude import track
 from .maneuvers import Maneuver
+from .record import PHASES, FlightRecord, phase_code
 
-PHASES = {"accelerate": 0, "brake": 1, "hold": 2}
+__all__ = ["PHASES", "FlightRecord", "PositionController", "SimConfig", "Simulator"]
 
 
 class PositionController(Protocol):
@@ -116,121 +117,6 @@ class SimConfig:
             raise ValueError(
                 f"physics_dt ({self.physics_dt}) must divide the control period (1/{self.control_rate})"
             )
-
-
-@dataclass
-class FlightRecord:
-    """A flight sampled at every control tick. Arrays are (N,) or (N, 3)."""
-
-    time: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    attitude: np.ndarray
-    """Actual (roll, pitch, yaw) [rad]."""
-    command: np.ndarray
-    """Commanded (pitch, roll, thrust) [rad, rad, N]."""
-    eta: np.ndarray
-    phase: np.ndarray
-    """0 accelerate, 1 brake, 2 hold, −1 unknown (controllers without phases)."""
-    target: np.ndarray
-    waypoint: np.ndarray
-    """Index of the active waypoint."""
-    meta: dict[str, Any] = field(default_factory=dict)
-
-    COLUMNS = ("time", "position", "velocity", "attitude", "command", "eta", "phase", "target", "waypoint")
-
-    def save(self, path: str | os.PathLike[str]) -> None:
-        """Save as ``.npz`` or ``.csv`` (chosen by the suffix)."""
-        p = Path(path)
-        if p.suffix == ".npz":
-            np.savez_compressed(p, **{c: getattr(self, c) for c in self.COLUMNS})
-        elif p.suffix == ".csv":
-            with p.open("w", newline="") as f:
-                w = csv.writer(f)
-                w.writerow(self._csv_header())
-                for row in self._csv_rows():
-                    w.writerow(row)
-        else:
-            raise ValueError(f"unknown record format {p.suffix!r}: use .npz or .csv")
-
-    def _csv_header(self) -> list[str]:
-        h = ["time"]
-        for c, names in (
-            ("position", "xyz"),
-            ("velocity", "xyz"),
-            ("attitude", ("roll", "pitch", "yaw")),
-            ("command", ("pitch", "roll", "thrust")),
-            ("target", "xyz"),
-        ):
-            h += [f"{c}_{n}" for n in names]
-        return h + ["eta", "phase", "waypoint"]
-
-    def _csv_rows(self) -> np.ndarray:
-        return np.column_stack(
-            [
-                self.time,
-                self.position,
-                self.velocity,
-                self.attitude,
-                self.command,
-                self.target,
-                self.eta,
-                self.phase,
-                self.waypoint,
-            ]
-        )
-
-    @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> FlightRecord:
-        p = Path(path)
-        if p.suffix == ".npz":
-            with np.load(p) as d:
-                missing = [c for c in cls.COLUMNS if c not in d]
-                if missing:
-                    raise ValueError(f"{p}: not a flight record (missing {missing})")
-                return cls(**{c: d[c] for c in cls.COLUMNS})
-        if p.suffix == ".csv":
-            a = np.loadtxt(p, delimiter=",", skiprows=1, ndmin=2)
-            if a.shape[1] != 19:
-                raise ValueError(f"{p}: expected 19 columns, got {a.shape[1]}")
-            return cls(
-                time=a[:, 0],
-                position=a[:, 1:4],
-                velocity=a[:, 4:7],
-                attitude=a[:, 7:10],
-                command=a[:, 10:13],
-                target=a[:, 13:16],
-                eta=a[:, 16],
-                phase=a[:, 17].astype(int),
-                waypoint=a[:, 18].astype(int),
-            )
-        raise ValueError(f"unknown record format {p.suffix!r}: use .npz or .csv")
-
-
-def _propagate(x: float, v: float, a: float, k: float, t: float) -> tuple[float, float]:
-    """Closed form of ẍ = a − k·ẋ over t (same maths as the core's prediction)."""
-    z = k * t
-    if z < 1e-6:
-        p1 = t * (1 - z / 2 + z * z / 6)
-        p2 = t * t * (0.5 - z / 6 + z * z / 24)
-    else:
-        em = math.expm1(-z)
-        p1 = -em / k
-        p2 = (z + em) / (k * k)
-    return x + v * p1 + a * p2, v * math.exp(-z) + a * p1
-
-
-def _track(angle: float, cmd: float, tau: float, rate: float, h: float) -> float:
-    """Advance one attitude angle by h under θ̇ = clamp((cmd − θ)/τ, −r, r)."""
-    err = cmd - angle
-    if tau > 0:
-        step = err * -math.expm1(-h / tau)
-    else:
-        step = err
-    if rate > 0:
-        lim = rate * h
-        step = max(-lim, min(lim, step))
-    return angle + step
 
 
 class Simulator:
@@ -316,9 +202,7 @@ class Simulator:
             e = getattr(out, "eta", None)
             if e is not None:
                 eta[i] = e
-            ph = getattr(out, "phase", None)
-            if isinstance(ph, str):
-                phase[i] = PHASES.get(ph, -1)
+            phase[i] = phase_code(getattr(out, "phase", None))
             for s in range(sub):
                 if delay:
                     queue.append(cmd)
@@ -326,8 +210,8 @@ class Simulator:
                 else:
                     cmd_now = cmd
                 pc, rc, thrust = cmd_now
-                new_pitch = _track(pitch, pc, tau, rate, h)
-                new_roll = _track(roll, rc, tau, rate, h)
+                new_pitch = track(pitch, pc, tau, rate, h)
+                new_roll = track(roll, rc, tau, rate, h)
                 pm_, rm_ = 0.5 * (pitch + new_pitch), 0.5 * (roll + new_roll)
                 if tau == 0 and rate == 0:
                     pm_, rm_ = new_pitch, new_roll
@@ -347,7 +231,7 @@ class Simulator:
                     f * bz - g + k * wind[2],
                 )
                 for j in range(3):
-                    p[j], v[j] = _propagate(p[j], v[j], acc[j], k, h)
+                    p[j], v[j] = propagate(p[j], v[j], acc[j], k, h)
         meta = {
             "maneuver": maneuver.name,
             "controller": getattr(controller, "name", type(controller).__name__),

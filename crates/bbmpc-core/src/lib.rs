@@ -5,7 +5,7 @@
 //!
 //! With constant altitude and instantaneous attitude, the time-optimal move along the
 //! *critical* axis (largest position error) is a double step in tilt at the maximum angle;
-//! only the switching time is unknown. It is found by bisection on the closed-form path
+//! only the switching time is unknown. It is found by a bracketed root search on the closed-form path
 //! prediction of a first-order linear-drag model (Eq. 3–5), which also yields an ETA.
 //! The other axis flies the *minimum-effort* constant tilt that arrives at the same ETA.
 //!
@@ -38,27 +38,28 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
-pub mod bisection;
+pub mod axis;
+pub mod brake;
 pub mod controller;
 pub mod error;
 pub mod min_effort;
 pub mod plan;
 pub mod prediction;
+pub mod solver;
 pub mod transition;
 pub mod vehicle;
 
-pub use bisection::{Method, Root, Solver};
-pub use controller::{AxisId, Command, Controller, ControllerConfig, HoldGains, Phase};
+pub use axis::{AxisId, PerAxis};
+pub use brake::{brake_accel, BrakePlan};
+pub use controller::{Command, Controller, ControllerConfig, HoldGains, Phase};
 pub use error::{Error, Result};
-pub use min_effort::{
-    min_effort_accel, min_effort_profile, min_effort_profile_near, EffortProfile,
-};
-pub use plan::{
-    brake_accel, brake_accel_near, plan_axis, plan_axis_near, AxisPlan, BrakePlan, PlanStatus,
-};
-pub use prediction::{braking_distance, propagate, time_to_speed, AxisState};
+pub use min_effort::{min_effort_accel, min_effort_profile, EffortProfile};
+pub use plan::{plan_axis, AxisModel, AxisPlan, AxisProblem, PlanStatus};
+pub use prediction::{braking_distance, predict, propagate, time_to_speed, AxisState};
+pub use solver::{Bracket, Method, Root, Solver};
 pub use transition::{
-    LinearLoss, RateLimitedTransition, RegressionSet, Transition, TransitionLoss,
+    AxisLosses, Compensation, Direction, LinearLoss, RateLimitedTransition, RegressionSet,
+    Transition, TransitionLoss,
 };
 pub use vehicle::Vehicle;
 

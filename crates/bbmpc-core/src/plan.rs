@@ -1,17 +1,116 @@
-//! The critical-axis plan (paper §3.2.1, Algorithm 1) and the braking-angle
-//! re-optimisation (§3.2.2, last paragraph).
+//! The critical-axis plan (paper §3.2.1, Algorithm 1), and the one problem type that every
+//! per-axis search shares: [`AxisProblem`] (where the axis is) and [`AxisModel`] (what it
+//! can do).
 //!
-//! Everything is solved in a *normalised* frame where the target lies ahead (+) of the
+//! The plan is solved in a *normalised* frame where the target lies ahead (+) of the
 //! vehicle: accelerate at `+A` until the switching time `t_s`, then brake at `−A` until the
 //! speed equals the desired target speed `v_d`; `t_s` is chosen so that this happens exactly
 //! at the target. The braking stop point is monotone in `t_s` once the vehicle is at least
-//! as fast as `v_d`, which makes bisection safe.
+//! as fast as `v_d`, which makes a bracketing search safe.
 
-use crate::bisection::Solver;
-use crate::error::{bounded, finite, positive, Error, Result};
+use crate::brake::time_to_position;
+use crate::error::{finite, positive, Error, Result};
 use crate::prediction::{braking_distance, propagate, time_to_speed, AxisState};
-use crate::transition::LinearLoss;
+use crate::solver::{Bracket, Solver};
+use crate::transition::{AxisLosses, LinearLoss};
+use crate::vehicle::Vehicle;
 use crate::{c, Real};
+
+/// Where one axis is relative to its target: the input of every per-axis search.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisProblem<T> {
+    /// Target − position [m].
+    pub error: T,
+    /// Velocity along the axis [m/s].
+    pub velocity: T,
+    /// Desired speed *toward* the target when it is reached [m/s], ≥ 0 (0 stops there).
+    pub target_speed: T,
+    /// Warm start (an MPC passes last tick's answer): for [`plan_axis`] and
+    /// [`crate::min_effort_profile`] an expected switching time [s] (last tick's minus one
+    /// tick), for [`crate::brake_accel`] an expected deceleration magnitude [m/s²]. A narrow
+    /// bracket around it is tried first; `None` always runs the cold search.
+    pub hint: Option<T>,
+}
+
+impl<T: Real> AxisProblem<T> {
+    /// A problem without a warm start.
+    pub fn new(error: T, velocity: T, target_speed: T) -> Self {
+        AxisProblem {
+            error,
+            velocity,
+            target_speed,
+            hint: None,
+        }
+    }
+
+    /// The same problem with a warm-start hint.
+    pub fn with_hint(self, hint: Option<T>) -> Self {
+        AxisProblem { hint, ..self }
+    }
+}
+
+/// What one axis can do: `ẍ = u − k·ẋ` with `|u| ≤ accel_max`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisModel<T> {
+    /// Acceleration at full tilt [m/s²] (g·tanθmax for pitch, Eq. 3).
+    pub accel_max: T,
+    /// Drag rate k = Cd/m [1/s].
+    pub drag_rate: T,
+}
+
+impl<T: Real> AxisModel<T> {
+    /// The longitudinal (pitch) axis of `vehicle` at full pitch.
+    pub fn pitch(vehicle: &Vehicle<T>) -> Self {
+        AxisModel {
+            accel_max: vehicle.pitch_accel(vehicle.max_pitch),
+            drag_rate: vehicle.drag_rate(),
+        }
+    }
+
+    /// The lateral (roll) axis of `vehicle` at full roll, flown at `pitch` [rad] (Eq. 5).
+    pub fn roll(vehicle: &Vehicle<T>, pitch: T) -> Self {
+        AxisModel {
+            accel_max: vehicle.roll_accel(vehicle.max_roll, pitch),
+            drag_rate: vehicle.drag_rate(),
+        }
+    }
+}
+
+/// A problem and model whose every field has been checked.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Checked<T> {
+    pub error: T,
+    pub velocity: T,
+    pub target_speed: T,
+    pub accel_max: T,
+    pub k: T,
+}
+
+/// Validates a problem and model as every search needs them: finite error and velocity,
+/// a target speed in `[0, terminal speed)`, positive limits.
+pub(crate) fn check<T: Real>(p: &AxisProblem<T>, m: &AxisModel<T>) -> Result<Checked<T>> {
+    let error = finite("error", p.error)?;
+    let velocity = finite("velocity", p.velocity)?;
+    let target_speed = finite("target_speed", p.target_speed)?;
+    if target_speed < T::zero() {
+        return Err(Error::OutOfRange {
+            field: "target_speed",
+            expected: ">= 0",
+        });
+    }
+    let accel_max = positive("accel_max", m.accel_max)?;
+    let k = positive("drag_rate", m.drag_rate)?;
+    if target_speed * k >= accel_max {
+        return Err(Error::TargetSpeedUnreachable);
+    }
+    Ok(Checked {
+        error,
+        velocity,
+        target_speed,
+        accel_max,
+        k,
+    })
+}
 
 /// What kind of plan came out.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -40,92 +139,42 @@ pub struct AxisPlan<T> {
     pub accel: T,
     /// Which case applied.
     pub status: PlanStatus,
-    /// Function evaluations spent (bracket search plus bisection).
+    /// Function evaluations spent (bracket search plus root finder).
     pub iterations: u32,
 }
 
 /// Bound on the doublings that search for the upper end of the switching-time bracket.
 const MAX_DOUBLINGS: u32 = 48;
 
-/// Plans the bang-bang move along one axis.
+/// Plans the bang-bang move along one axis (Algorithm 1): the switching time that brings
+/// the speed down to `problem.target_speed` exactly at the target, and the ETA.
 ///
-/// - `error` = target − position [m], `velocity` [m/s] along the axis;
-/// - `target_speed` ≥ 0 [m/s]: the desired speed *toward* the target when it is reached
-///   (0 stops there; > 0 flies through);
-/// - `accel_max` > 0 [m/s²]: the acceleration at full tilt (g·tanθmax for pitch, Eq. 3);
-/// - `k` = Cd/m > 0 [1/s];
-/// - `loss_positive` / `loss_negative`: transition losses for moves toward +axis / −axis
-///   ([`LinearLoss::zero`] for none);
-/// - `solver`: the switching-time tolerance and iteration bound.
+/// `losses` are the transition losses for moves toward +axis / −axis
+/// ([`AxisLosses::none`] for the uncompensated plan); `solver` sets the switching-time
+/// tolerance and iteration bound.
 ///
 /// ```
-/// use bbmpc_core::{plan_axis, propagate, braking_distance, AxisState, Solver, LinearLoss, PlanStatus};
-/// let (a, k) = (9.81 * 0.5f64.tan(), 1.3);
-/// let solver = Solver::new(1e-9, 100);
-/// let zero = LinearLoss::zero();
-/// let p = plan_axis(4.5, 0.0, 0.0, a, k, &zero, &zero, &solver).unwrap();
+/// use bbmpc_core::{plan_axis, propagate, braking_distance, AxisLosses, AxisModel, AxisProblem,
+///     AxisState, PlanStatus, Solver};
+/// let model = AxisModel { accel_max: 9.81 * 0.5f64.tan(), drag_rate: 1.3 };
+/// let p = plan_axis(&AxisProblem::new(4.5, 0.0, 0.0), &model, &AxisLosses::none(),
+///     &Solver::new(1e-9, 100)).unwrap();
 /// assert_eq!(p.status, PlanStatus::Nominal);
 /// // Chain the segments: accelerate for t_s, then the braking distance lands on the target.
+/// let (a, k) = (model.accel_max, model.drag_rate);
 /// let s = propagate(AxisState::new(0.0, 0.0), a, k, p.switch_time);
 /// let stop = s.position + braking_distance(s.velocity, 0.0, a, k).unwrap();
 /// assert!((stop - 4.5).abs() < 1e-6);
 /// assert!(p.eta > p.switch_time);
 /// ```
-#[allow(clippy::too_many_arguments)]
 pub fn plan_axis<T: Real>(
-    error: T,
-    velocity: T,
-    target_speed: T,
-    accel_max: T,
-    k: T,
-    loss_positive: &LinearLoss<T>,
-    loss_negative: &LinearLoss<T>,
+    problem: &AxisProblem<T>,
+    model: &AxisModel<T>,
+    losses: &AxisLosses<T>,
     solver: &Solver<T>,
 ) -> Result<AxisPlan<T>> {
-    plan_axis_near(
-        error,
-        velocity,
-        target_speed,
-        accel_max,
-        k,
-        loss_positive,
-        loss_negative,
-        solver,
-        None,
-    )
-}
-
-/// [`plan_axis`] with a warm start: `hint` is an expected switching time [s] (an MPC passes
-/// the previous tick's, minus one tick). A narrow bracket around it is tried first, which
-/// usually leaves the root finder one or two steps; otherwise the cold search runs.
-#[allow(clippy::too_many_arguments)]
-pub fn plan_axis_near<T: Real>(
-    error: T,
-    velocity: T,
-    target_speed: T,
-    accel_max: T,
-    k: T,
-    loss_positive: &LinearLoss<T>,
-    loss_negative: &LinearLoss<T>,
-    solver: &Solver<T>,
-    hint: Option<T>,
-) -> Result<AxisPlan<T>> {
-    for l in [loss_positive, loss_negative] {
-        for x in l.dt.iter().chain(l.dx.iter()).chain(l.dv.iter()) {
-            finite("transition loss", *x)?;
-        }
-    }
-    let p = plan_unchecked(
-        error,
-        velocity,
-        target_speed,
-        accel_max,
-        k,
-        loss_positive,
-        loss_negative,
-        solver,
-        hint,
-    )?;
+    losses.validate()?;
+    let p = plan_checked(check(problem, model)?, problem.hint, losses, solver)?;
     // Extreme inputs (found by fuzzing: 1e101 m/s with 1e178 s losses) can overflow even
     // when every input is finite; the caller gets an error, never an infinite plan.
     if p.switch_time.is_finite()
@@ -139,327 +188,199 @@ pub fn plan_axis_near<T: Real>(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn plan_unchecked<T: Real>(
-    error: T,
-    velocity: T,
-    target_speed: T,
-    accel_max: T,
-    k: T,
-    loss_positive: &LinearLoss<T>,
-    loss_negative: &LinearLoss<T>,
-    solver: &Solver<T>,
+fn plan_checked<T: Real>(
+    x: Checked<T>,
     hint: Option<T>,
+    losses: &AxisLosses<T>,
+    solver: &Solver<T>,
 ) -> Result<AxisPlan<T>> {
-    let error = finite("error", error)?;
-    let velocity = finite("velocity", velocity)?;
-    let vd = finite("target_speed", target_speed)?;
-    if vd < T::zero() {
-        return Err(Error::OutOfRange {
-            field: "target_speed",
-            expected: ">= 0",
-        });
+    let mv = Move::new(x, losses);
+    if mv.d == T::zero() && mv.u == mv.vd {
+        return Ok(mv.plan(T::zero(), T::zero(), PlanStatus::AtTarget, 0));
     }
-    let a = positive("accel_max", accel_max)?;
-    let k = positive("drag_rate", k)?;
-    if vd * k >= a {
-        return Err(Error::TargetSpeedUnreachable);
-    }
-
-    let dir = if error > T::zero() || (error == T::zero() && velocity >= T::zero()) {
-        T::one()
-    } else {
-        -T::one()
-    };
-    let loss = if dir > T::zero() {
-        loss_positive
-    } else {
-        loss_negative
-    };
-    let d = error.abs();
-    let u = velocity * dir;
-    let start = AxisState::new(T::zero(), u);
-    let plan = |switch_time: T, eta: T, status, iterations| AxisPlan {
-        direction: dir,
-        switch_time,
-        eta,
-        accel: a * dir,
-        status,
-        iterations,
-    };
-
-    if d == T::zero() && u == vd {
-        return Ok(plan(T::zero(), T::zero(), PlanStatus::AtTarget, 0));
-    }
-
-    // Stop-point error if the switch is commanded after `ts` (the searched function).
-    let stop_error = |ts: T| -> T {
-        let s1 = propagate(start, a, k, ts);
-        let l = loss.at(s1.velocity);
-        // A rotation slows the vehicle but cannot reverse it: clamp bad loss models there.
-        let (xt, vt) = (
-            s1.position + l.dx,
-            (s1.velocity + l.dv).max(s1.velocity.min(T::zero())),
-        );
-        match braking_distance(vt, vd, a, k) {
-            Some(dist) => xt + dist - d,
-            None => xt - d,
-        }
-    };
-    // The same with its derivative in `ts`, for Newton. With v1 the speed at the switch and
-    // a1 = a − k·v1 its rate, the loss terms are linear in v1 and the braking distance has
-    // dD/dv = v/(a + k·v), so f' = v1 + cvx·a1 + D'(v_T)·(1 + cvv)·a1 — no extra transcendental.
-    let stop_error_d = |ts: T| -> (T, T) {
-        let s1 = propagate(start, a, k, ts);
-        let (v1, a1) = (s1.velocity, a - k * s1.velocity);
-        let l = loss.at(v1);
-        let floor = v1.min(T::zero());
-        let (xt, raw_vt) = (s1.position + l.dx, v1 + l.dv);
-        let (vt, dvt) = if raw_vt >= floor {
-            (raw_vt, (T::one() + loss.dv[1]) * a1)
-        } else {
-            (floor, T::zero())
-        };
-        let dxt = v1 + loss.dx[1] * a1;
-        match braking_distance(vt, vd, a, k) {
-            Some(dist) => (xt + dist - d, dxt + vt / (a + k * vt) * dvt),
-            None => (xt - d, dxt),
-        }
-    };
-    // Arrival time for a switch after `ts`: accelerate, rotate, brake down to v_d.
-    let arrival = |ts: T| -> T {
-        let s1 = propagate(start, a, k, ts);
-        let l = loss.at(s1.velocity);
-        ts + l.dt + time_to_speed(s1.velocity + l.dv, vd, -a, k).unwrap_or(T::zero())
-    };
-
     // Below t_lo the vehicle is slower than v_d and cannot be braking yet.
-    let t_lo = if u < vd {
-        time_to_speed(u, vd, a, k).ok_or(Error::TargetSpeedUnreachable)?
+    let t_lo = if mv.u < mv.vd {
+        time_to_speed(mv.u, mv.vd, mv.a, mv.k).ok_or(Error::TargetSpeedUnreachable)?
     } else {
         T::zero()
     };
-    let f_lo = stop_error(t_lo);
+    let f_lo = mv.stop_error(t_lo);
     if f_lo >= T::zero() {
-        if t_lo == T::zero() {
-            // Too fast already: braking right now passes the target before reaching v_d.
-            let (eta, it) = time_to_position(start, -a, k, d, vd, solver);
-            return Ok(plan(T::zero(), eta, PlanStatus::BrakeNow, it));
-        }
-        let at_lo = propagate(start, a, k, t_lo);
-        if at_lo.position >= d {
-            // Accelerating all the way arrives before reaching v_d.
-            let g = |t: T| propagate(start, a, k, t).position - d;
-            let r = solver.solve(g, T::zero(), t_lo)?;
-            return Ok(plan(r.x, r.x, PlanStatus::SpeedUnreachable, r.iterations));
-        }
-        return Ok(plan(t_lo, arrival(t_lo), PlanStatus::Nominal, 0));
+        return mv.lower_end_case(t_lo, solver);
     }
-
-    // Warm start: a bracket of a few tolerances (at least 1 ms) around the hint.
-    if let Some(h) = hint.filter(|h| h.is_finite()) {
-        let w = (solver.tolerance * c(4.0)).max(c(1e-3));
-        let (a0, b0) = ((h - w).max(t_lo), (h + w).max(t_lo + w));
-        let (fa, fb) = if a0 == t_lo {
-            (f_lo, stop_error(b0))
-        } else {
-            (stop_error(a0), stop_error(b0))
-        };
-        if fa < T::zero() && fb >= T::zero() {
-            let root = solver.solve_known_with_derivative(stop_error_d, a0, fa, b0, fb)?;
-            let evals = if a0 == t_lo { 1 } else { 2 };
-            return Ok(plan(
-                root.x,
-                arrival(root.x),
-                PlanStatus::Nominal,
-                evals + root.iterations,
-            ));
-        }
+    if let Some(p) = mv.warm_start(hint, t_lo, f_lo, solver)? {
+        return Ok(p);
     }
-
-    // Bracket the switching time by doubling from the no-drag estimate.
-    let mut lo = t_lo;
-    let mut f_lo_b = f_lo;
-    let f_hi_b;
-    let mut span = ((d / a).sqrt() * c(1.5) + u.abs() / a).max(c(1e-3));
-    let mut hi = t_lo + span;
-    let mut doublings = 0;
-    loop {
-        let f_hi = stop_error(hi);
-        doublings += 1;
-        if f_hi >= T::zero() {
-            f_hi_b = f_hi;
-            break;
-        }
-        if doublings >= MAX_DOUBLINGS {
-            return Err(Error::NoBracket);
-        }
-        lo = hi;
-        f_lo_b = f_hi;
-        span += span;
-        hi = t_lo + span;
-    }
-    let root = solver.solve_known_with_derivative(stop_error_d, lo, f_lo_b, hi, f_hi_b)?;
-    let eta = arrival(root.x);
-    Ok(plan(
+    let (bracket, doublings) = mv.bracket_switch(t_lo, f_lo)?;
+    let root = solver.solve_with_derivative(|t| mv.stop_error_and_slope(t), bracket)?;
+    Ok(mv.plan(
         root.x,
-        eta,
+        mv.arrival(root.x),
         PlanStatus::Nominal,
         doublings + root.iterations,
     ))
 }
 
-/// First time [s] the position reaches `d` under constant `accel` from `start` (`d` must be
-/// reached before the speed drops to `vd`), with the evaluations spent.
-fn time_to_position<T: Real>(
-    start: AxisState<T>,
-    accel: T,
-    k: T,
+/// One move in the normalised frame: the target `d` ahead, speed `u` toward it.
+struct Move<T> {
+    dir: T,
     d: T,
+    u: T,
     vd: T,
-    solver: &Solver<T>,
-) -> (T, u32) {
-    let t_end = time_to_speed(start.velocity, vd, accel, k).unwrap_or(T::zero());
-    // Newton from t = 0: while braking, x(t) is increasing and concave, so every tangent
-    // step lands short of the root and the iteration climbs to it monotonically.
-    let mut t = T::zero();
-    let mut n = 0;
-    while n < solver.max_iterations.min(16) {
-        let s = propagate(start, accel, k, t);
-        n += 1;
-        let gap = d - s.position;
-        if s.velocity <= T::zero() || gap <= T::zero() {
-            break;
-        }
-        let step = gap / s.velocity;
-        t = (t + step).min(t_end);
-        if step <= solver.tolerance || t >= t_end {
-            break;
-        }
-    }
-    (t, n)
-}
-
-/// The outcome of [`brake_accel`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BrakePlan<T> {
-    /// Signed acceleration to command along the axis [m/s²] (opposes the motion).
-    pub accel: T,
-    /// Predicted time of arrival [s].
-    pub eta: T,
-    /// Whether the exact solution was within limits (false: clamped to 0 or full braking).
-    pub exact: bool,
-    /// Solver iterations.
-    pub iterations: u32,
-}
-
-/// Braking re-optimisation: the constant deceleration in `[0, accel_max]` that brings the
-/// speed toward the target down to `target_speed` exactly at the target.
-///
-/// ```
-/// use bbmpc_core::{brake_accel, braking_distance, Solver};
-/// let solver = Solver::new(1e-10_f64, 100);
-/// let b = brake_accel(1.0, 3.0, 0.0, 8.0, 1.0, &solver).unwrap();
-/// assert!(b.exact && b.accel < 0.0);
-/// assert!((braking_distance(3.0, 0.0, -b.accel, 1.0).unwrap() - 1.0).abs() < 1e-6);
-/// ```
-pub fn brake_accel<T: Real>(
-    error: T,
-    velocity: T,
-    target_speed: T,
-    accel_max: T,
+    a: T,
     k: T,
-    solver: &Solver<T>,
-) -> Result<BrakePlan<T>> {
-    brake_accel_near(error, velocity, target_speed, accel_max, k, solver, None)
+    loss: LinearLoss<T>,
 }
 
-/// [`brake_accel`] with a warm start: `hint` is an expected deceleration magnitude [m/s²]
-/// (the previous tick's); a narrow bracket around it is tried first.
-pub fn brake_accel_near<T: Real>(
-    error: T,
-    velocity: T,
-    target_speed: T,
-    accel_max: T,
-    k: T,
-    solver: &Solver<T>,
-    hint: Option<T>,
-) -> Result<BrakePlan<T>> {
-    let b = brake_unchecked(error, velocity, target_speed, accel_max, k, solver, hint)?;
-    if b.accel.is_finite() && b.eta.is_finite() {
-        Ok(b)
-    } else {
-        Err(Error::NonFinite {
-            field: "brake plan",
-        })
-    }
-}
-
-fn brake_unchecked<T: Real>(
-    error: T,
-    velocity: T,
-    target_speed: T,
-    accel_max: T,
-    k: T,
-    solver: &Solver<T>,
-    hint: Option<T>,
-) -> Result<BrakePlan<T>> {
-    let error = finite("error", error)?;
-    let velocity = finite("velocity", velocity)?;
-    let vd = finite("target_speed", target_speed)?;
-    let a_max = positive("accel_max", accel_max)?;
-    let k = positive("drag_rate", k)?;
-    bounded(
-        "target_speed",
-        vd,
-        a_max / k,
-        "0 <= target_speed < terminal speed",
-    )?;
-    let dir = if error >= T::zero() {
-        T::one()
-    } else {
-        -T::one()
-    };
-    let d = error.abs();
-    let u = velocity * dir;
-    let done = |accel: T, eta: T, exact, iterations| BrakePlan {
-        accel: -accel * dir,
-        eta,
-        exact,
-        iterations,
-    };
-    if u <= vd {
-        // Already at or below the desired speed: no braking needed.
-        let eta = if u > T::zero() { d / u } else { T::zero() };
-        return Ok(done(T::zero(), eta, false, 0));
-    }
-    let stop = |decel: T| braking_distance(u, vd, decel, k).unwrap_or(T::zero()) - d;
-    let start = AxisState::new(T::zero(), u);
-    let tol = Solver {
-        tolerance: solver.tolerance * a_max,
-        ..*solver
-    };
-    if let Some(h) = hint.filter(|h| h.is_finite() && *h > T::zero() && *h < a_max) {
-        let w = tol.tolerance * c(4.0) + h * c(0.01);
-        let (a0, b0) = ((h - w).max(T::zero()), (h + w).min(a_max));
-        let (fa, fb) = (stop(a0), stop(b0));
-        // The stop point falls as the deceleration grows: f(a0) > 0 ≥ f(b0) brackets it.
-        if fa > T::zero() && fb <= T::zero() {
-            let r = tol.solve_known(stop, a0, fa, b0, fb)?;
-            let eta = time_to_speed(u, vd, -r.x, k).unwrap_or(d / u);
-            return Ok(done(r.x, eta, true, r.iterations + 2));
+impl<T: Real> Move<T> {
+    fn new(x: Checked<T>, losses: &AxisLosses<T>) -> Self {
+        let dir = if x.error > T::zero() || (x.error == T::zero() && x.velocity >= T::zero()) {
+            T::one()
+        } else {
+            -T::one()
+        };
+        Move {
+            dir,
+            d: x.error.abs(),
+            u: x.velocity * dir,
+            vd: x.target_speed,
+            a: x.accel_max,
+            k: x.k,
+            loss: *losses.toward(dir),
         }
     }
-    let f_max = stop(a_max);
-    if f_max >= T::zero() {
-        let (eta, it) = time_to_position(start, -a_max, k, d, vd, solver);
-        return Ok(done(a_max, eta, false, it + 1));
+
+    fn start(&self) -> AxisState<T> {
+        AxisState::new(T::zero(), self.u)
     }
-    let f_zero = stop(T::zero());
-    if f_zero <= T::zero() {
-        return Ok(done(T::zero(), d / u, false, 2));
+
+    fn plan(&self, switch_time: T, eta: T, status: PlanStatus, iterations: u32) -> AxisPlan<T> {
+        AxisPlan {
+            direction: self.dir,
+            switch_time,
+            eta,
+            accel: self.a * self.dir,
+            status,
+            iterations,
+        }
     }
-    let r = tol.solve_known(stop, T::zero(), f_zero, a_max, f_max)?;
-    let eta = time_to_speed(u, vd, -r.x, k).unwrap_or(d / u);
-    Ok(done(r.x, eta, true, r.iterations + 2))
+
+    /// Stop-point error if the switch is commanded after `ts` (the searched function).
+    fn stop_error(&self, ts: T) -> T {
+        let s1 = propagate(self.start(), self.a, self.k, ts);
+        let l = self.loss.at(s1.velocity);
+        // A rotation slows the vehicle but cannot reverse it: clamp bad loss models there.
+        let (xt, vt) = (
+            s1.position + l.dx,
+            (s1.velocity + l.dv).max(s1.velocity.min(T::zero())),
+        );
+        match braking_distance(vt, self.vd, self.a, self.k) {
+            Some(dist) => xt + dist - self.d,
+            None => xt - self.d,
+        }
+    }
+
+    /// The stop-point error and its derivative in `ts`, for Newton. With v1 the speed at the
+    /// switch and a1 = a − k·v1 its rate, the loss terms are linear in v1 and the braking
+    /// distance has dD/dv = v/(a + k·v), so f' = v1 + cvx·a1 + D'(v_T)·(1 + cvv)·a1 — no
+    /// extra transcendental.
+    fn stop_error_and_slope(&self, ts: T) -> (T, T) {
+        let (a, k) = (self.a, self.k);
+        let s1 = propagate(self.start(), a, k, ts);
+        let (v1, a1) = (s1.velocity, a - k * s1.velocity);
+        let l = self.loss.at(v1);
+        let floor = v1.min(T::zero());
+        let (xt, raw_vt) = (s1.position + l.dx, v1 + l.dv);
+        let (vt, dvt) = if raw_vt >= floor {
+            (raw_vt, (T::one() + self.loss.dv[1]) * a1)
+        } else {
+            (floor, T::zero())
+        };
+        let dxt = v1 + self.loss.dx[1] * a1;
+        match braking_distance(vt, self.vd, a, k) {
+            Some(dist) => (xt + dist - self.d, dxt + vt / (a + k * vt) * dvt),
+            None => (xt - self.d, dxt),
+        }
+    }
+
+    /// Arrival time for a switch after `ts`: accelerate, rotate, brake down to v_d.
+    fn arrival(&self, ts: T) -> T {
+        let s1 = propagate(self.start(), self.a, self.k, ts);
+        let l = self.loss.at(s1.velocity);
+        ts + l.dt + time_to_speed(s1.velocity + l.dv, self.vd, -self.a, self.k).unwrap_or(T::zero())
+    }
+
+    /// Switching at the earliest possible time `t_lo` already reaches the target.
+    fn lower_end_case(&self, t_lo: T, solver: &Solver<T>) -> Result<AxisPlan<T>> {
+        let (a, k, d) = (self.a, self.k, self.d);
+        if t_lo == T::zero() {
+            // Too fast already: braking right now passes the target before reaching v_d.
+            let (eta, it) = time_to_position(self.start(), -a, k, d, self.vd, solver);
+            return Ok(self.plan(T::zero(), eta, PlanStatus::BrakeNow, it));
+        }
+        if propagate(self.start(), a, k, t_lo).position >= d {
+            // Accelerating all the way arrives before reaching v_d.
+            let g = |t: T| propagate(self.start(), a, k, t).position - d;
+            let r = solver.solve(g, Bracket::evaluate(g, T::zero(), t_lo)?)?;
+            return Ok(self.plan(r.x, r.x, PlanStatus::SpeedUnreachable, r.iterations));
+        }
+        Ok(self.plan(t_lo, self.arrival(t_lo), PlanStatus::Nominal, 0))
+    }
+
+    /// Warm start: a bracket of a few tolerances (at least 1 ms) around the hint; `None` if
+    /// it does not bracket the switch.
+    fn warm_start(
+        &self,
+        hint: Option<T>,
+        t_lo: T,
+        f_lo: T,
+        solver: &Solver<T>,
+    ) -> Result<Option<AxisPlan<T>>> {
+        let Some(h) = hint.filter(|h| h.is_finite()) else {
+            return Ok(None);
+        };
+        let w = (solver.tolerance * c(4.0)).max(c(1e-3));
+        let (a0, b0) = ((h - w).max(t_lo), (h + w).max(t_lo + w));
+        let (fa, fb) = if a0 == t_lo {
+            (f_lo, self.stop_error(b0))
+        } else {
+            (self.stop_error(a0), self.stop_error(b0))
+        };
+        if !(fa < T::zero() && fb >= T::zero()) {
+            return Ok(None);
+        }
+        let bracket = Bracket::new(a0, fa, b0, fb)?;
+        let root = solver.solve_with_derivative(|t| self.stop_error_and_slope(t), bracket)?;
+        let evals = if a0 == t_lo { 1 } else { 2 };
+        Ok(Some(self.plan(
+            root.x,
+            self.arrival(root.x),
+            PlanStatus::Nominal,
+            evals + root.iterations,
+        )))
+    }
+
+    /// Brackets the switching time by doubling from the no-drag estimate; also returns the
+    /// evaluations spent.
+    fn bracket_switch(&self, t_lo: T, f_lo: T) -> Result<(Bracket<T>, u32)> {
+        let mut lo = t_lo;
+        let mut f_lo_b = f_lo;
+        let mut span = ((self.d / self.a).sqrt() * c(1.5) + self.u.abs() / self.a).max(c(1e-3));
+        let mut hi = t_lo + span;
+        let mut doublings = 0;
+        loop {
+            let f_hi = self.stop_error(hi);
+            doublings += 1;
+            if f_hi >= T::zero() {
+                return Ok((Bracket::new(lo, f_lo_b, hi, f_hi)?, doublings));
+            }
+            if doublings >= MAX_DOUBLINGS {
+                return Err(Error::NoBracket);
+            }
+            lo = hi;
+            f_lo_b = f_hi;
+            span += span;
+            hi = t_lo + span;
+        }
+    }
 }

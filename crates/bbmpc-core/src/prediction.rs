@@ -13,6 +13,7 @@
 //! `exp_m1`, `ln_1p` and short series near zero) it stays accurate for small `k·t`, where the
 //! textbook form `c1·e^{−kt} + c2 + (a/k)·t` cancels catastrophically.
 
+use crate::error::{finite, Error, Result};
 use crate::{c, Real};
 
 /// Position [m] and velocity [m/s] along one axis.
@@ -107,6 +108,37 @@ pub fn propagate<T: Real>(state: AxisState<T>, accel: T, k: T, duration: T) -> A
     AxisState {
         position: state.position + state.velocity * p1 + accel * p2,
         velocity: state.velocity * (T::one() + em) + accel * p1,
+    }
+}
+
+/// [`propagate`] for user input: `duration` [s] must be finite and ≥ 0, and a result that
+/// overflows (finite inputs can: t ≈ 1e308) is an error instead of NaN or ∞.
+///
+/// ```
+/// use bbmpc_core::{predict, AxisState, Error};
+/// let s = predict(AxisState::new(0.0_f64, 1.0), 0.0, 0.5, 2.0).unwrap();
+/// assert!((s.velocity - (-1.0_f64).exp()).abs() < 1e-12);
+/// assert!(matches!(predict(AxisState::new(0.0_f64, 1.0), 0.0, 0.5, -1.0), Err(Error::OutOfRange { field: "t", .. })));
+/// assert_eq!(predict(AxisState::new(0.0_f64, 1.0), 1.0, 0.5, 1e308), Err(Error::NonFinite { field: "prediction" }));
+/// ```
+pub fn predict<T: Real>(start: AxisState<T>, accel: T, k: T, duration: T) -> Result<AxisState<T>> {
+    finite("position", start.position)?;
+    finite("velocity", start.velocity)?;
+    finite("accel", accel)?;
+    finite("drag_rate", k)?;
+    if !(duration.is_finite() && duration >= T::zero()) {
+        return Err(Error::OutOfRange {
+            field: "t",
+            expected: "finite and >= 0 s",
+        });
+    }
+    let s = propagate(start, accel, k, duration);
+    if s.position.is_finite() && s.velocity.is_finite() {
+        Ok(s)
+    } else {
+        Err(Error::NonFinite {
+            field: "prediction",
+        })
     }
 }
 

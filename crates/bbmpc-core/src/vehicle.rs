@@ -104,6 +104,12 @@ impl<T: Real> Vehicle<T> {
         self.drag_coefficient / self.mass
     }
 
+    /// Terminal speed at full pitch [m/s]: g·tanθmax / k.
+    #[inline]
+    pub fn terminal_speed(&self) -> T {
+        self.pitch_accel(self.max_pitch) / self.drag_rate()
+    }
+
     /// Longitudinal acceleration from pitch θ, Eq. 3: g·tanθ [m/s²].
     #[inline]
     pub fn pitch_accel(&self, pitch: T) -> T {

@@ -2,15 +2,28 @@
 //! chaining the predicted segments (accelerate for t_s, then brake until v = v_d).
 
 use bbmpc_core::{
-    braking_distance, min_effort_accel, plan_axis, propagate, time_to_speed, AxisState, LinearLoss,
-    PlanStatus, Real, Solver, Vehicle,
+    braking_distance, min_effort_accel, plan_axis, propagate, time_to_speed, AxisLosses, AxisModel,
+    AxisPlan, AxisProblem, AxisState, Error, LinearLoss, PlanStatus, Real, Result, Solver, Vehicle,
 };
+
+/// The uncompensated plan of one move.
+fn plan<T: Real>(e: T, v: T, vd: T, a: T, k: T, solver: &Solver<T>) -> Result<AxisPlan<T>> {
+    let model = AxisModel {
+        accel_max: a,
+        drag_rate: k,
+    };
+    plan_axis(
+        &AxisProblem::new(e, v, vd),
+        &model,
+        &AxisLosses::none(),
+        solver,
+    )
+}
 
 fn grid_check<T: Real + Into<f64>>(tol_pos: f64) -> (usize, [usize; 4]) {
     let c = |x: f64| -> T { nalgebra::convert(x) };
     let veh = Vehicle::<T>::new(c(0.42), c(0.56), c(30f64.to_radians()), c(9.80665)).unwrap();
     let (a, k) = (veh.pitch_accel(veh.max_pitch), veh.drag_rate());
-    let zero = LinearLoss::zero();
     let solver = Solver::new(c(1e-9), 200);
     let mut count = 0;
     let mut by_status = [0usize; 4];
@@ -19,7 +32,7 @@ fn grid_check<T: Real + Into<f64>>(tol_pos: f64) -> (usize, [usize; 4]) {
             for &v0 in &[-5.0, -2.0, 0.0, 1.0, 3.0, 5.0] {
                 for &vd in &[0.0, 1.0, 2.0, 3.0] {
                     let (e, v) = (c(sign * d), c(sign * v0));
-                    let p = plan_axis(e, v, c(vd), a, k, &zero, &zero, &solver).unwrap();
+                    let p = plan(e, v, c(vd), a, k, &solver).unwrap();
                     count += 1;
                     by_status[p.status as usize] += 1;
                     assert_eq!(p.direction.into(), sign);
@@ -78,8 +91,7 @@ fn grid_f32() {
 
 #[test]
 fn zero_distance_at_desired_speed_is_at_target() {
-    let z = LinearLoss::zero();
-    let p = plan_axis(0.0_f64, 0.0, 0.0, 5.0, 1.0, &z, &z, &Solver::default()).unwrap();
+    let p = plan(0.0_f64, 0.0, 0.0, 5.0, 1.0, &Solver::default()).unwrap();
     assert_eq!(p.status, PlanStatus::AtTarget);
     assert_eq!((p.switch_time, p.eta), (0.0, 0.0));
 }
@@ -93,34 +105,99 @@ fn min_effort_arrives_at_eta() {
         (0.2, -1.0, 0.8),
         (3.0, 0.0, 1.96),
     ] {
-        let a = min_effort_accel(e, v, t, k, amax).unwrap();
+        let model = AxisModel {
+            accel_max: amax,
+            drag_rate: k,
+        };
+        let a = min_effort_accel(&AxisProblem::new(e, v, 0.0), t, &model).unwrap();
         let s = propagate(AxisState::new(0.0, v), a, k, t);
         assert!((s.position - e).abs() < 1e-9, "e={e} v={v} t={t}");
     }
     // Too far for the time available: saturates at the limit.
-    assert_eq!(min_effort_accel(100.0, 0.0, 1.0, k, 5.0).unwrap(), 5.0);
+    let weak = AxisModel {
+        accel_max: 5.0,
+        drag_rate: k,
+    };
+    assert_eq!(
+        min_effort_accel(&AxisProblem::new(100.0, 0.0, 0.0), 1.0, &weak),
+        Ok(5.0)
+    );
 }
 
 #[test]
 fn bad_inputs_are_typed_errors() {
-    use bbmpc_core::Error;
-    let z = LinearLoss::zero();
     let b = Solver::default();
     assert_eq!(
-        plan_axis(f64::NAN, 0.0, 0.0, 5.0, 1.0, &z, &z, &b),
+        plan(f64::NAN, 0.0, 0.0, 5.0, 1.0, &b),
         Err(Error::NonFinite { field: "error" })
     );
-    assert!(plan_axis(1.0, f64::INFINITY, 0.0, 5.0, 1.0, &z, &z, &b).is_err());
-    assert!(plan_axis(1.0, 0.0, -1.0, 5.0, 1.0, &z, &z, &b).is_err());
     assert_eq!(
-        plan_axis(1.0, 0.0, 6.0, 5.0, 1.0, &z, &z, &b),
+        plan(1.0, f64::INFINITY, 0.0, 5.0, 1.0, &b),
+        Err(Error::NonFinite { field: "velocity" })
+    );
+    assert_eq!(
+        plan(1.0, 0.0, -1.0, 5.0, 1.0, &b),
+        Err(Error::OutOfRange {
+            field: "target_speed",
+            expected: ">= 0"
+        })
+    );
+    assert_eq!(
+        plan(1.0, 0.0, 0.0, 0.0, 1.0, &b),
+        Err(Error::NotPositive { field: "accel_max" })
+    );
+    assert_eq!(
+        plan(1.0, 0.0, 0.0, 5.0, -1.0, &b),
+        Err(Error::NotPositive { field: "drag_rate" })
+    );
+    assert_eq!(
+        plan(1.0, 0.0, 6.0, 5.0, 1.0, &b),
         Err(Error::TargetSpeedUnreachable)
     );
-    assert!(Vehicle::new(-0.4_f64, 0.5, 0.5, 9.81).is_err());
-    assert!(Vehicle::new(0.4_f64, -0.5, 0.5, 9.81).is_err());
-    assert!(Vehicle::new(0.4_f64, 0.5, f64::NAN, 9.81).is_err());
-    assert!(Vehicle::new(0.4_f64, 0.5, core::f64::consts::FRAC_PI_2, 9.81).is_err());
-    assert!(Vehicle::new(0.4_f64, 0.5, 0.0, 9.81).is_err());
+    let bad_loss = LinearLoss {
+        dx: [f64::NAN, 0.0],
+        ..LinearLoss::zero()
+    };
+    let model = AxisModel {
+        accel_max: 5.0,
+        drag_rate: 1.0,
+    };
+    assert_eq!(
+        plan_axis(
+            &AxisProblem::new(1.0, 0.0, 0.0),
+            &model,
+            &AxisLosses::symmetric(bad_loss),
+            &b
+        ),
+        Err(Error::NonFinite {
+            field: "transition loss"
+        })
+    );
+    assert_eq!(
+        Vehicle::new(-0.4_f64, 0.5, 0.5, 9.81),
+        Err(Error::NotPositive { field: "mass" })
+    );
+    assert_eq!(
+        Vehicle::new(0.4_f64, -0.5, 0.5, 9.81),
+        Err(Error::NotPositive {
+            field: "drag_coefficient"
+        })
+    );
+    assert_eq!(
+        Vehicle::new(0.4_f64, 0.5, f64::NAN, 9.81),
+        Err(Error::NonFinite { field: "max_pitch" })
+    );
+    assert!(matches!(
+        Vehicle::new(0.4_f64, 0.5, core::f64::consts::FRAC_PI_2, 9.81),
+        Err(Error::OutOfRange {
+            field: "max_pitch",
+            ..
+        })
+    ));
+    assert_eq!(
+        Vehicle::new(0.4_f64, 0.5, 0.0, 9.81),
+        Err(Error::NotPositive { field: "max_pitch" })
+    );
     assert_eq!(
         Vehicle::from_thrust_to_weight(0.4_f64, 0.5, 1.1, 0.2, 9.81),
         Err(Error::InsufficientThrust)
@@ -135,18 +212,15 @@ fn fuzzer_finding_overflow_is_an_error_not_an_infinite_plan() {
         dx: [0.0; 2],
         dv: [0.0; 2],
     };
+    let model = AxisModel {
+        accel_max: 4.03e175,
+        drag_rate: 9.1e-260,
+    };
     let r = plan_axis(
-        4.03e-265_f64,
-        4.575682163245344e101,
-        3.38e-308,
-        4.03e175,
-        9.1e-260,
-        &l,
-        &l,
+        &AxisProblem::new(4.03e-265_f64, 4.575682163245344e101, 3.38e-308),
+        &model,
+        &AxisLosses::symmetric(l),
         &Solver::default(),
     );
-    match r {
-        Ok(p) => assert!(p.eta.is_finite() && p.switch_time.is_finite()),
-        Err(e) => assert!(!e.to_string().is_empty()),
-    }
+    assert_eq!(r, Err(Error::NonFinite { field: "plan" }));
 }

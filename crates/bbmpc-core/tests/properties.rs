@@ -1,7 +1,8 @@
-//! Property tests: for arbitrary finite inputs the controller returns finite commands within
-//! the tilt limits, or a typed error — never a panic.
+//! Property tests: for arbitrary finite inputs inside the documented ranges the controller
+//! returns finite commands within the tilt limits; outside them, exactly the error naming the
+//! first offending field — never a panic.
 
-use bbmpc_core::{Controller, ControllerConfig, RateLimitedTransition, Transition, Vehicle};
+use bbmpc_core::{Controller, ControllerConfig, Error, RateLimitedTransition, Transition, Vehicle};
 use proptest::prelude::*;
 
 fn finite_f64() -> impl Strategy<Value = f64> {
@@ -14,6 +15,35 @@ fn finite_f64() -> impl Strategy<Value = f64> {
 
 fn vec3() -> impl Strategy<Value = [f64; 3]> {
     [finite_f64(), finite_f64(), finite_f64()]
+}
+
+/// The documented input ranges of `Controller::update`: the field the controller must name
+/// for these inputs, or `None` if they are all valid.
+fn first_out_of_range(
+    p: &[f64; 3],
+    v: &[f64; 3],
+    t: &[f64; 3],
+    vd: f64,
+    yaw: f64,
+) -> Option<&'static str> {
+    const P: [&str; 3] = ["position[0]", "position[1]", "position[2]"];
+    const V: [&str; 3] = ["velocity[0]", "velocity[1]", "velocity[2]"];
+    const G: [&str; 3] = ["target[0]", "target[1]", "target[2]"];
+    for i in 0..3 {
+        if p[i].abs() > 1e5 {
+            return Some(P[i]);
+        }
+        if v[i].abs() > 1e3 {
+            return Some(V[i]);
+        }
+        if t[i].abs() > 1e5 {
+            return Some(G[i]);
+        }
+    }
+    if !(0.0..=1e3).contains(&vd) {
+        return Some("target_speed");
+    }
+    (yaw.abs() > 1e3).then_some("yaw")
 }
 
 proptest! {
@@ -34,16 +64,20 @@ proptest! {
         let mut ctrl = Controller::new(veh, ControllerConfig { transition, ..ControllerConfig::default() }).unwrap();
         for i in 0..ticks {
             let pi = [p[0] + i as f64 * 0.01, p[1], p[2]];
-            match ctrl.update(pi, v, t, vd, yaw) {
-                Ok(cmd) => {
+            let before = ctrl.clone();
+            match (ctrl.update(pi, v, t, vd, yaw), first_out_of_range(&pi, &v, &t, vd, yaw)) {
+                (Ok(cmd), None) => {
                     prop_assert!(cmd.pitch.is_finite() && cmd.roll.is_finite());
                     prop_assert!(cmd.thrust.is_finite() && cmd.eta.is_finite() && cmd.eta >= 0.0);
                     prop_assert!(cmd.pitch.abs() <= tilt + 1e-12);
                     prop_assert!(cmd.roll.abs() <= tilt + 1e-12);
                 }
-                Err(e) => {
-                    // Typed, with a message naming what was wrong.
-                    prop_assert!(!e.to_string().is_empty());
+                (Err(Error::OutOfRange { field, .. }), Some(expected)) => {
+                    prop_assert_eq!(field, expected);
+                    prop_assert_eq!(&ctrl, &before, "a rejected input changed the controller");
+                }
+                (got, expected) => {
+                    prop_assert!(false, "got {:?}, expected an error naming {:?}", got, expected);
                 }
             }
         }
@@ -57,7 +91,9 @@ proptest! {
     ) {
         let veh = Vehicle::new(0.42f32, 0.56, 0.6, 9.81).unwrap();
         let mut ctrl = Controller::new(veh, ControllerConfig::default()).unwrap();
-        let cmd = ctrl.update(p, v, [0.0, 0.0, 1.0], vd, yaw).unwrap();
+        let cmd = ctrl.update(p, v, [0.0, 0.0, 1.0], vd, yaw);
+        prop_assert!(cmd.is_ok(), "{:?}", cmd);
+        let cmd = cmd.unwrap();
         prop_assert!(cmd.pitch.abs() <= 0.6 + 1e-6 && cmd.roll.abs() <= 0.6 + 1e-6);
         prop_assert!(cmd.thrust.is_finite() && cmd.eta.is_finite());
     }

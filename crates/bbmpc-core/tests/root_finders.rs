@@ -1,6 +1,9 @@
-//! Illinois against bisection: same answers within tolerance, fewer evaluations.
+//! Illinois and Newton against bisection: same answers within tolerance, fewer evaluations.
 
-use bbmpc_core::{plan_axis, LinearLoss, Method, RateLimitedTransition, Solver};
+use bbmpc_core::{
+    plan_axis, AxisLosses, AxisModel, AxisProblem, LinearLoss, Method, RateLimitedTransition,
+    Solver,
+};
 use proptest::prelude::*;
 
 fn plan_with(
@@ -11,9 +14,13 @@ fn plan_with(
     tol: f64,
     loss: &LinearLoss<f64>,
 ) -> (f64, u32) {
-    let (a, k) = (9.80665 * 30f64.to_radians().tan(), 0.56 / 0.42);
+    let model = AxisModel {
+        accel_max: 9.80665 * 30f64.to_radians().tan(),
+        drag_rate: 0.56 / 0.42,
+    };
     let solver = Solver::new(tol, 200).with_method(method);
-    let p = plan_axis(d, v0, vd, a, k, loss, loss, &solver).unwrap();
+    let problem = AxisProblem::new(d, v0, vd);
+    let p = plan_axis(&problem, &model, &AxisLosses::symmetric(*loss), &solver).unwrap();
     (p.switch_time, p.iterations)
 }
 

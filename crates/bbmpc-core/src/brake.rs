@@ -1,0 +1,138 @@
+//! The braking re-optimisation (paper §3.2.2, last paragraph): once braking, the constant
+//! deceleration that arrives with the desired speed exactly at the target.
+
+use crate::error::{Error, Result};
+use crate::plan::{check, AxisModel, AxisProblem};
+use crate::prediction::{braking_distance, propagate, time_to_speed, AxisState};
+use crate::solver::{Bracket, Solver};
+use crate::{c, Real};
+
+/// The outcome of [`brake_accel`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BrakePlan<T> {
+    /// Signed acceleration to command along the axis [m/s²] (opposes the motion).
+    pub accel: T,
+    /// Predicted time of arrival [s].
+    pub eta: T,
+    /// Whether the exact solution was within limits (false: clamped to 0 or full braking).
+    pub exact: bool,
+    /// Solver iterations.
+    pub iterations: u32,
+}
+
+/// The constant deceleration in `[0, accel_max]` that brings the speed toward the target
+/// down to `problem.target_speed` exactly at the target. `problem.hint` is an expected
+/// deceleration magnitude [m/s²] (the previous tick's).
+///
+/// ```
+/// use bbmpc_core::{brake_accel, braking_distance, AxisModel, AxisProblem, Solver};
+/// let model = AxisModel { accel_max: 8.0_f64, drag_rate: 1.0 };
+/// let b = brake_accel(&AxisProblem::new(1.0, 3.0, 0.0), &model, &Solver::new(1e-10, 100)).unwrap();
+/// assert!(b.exact && b.accel < 0.0);
+/// assert!((braking_distance(3.0, 0.0, -b.accel, 1.0).unwrap() - 1.0).abs() < 1e-6);
+/// ```
+pub fn brake_accel<T: Real>(
+    problem: &AxisProblem<T>,
+    model: &AxisModel<T>,
+    solver: &Solver<T>,
+) -> Result<BrakePlan<T>> {
+    let b = brake_checked(problem, model, solver)?;
+    if b.accel.is_finite() && b.eta.is_finite() {
+        Ok(b)
+    } else {
+        Err(Error::NonFinite {
+            field: "brake plan",
+        })
+    }
+}
+
+fn brake_checked<T: Real>(
+    problem: &AxisProblem<T>,
+    model: &AxisModel<T>,
+    solver: &Solver<T>,
+) -> Result<BrakePlan<T>> {
+    let x = check(problem, model)?;
+    let (vd, a_max, k) = (x.target_speed, x.accel_max, x.k);
+    let dir = if x.error >= T::zero() {
+        T::one()
+    } else {
+        -T::one()
+    };
+    let d = x.error.abs();
+    let u = x.velocity * dir;
+    let done = |accel: T, eta: T, exact, iterations| BrakePlan {
+        accel: -accel * dir,
+        eta,
+        exact,
+        iterations,
+    };
+    if u <= vd {
+        // Already at or below the desired speed: no braking needed.
+        let eta = if u > T::zero() { d / u } else { T::zero() };
+        return Ok(done(T::zero(), eta, false, 0));
+    }
+    let stop = |decel: T| braking_distance(u, vd, decel, k).unwrap_or(T::zero()) - d;
+    // The searched variable is a deceleration: scale the time tolerance by the limit.
+    let tol = solver.with_tolerance(solver.tolerance * a_max);
+    if let Some(h) = problem
+        .hint
+        .filter(|h| h.is_finite() && *h > T::zero() && *h < a_max)
+    {
+        let w = tol.tolerance * c(4.0) + h * c(0.01);
+        let (a0, b0) = ((h - w).max(T::zero()), (h + w).min(a_max));
+        let (fa, fb) = (stop(a0), stop(b0));
+        // The stop point falls as the deceleration grows: f(a0) > 0 ≥ f(b0) brackets it.
+        if fa > T::zero() && fb <= T::zero() {
+            let r = tol.solve(stop, Bracket::new(a0, fa, b0, fb)?)?;
+            let eta = time_to_speed(u, vd, -r.x, k).unwrap_or(d / u);
+            return Ok(done(r.x, eta, true, r.iterations + 2));
+        }
+    }
+    let f_max = stop(a_max);
+    if f_max >= T::zero() {
+        let start = AxisState::new(T::zero(), u);
+        let (eta, it) = time_to_position(start, -a_max, k, d, vd, solver);
+        return Ok(done(a_max, eta, false, it + 1));
+    }
+    let f_zero = stop(T::zero());
+    if f_zero <= T::zero() {
+        return Ok(done(T::zero(), d / u, false, 2));
+    }
+    let r = tol.solve(stop, Bracket::new(T::zero(), f_zero, a_max, f_max)?)?;
+    let eta = time_to_speed(u, vd, -r.x, k).unwrap_or(d / u);
+    Ok(done(r.x, eta, true, r.iterations + 2))
+}
+
+/// Bound on the Newton steps of [`time_to_position`].
+const MAX_POSITION_STEPS: u32 = 16;
+
+/// First time [s] the position reaches `d` under constant `accel` from `start` (`d` must be
+/// reached before the speed drops to `vd`), with the evaluations spent.
+pub(crate) fn time_to_position<T: Real>(
+    start: AxisState<T>,
+    accel: T,
+    k: T,
+    d: T,
+    vd: T,
+    solver: &Solver<T>,
+) -> (T, u32) {
+    let t_end = time_to_speed(start.velocity, vd, accel, k).unwrap_or(T::zero());
+    // Newton from t = 0: while braking, x(t) is increasing and concave, so every tangent
+    // step lands short of the root and the iteration climbs to it monotonically.
+    let mut t = T::zero();
+    let mut n = 0;
+    while n < solver.max_iterations.min(MAX_POSITION_STEPS) {
+        let s = propagate(start, accel, k, t);
+        n += 1;
+        let gap = d - s.position;
+        if s.velocity <= T::zero() || gap <= T::zero() {
+            break;
+        }
+        let step = gap / s.velocity;
+        t = (t + step).min(t_end);
+        if step <= solver.tolerance || t >= t_end {
+            break;
+        }
+    }
+    (t, n)
+}

@@ -1,0 +1,233 @@
+//! Per-tick decisions about the two axes: which one is critical, when the hold takes over,
+//! and the acceleration each axis flies (the bang-bang plan or its braking re-optimisation on
+//! the critical axis, the minimum-effort profile on the other).
+
+use super::state::{Phase, State};
+use super::Controller;
+use crate::axis::{AxisId, PerAxis};
+use crate::brake::brake_accel;
+use crate::error::Result;
+use crate::min_effort::{min_effort_accel, min_effort_profile};
+use crate::plan::{plan_axis, AxisModel, AxisProblem, PlanStatus};
+use crate::transition::SwitchSnapshot;
+use crate::{c, Real};
+
+/// The critical axis changes only if the other error is larger by the hysteresis ratio plus
+/// this much [m], so near-diagonal moves do not chatter.
+const AXIS_SWITCH_MARGIN: f64 = 0.05;
+/// "Desired speed crossed" with this slack [m/s]: an exact stop only approaches 0.
+const SLOWED_SLACK: f64 = 0.02;
+/// The switch is commanded when it is due within this fraction of a tick.
+const SWITCH_WITHIN_TICKS: f64 = 0.5;
+/// The aim-short margin never takes more than this fraction of the remaining error.
+const MAX_AIM_SHORT_FRACTION: f64 = 0.5;
+
+/// What a tick measured, in the heading frame.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Tick<T> {
+    /// Target − position per axis [m] (predicted across the latency).
+    pub e: PerAxis<T>,
+    /// Velocity per axis [m/s] (likewise).
+    pub v: PerAxis<T>,
+    /// The user's desired speed at the target [m/s] (0: stop there).
+    pub target_speed: T,
+    /// The same, capped below the critical axis' terminal speed [m/s].
+    pub vd: T,
+}
+
+/// What a tick's plan reports besides the acceleration.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TickPlan<T> {
+    pub eta: T,
+    pub status: PlanStatus,
+    pub iterations: u32,
+}
+
+impl<T: Real> TickPlan<T> {
+    pub fn hold() -> Self {
+        TickPlan {
+            eta: T::zero(),
+            status: PlanStatus::AtTarget,
+            iterations: 0,
+        }
+    }
+}
+
+/// Critical-axis choice (the larger error), with hysteresis, changed only while
+/// accelerating; a new critical axis starts a new move.
+pub(crate) fn select_critical_axis<T: Real>(
+    st: &mut State<T>,
+    e: &PerAxis<T>,
+    hysteresis: T,
+) -> AxisId {
+    let larger = if e.y.abs() > e.x.abs() {
+        AxisId::Y
+    } else {
+        AxisId::X
+    };
+    let crit = match (st.phase, st.critical) {
+        (_, None) => larger,
+        (Phase::Accelerate, Some(cur)) => {
+            let margin = e[cur].abs() * (T::one() + hysteresis) + c(AXIS_SWITCH_MARGIN);
+            if e[cur.other()].abs() > margin {
+                larger
+            } else {
+                cur
+            }
+        }
+        (_, Some(cur)) => cur,
+    };
+    if st.critical != Some(crit) {
+        st.critical = Some(crit);
+        st.warm_switch = PerAxis::splat(None);
+        st.warm_brake = PerAxis::splat(None);
+        st.start_move(e[crit]);
+        st.phase = Phase::Accelerate;
+    }
+    crit
+}
+
+/// Hand-over (paper §6.3): once the target position or the desired speed is crossed the hold
+/// takes over; a vehicle that slowed down well short plans a fresh move instead.
+pub(crate) fn hand_over<T: Real>(
+    st: &mut State<T>,
+    crit: AxisId,
+    e: &PerAxis<T>,
+    v: &PerAxis<T>,
+    vd: T,
+    capture_radius: T,
+) {
+    if st.phase == Phase::Hold {
+        return;
+    }
+    let crossed = e[crit] * st.direction <= T::zero();
+    let slowed = st.phase == Phase::Brake && v[crit] * st.direction <= vd + c(SLOWED_SLACK);
+    if crossed || (slowed && e[crit].abs() <= capture_radius) {
+        st.phase = Phase::Hold;
+        st.integral = PerAxis::splat(T::zero());
+    } else if slowed {
+        st.phase = Phase::Accelerate;
+        st.start_move(e[crit]);
+    }
+}
+
+impl<T: Real> Controller<T> {
+    /// The error the bang-bang plans aim at: short of a stop target by the arrival margin.
+    pub(crate) fn aim(&self, err: T, target_speed: T) -> T {
+        if target_speed != T::zero() {
+            return err;
+        }
+        let short =
+            (err.abs() - self.config.arrival_margin).max(err.abs() * c(MAX_AIM_SHORT_FRACTION));
+        if err >= T::zero() {
+            short
+        } else {
+            -short
+        }
+    }
+
+    /// The critical axis' acceleration: the bang-bang plan while accelerating (switching to
+    /// braking when due), full braking while the attitude rotates, then the re-optimised
+    /// braking (paper §3.2.2).
+    pub(crate) fn critical_accel(
+        &self,
+        st: &mut State<T>,
+        crit: AxisId,
+        tick: &Tick<T>,
+        model: &AxisModel<T>,
+        out: &mut TickPlan<T>,
+    ) -> Result<T> {
+        let cfg = &self.config;
+        let aimed = self.aim(tick.e[crit], tick.target_speed);
+        let problem = AxisProblem::new(aimed, tick.v[crit], tick.vd);
+        let full_brake = -model.accel_max * st.direction;
+        if st.phase == Phase::Accelerate {
+            let hint = st.warm_switch[crit].map(|t| t - cfg.dt);
+            let losses = self.compensation.for_axis(crit);
+            let plan = plan_axis(&problem.with_hint(hint), model, losses, &cfg.solver)?;
+            st.warm_switch[crit] = (plan.status == PlanStatus::Nominal).then_some(plan.switch_time);
+            *out = TickPlan {
+                eta: plan.eta,
+                status: plan.status,
+                iterations: out.iterations + plan.iterations,
+            };
+            let switch_now = plan.status == PlanStatus::BrakeNow
+                || (plan.status == PlanStatus::Nominal
+                    && plan.switch_time <= cfg.dt * c(SWITCH_WITHIN_TICKS));
+            if !switch_now {
+                return Ok(plan.accel);
+            }
+            st.phase = Phase::Brake;
+            st.brake_elapsed = cfg.dt;
+            st.brake_eta = plan.eta;
+            if self.compensation.is_online() {
+                st.switch_snapshot = Some(SwitchSnapshot {
+                    axis: crit,
+                    direction: st.direction,
+                    error: tick.e[crit],
+                    speed: tick.v[crit] * st.direction,
+                    elapsed: T::zero(),
+                });
+            }
+            return Ok(full_brake);
+        }
+        if st.brake_elapsed < self.compensation.transition_time(crit) {
+            // Rotating into the brake: hold full braking until the rotation is done (the
+            // paper's forced braking period, Fig. 8).
+            out.status = PlanStatus::BrakeNow;
+            out.eta = (st.brake_eta - st.brake_elapsed).max(T::zero());
+            st.brake_elapsed += cfg.dt;
+            return Ok(full_brake);
+        }
+        st.brake_elapsed += cfg.dt;
+        let b = brake_accel(&problem.with_hint(st.warm_brake[crit]), model, &cfg.solver)?;
+        st.warm_brake[crit] = b.exact.then_some(b.accel.abs());
+        out.status = if b.exact {
+            PlanStatus::Nominal
+        } else {
+            PlanStatus::BrakeNow
+        };
+        out.iterations += b.iterations;
+        out.eta = b.eta;
+        Ok(b.accel)
+    }
+
+    /// The non-critical axis' acceleration: for stop targets a minimum-effort profile that
+    /// arrives at rest at the critical ETA (flipped early by the attitude delay, then its
+    /// braking re-optimised); for fly-through targets the paper's constant angle.
+    pub(crate) fn non_critical_accel(
+        &self,
+        st: &mut State<T>,
+        axis: AxisId,
+        tick: &Tick<T>,
+        model: &AxisModel<T>,
+        out: &mut TickPlan<T>,
+    ) -> Result<T> {
+        let cfg = &self.config;
+        if tick.target_speed != T::zero() {
+            let position_only = AxisProblem::new(tick.e[axis], tick.v[axis], T::zero());
+            return min_effort_accel(&position_only, out.eta, model);
+        }
+        // Arrive at rest (beyond the paper's position-only constant angle).
+        let problem = AxisProblem::new(self.aim(tick.e[axis], T::zero()), tick.v[axis], T::zero());
+        if st.nc_braking {
+            let b = brake_accel(&problem.with_hint(st.warm_brake[axis]), model, &cfg.solver)?;
+            st.warm_brake[axis] = b.exact.then_some(b.accel.abs());
+            out.iterations += b.iterations;
+            return Ok(b.accel);
+        }
+        let hint = st.warm_switch[axis].map(|t| t - cfg.dt);
+        let prof = min_effort_profile(&problem.with_hint(hint), out.eta, model, &cfg.solver)?;
+        st.warm_switch[axis] = Some(prof.switch_time);
+        out.iterations += prof.iterations;
+        // Flip early by the attitude loop's effective delay for this flip, then latch.
+        let step = self.vehicle.pitch_for_accel(prof.accel).abs() * c(2.0);
+        let lead = self.compensation.flip_delay(step, axis);
+        if prof.switch_time > cfg.dt * c(SWITCH_WITHIN_TICKS) + lead {
+            Ok(prof.accel)
+        } else {
+            st.nc_braking = true;
+            Ok(-prof.accel)
+        }
+    }
+}

@@ -1,0 +1,118 @@
+//! Controller settings: everything but the vehicle.
+
+use crate::error::{finite, positive, Error, Result};
+use crate::solver::Solver;
+use crate::transition::Transition;
+use crate::{c, Real};
+
+/// Gains of the low-gain position hold that takes over after the target is crossed.
+/// Acceleration command per horizontal axis: `kp·e − kd·v + ki·∫e` [m/s²].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HoldGains<T> {
+    /// Position gain [1/s²].
+    pub kp: T,
+    /// Velocity gain [1/s].
+    pub kd: T,
+    /// Integral gain [1/s³].
+    pub ki: T,
+    /// Bound on |∫e| [m·s] (anti-windup).
+    pub integral_limit: T,
+}
+
+/// Controller settings (everything but the vehicle).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerConfig<T> {
+    /// Control period [s] (the paper ran at 512 Hz).
+    pub dt: T,
+    /// Switching-time solver: tolerance [s] and iteration bound.
+    pub solver: Solver<T>,
+    /// The critical axis changes only when the other error exceeds it by this ratio
+    /// (plus 5 cm), so near-diagonal moves do not chatter between axes.
+    pub axis_hysteresis: T,
+    /// If the speed drops to the desired speed within this distance of the target [m],
+    /// the hold PID takes over; farther out the controller plans a new move.
+    pub capture_radius: T,
+    /// For stop targets (target speed 0) the bang-bang plan aims this far short of the
+    /// target [m] and the hold PID flies the rest. Full-tilt braking turns any residual
+    /// prediction error δ into a crossing speed of √(2·a·δ) — 0.5 m/s for 2 cm — so a small
+    /// aim-short margin is what makes the arrival as gentle as a PID's. 0 disables.
+    pub arrival_margin: T,
+    /// The hold PID (paper §6.3: "a low-gain PID").
+    pub hold: HoldGains<T>,
+    /// Altitude hold: vertical acceleration `kp_z·e_z − kd_z·v_z` [1/s², 1/s].
+    pub altitude_kp: T,
+    /// See `altitude_kp`.
+    pub altitude_kd: T,
+    /// Altitude integral gain [1/s³] on ∫e_z (bounded to ±1 m·s): removes the steady offset
+    /// left by a mass or thrust mismatch. Integrates only in quasi-steady flight (|e_z| ≤ 1 m, |v_z| ≤ 0.25 m/s).
+    pub altitude_ki: T,
+    /// Maximum collective thrust [N]; 0 = unlimited.
+    pub max_thrust: T,
+    /// Transition compensation (paper §5).
+    pub transition: Transition<T>,
+    /// Known delay [s] between a command and its effect (estimation plus transport). The
+    /// measured state is first predicted that far ahead with the last command's acceleration,
+    /// so the plan starts where the vehicle will be when this command acts. 0 disables.
+    pub latency: T,
+}
+
+impl<T: Real> Default for ControllerConfig<T> {
+    /// The defaults every binding falls back to (Python and C read them from here).
+    fn default() -> Self {
+        ControllerConfig {
+            dt: c(1.0 / 512.0),
+            solver: Solver::default(),
+            axis_hysteresis: c(0.2),
+            capture_radius: c(0.2),
+            arrival_margin: c(0.03),
+            hold: HoldGains {
+                kp: c(2.0),
+                kd: c(2.5),
+                ki: c(0.2),
+                integral_limit: c(1.0),
+            },
+            altitude_kp: c(6.0),
+            altitude_kd: c(4.0),
+            altitude_ki: c(3.0),
+            max_thrust: T::zero(),
+            transition: Transition::None,
+            latency: T::zero(),
+        }
+    }
+}
+
+impl<T: Real> ControllerConfig<T> {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        positive("dt", self.dt)?;
+        positive("solver.tolerance", self.solver.tolerance)?;
+        if self.solver.max_iterations == 0 {
+            return Err(Error::OutOfRange {
+                field: "solver.max_iterations",
+                expected: ">= 1",
+            });
+        }
+        for (field, v) in [
+            ("axis_hysteresis", self.axis_hysteresis),
+            ("capture_radius", self.capture_radius),
+            ("arrival_margin", self.arrival_margin),
+            ("hold.kp", self.hold.kp),
+            ("hold.kd", self.hold.kd),
+            ("hold.ki", self.hold.ki),
+            ("hold.integral_limit", self.hold.integral_limit),
+            ("altitude_kp", self.altitude_kp),
+            ("altitude_kd", self.altitude_kd),
+            ("altitude_ki", self.altitude_ki),
+            ("max_thrust", self.max_thrust),
+            ("latency", self.latency),
+        ] {
+            if finite(field, v)? < T::zero() {
+                return Err(Error::OutOfRange {
+                    field,
+                    expected: ">= 0",
+                });
+            }
+        }
+        self.transition.validate()
+    }
+}

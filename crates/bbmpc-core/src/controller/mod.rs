@@ -1,0 +1,427 @@
+//! The bang-bang MPC: re-plans every tick and composes the plan, the minimum-effort axis,
+//! the braking re-optimisation, transition compensation and the hold PID.
+//!
+//! One tick ([`Controller::update`]) is the paper's loop: predict the state across the
+//! latency → select the critical axis → hand over to the hold, or plan → the critical axis'
+//! acceleration → the non-critical profile → tilt and thrust.
+
+mod axes;
+mod config;
+mod hold;
+mod state;
+
+pub use config::{ControllerConfig, HoldGains};
+pub use state::Phase;
+
+use crate::axis::{AxisId, PerAxis};
+use crate::error::{bounded, finite, Error, Result};
+use crate::plan::{AxisModel, PlanStatus};
+use crate::prediction::{propagate, AxisState};
+use crate::transition::{AxisLosses, Compensation};
+use crate::vehicle::Vehicle;
+use crate::{c, Real};
+use axes::{hand_over, select_critical_axis, Tick, TickPlan};
+use state::State;
+
+/// One tick's output.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command<T> {
+    /// Pitch [rad] in the heading frame; positive accelerates toward +x.
+    pub pitch: T,
+    /// Roll [rad] in the heading frame; positive accelerates toward +y.
+    pub roll: T,
+    /// Collective thrust [N].
+    pub thrust: T,
+    /// Predicted time to arrival [s] (0 in hold).
+    pub eta: T,
+    /// Maneuver phase.
+    pub phase: Phase,
+    /// Which axis flies bang-bang.
+    pub critical: AxisId,
+    /// Status of this tick's critical-axis plan.
+    pub status: PlanStatus,
+    /// Root-finder evaluations spent this tick.
+    pub iterations: u32,
+}
+
+/// The bang-bang model predictive controller. Call [`Controller::update`] once per tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Controller<T> {
+    vehicle: Vehicle<T>,
+    config: ControllerConfig<T>,
+    compensation: Compensation<T>,
+    state: State<T>,
+}
+
+/// Largest accepted |position| or |target| component [m]: beyond this the model is meaningless.
+const MAX_POSITION: f64 = 1.0e5;
+/// Largest accepted |velocity| component [m/s].
+const MAX_VELOCITY: f64 = 1.0e3;
+/// Largest accepted |yaw| [rad] (far beyond any wrap-around, short of losing precision).
+const MAX_YAW: f64 = 1.0e3;
+/// The desired speed is capped at this fraction of the terminal speed at full tilt, which
+/// the model approaches but never reaches.
+const TERMINAL_SPEED_FRACTION: f64 = 0.95;
+
+impl<T: Real> Controller<T> {
+    /// A controller for `vehicle`, validating both arguments.
+    pub fn new(vehicle: Vehicle<T>, config: ControllerConfig<T>) -> Result<Self> {
+        vehicle.validate()?;
+        config.validate()?;
+        Ok(Controller {
+            vehicle,
+            config,
+            compensation: config.transition.compile(&vehicle),
+            state: State::new(),
+        })
+    }
+
+    /// The vehicle model.
+    pub fn vehicle(&self) -> &Vehicle<T> {
+        &self.vehicle
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &ControllerConfig<T> {
+        &self.config
+    }
+
+    /// The compiled transition compensation.
+    pub fn compensation(&self) -> &Compensation<T> {
+        &self.compensation
+    }
+
+    /// Transition losses in use, per axis and direction. With
+    /// [`crate::Transition::Online`] these are the current RLS estimates.
+    pub fn transition_losses(&self) -> &PerAxis<AxisLosses<T>> {
+        self.compensation.losses()
+    }
+
+    /// The current phase.
+    pub fn phase(&self) -> Phase {
+        self.state.phase
+    }
+
+    /// Forgets the current maneuver (the next update starts a new one).
+    pub fn reset(&mut self) {
+        self.state = State::new();
+    }
+
+    /// One control tick.
+    ///
+    /// `position`, `velocity`, `target` are world-frame [m], [m/s] (z up); `target_speed`
+    /// ≥ 0 [m/s] is the desired speed toward the target when reaching it; `yaw` [rad] is the
+    /// heading. Returns pitch and roll in the heading frame, collective thrust, ETA and phase.
+    /// On error the controller's memory is unchanged.
+    pub fn update(
+        &mut self,
+        position: [T; 3],
+        velocity: [T; 3],
+        target: [T; 3],
+        target_speed: T,
+        yaw: T,
+    ) -> Result<Command<T>> {
+        let target_speed = validate_inputs(&position, &velocity, &target, target_speed)?;
+        let yaw = bounded("yaw", yaw, c(MAX_YAW), "|yaw| <= 1e3 rad")?;
+        let mut st = if !self.state.has_target || target != self.state.target {
+            self.state.new_maneuver(target)
+        } else {
+            self.state
+        };
+        let cmd = self.step(&mut st, position, velocity, target_speed, yaw)?;
+        for v in [cmd.pitch, cmd.roll, cmd.thrust, cmd.eta] {
+            finite("command", v)?;
+        }
+        st.last_pitch = cmd.pitch;
+        st.last_accel = PerAxis::new(
+            self.vehicle.pitch_accel(cmd.pitch),
+            self.vehicle.roll_accel(cmd.roll, cmd.pitch),
+        );
+        if let Some(m) = st.measured.take() {
+            self.compensation.learn(&m);
+        }
+        self.state = st;
+        Ok(cmd)
+    }
+
+    /// The paper's loop on a copy of the state.
+    fn step(
+        &self,
+        st: &mut State<T>,
+        p: [T; 3],
+        v: [T; 3],
+        target_speed: T,
+        yaw: T,
+    ) -> Result<Command<T>> {
+        let veh = &self.vehicle;
+        let az = hold::altitude_accel(&self.config, st, veh.g, st.target[2] - p[2], v[2]);
+        let (e, vh) = self.heading_frame_state(st, p, v, yaw);
+        let model = PerAxis::new(AxisModel::pitch(veh), AxisModel::roll(veh, st.last_pitch));
+        let crit = select_critical_axis(st, &e, self.config.axis_hysteresis);
+        let terminal = model[crit].accel_max / model[crit].drag_rate;
+        let vd = target_speed.min(terminal * c(TERMINAL_SPEED_FRACTION));
+        self.observe_transition(st, &e, &vh);
+        hand_over(st, crit, &e, &vh, vd, self.config.capture_radius);
+        let mut out = TickPlan::hold();
+        let accel = if st.phase == Phase::Hold {
+            hold::hold_accel(&self.config, st, &e, &vh)
+        } else {
+            let tick = Tick {
+                e,
+                v: vh,
+                target_speed,
+                vd,
+            };
+            let mut acc = PerAxis::splat(T::zero());
+            acc[crit] = self.critical_accel(st, crit, &tick, &model[crit], &mut out)?;
+            let nc = crit.other();
+            // The non-critical roll axis is planned at zero pitch.
+            let nc_model = match nc {
+                AxisId::X => model.x,
+                AxisId::Y => AxisModel::roll(veh, T::zero()),
+            };
+            acc[nc] = self.non_critical_accel(st, nc, &tick, &nc_model, &mut out)?;
+            acc
+        };
+        let (pitch, roll) = self.tilt_for(&accel);
+        Ok(Command {
+            pitch,
+            roll,
+            thrust: self.thrust(pitch, roll, az),
+            eta: out.eta,
+            phase: st.phase,
+            critical: crit,
+            status: out.status,
+            iterations: out.iterations,
+        })
+    }
+
+    /// Heading-frame error and velocity, predicted across the configured latency with the
+    /// last command's acceleration (so the plan starts where the vehicle will be when this
+    /// command takes effect).
+    fn heading_frame_state(
+        &self,
+        st: &State<T>,
+        p: [T; 3],
+        v: [T; 3],
+        yaw: T,
+    ) -> (PerAxis<T>, PerAxis<T>) {
+        let (s, co) = yaw.sin_cos();
+        let ew = [st.target[0] - p[0], st.target[1] - p[1]];
+        // World → heading frame (rotate by −yaw).
+        let e = PerAxis::new(co * ew[0] + s * ew[1], -s * ew[0] + co * ew[1]);
+        let vh = PerAxis::new(co * v[0] + s * v[1], -s * v[0] + co * v[1]);
+        let latency = self.config.latency;
+        if latency <= T::zero() {
+            return (e, vh);
+        }
+        let k = self.vehicle.drag_rate();
+        let ahead = PerAxis::from_fn(|axis| {
+            propagate(
+                AxisState::new(T::zero(), vh[axis]),
+                st.last_accel[axis],
+                k,
+                latency,
+            )
+        });
+        (
+            PerAxis::from_fn(|axis| e[axis] - ahead[axis].position),
+            ahead.map(|s| s.velocity),
+        )
+    }
+
+    /// Online compensation: once the rotation after a switch is over (whatever the phase by
+    /// then), measure what it really cost along the axis of that move.
+    fn observe_transition(&self, st: &mut State<T>, e: &PerAxis<T>, v: &PerAxis<T>) {
+        let Some(snap) = st.switch_snapshot else {
+            return;
+        };
+        let duration = self.compensation.transition_time(snap.axis);
+        match snap.advance(self.config.dt, duration, e, v) {
+            Ok(m) => {
+                st.measured = Some(m);
+                st.switch_snapshot = None;
+            }
+            Err(still_rotating) => st.switch_snapshot = Some(still_rotating),
+        }
+    }
+
+    /// Pitch and roll [rad] for a heading-frame acceleration, within the tilt limits.
+    fn tilt_for(&self, accel: &PerAxis<T>) -> (T, T) {
+        let veh = &self.vehicle;
+        let pitch = veh
+            .pitch_for_accel(accel.x)
+            .clamp(-veh.max_pitch, veh.max_pitch);
+        let roll = veh
+            .roll_for_accel(accel.y, pitch)
+            .clamp(-veh.max_roll, veh.max_roll);
+        (pitch, roll)
+    }
+
+    /// Collective thrust: W/(cosθ cosφ) plus the altitude-hold term, bounded by the limit.
+    /// The plan assumes constant altitude (paper §2): horizontal acceleration g·tanθ. Using
+    /// (g + a_z)·tanθ with the altitude hold's a_z was tried and measured slightly slower.
+    fn thrust(&self, pitch: T, roll: T, az: T) -> T {
+        let veh = &self.vehicle;
+        let thrust = veh.mass * (veh.g + az) / (pitch.cos() * roll.cos());
+        if self.config.max_thrust > T::zero() {
+            thrust.min(self.config.max_thrust)
+        } else {
+            thrust
+        }
+    }
+}
+
+/// Checks the measured state and the target; returns the target speed.
+fn validate_inputs<T: Real>(
+    position: &[T; 3],
+    velocity: &[T; 3],
+    target: &[T; 3],
+    target_speed: T,
+) -> Result<T> {
+    const P: [&str; 3] = ["position[0]", "position[1]", "position[2]"];
+    const V: [&str; 3] = ["velocity[0]", "velocity[1]", "velocity[2]"];
+    const G: [&str; 3] = ["target[0]", "target[1]", "target[2]"];
+    let pmax: T = c(MAX_POSITION);
+    let vmax: T = c(MAX_VELOCITY);
+    for (((p, v), g), names) in position
+        .iter()
+        .zip(velocity)
+        .zip(target)
+        .zip(P.iter().zip(V).zip(G))
+    {
+        let ((pn, vn), gn) = names;
+        bounded(pn, *p, pmax, "|position| <= 1e5 m")?;
+        bounded(vn, *v, vmax, "|velocity| <= 1e3 m/s")?;
+        bounded(gn, *g, pmax, "|target| <= 1e5 m")?;
+    }
+    let target_speed = bounded(
+        "target_speed",
+        target_speed,
+        vmax,
+        "0 <= target_speed <= 1e3 m/s",
+    )?;
+    if target_speed < T::zero() {
+        return Err(Error::OutOfRange {
+            field: "target_speed",
+            expected: ">= 0",
+        });
+    }
+    Ok(target_speed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::prediction::{propagate, AxisState};
+
+    fn vehicle() -> Vehicle<f64> {
+        Vehicle::new(0.42, 0.56, 30f64.to_radians(), 9.80665).unwrap()
+    }
+
+    /// Flies the instantaneous-attitude model (Eq. 3–5) exactly, tick by tick.
+    fn fly(
+        ctrl: &mut Controller<f64>,
+        p0: [f64; 3],
+        target: [f64; 3],
+        vd: f64,
+        yaw: f64,
+        secs: f64,
+    ) -> ([f64; 3], [f64; 3], f64, f64) {
+        let veh = *ctrl.vehicle();
+        let k = veh.drag_rate();
+        let dt = ctrl.config().dt;
+        let (mut p, mut v) = (p0, [0.0; 3]);
+        let mut overshoot: f64 = 0.0;
+        let mut arrival = f64::NAN;
+        let dir = [target[0] - p0[0], target[1] - p0[1]];
+        let len = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt();
+        let n = (secs / dt) as usize;
+        for i in 0..n {
+            let cmd = ctrl.update(p, v, target, vd, yaw).unwrap();
+            assert!(
+                cmd.pitch.abs() <= veh.max_pitch + 1e-12 && cmd.roll.abs() <= veh.max_roll + 1e-12
+            );
+            let ah = [
+                veh.pitch_accel(cmd.pitch),
+                veh.roll_accel(cmd.roll, cmd.pitch),
+            ];
+            let (s, c) = yaw.sin_cos();
+            let aw = [c * ah[0] - s * ah[1], s * ah[0] + c * ah[1]];
+            for j in 0..2 {
+                let st = propagate(AxisState::new(p[j], v[j]), aw[j], k, dt);
+                p[j] = st.position;
+                v[j] = st.velocity;
+            }
+            let along = ((p[0] - p0[0]) * dir[0] + (p[1] - p0[1]) * dir[1]) / len;
+            overshoot = overshoot.max(along - len);
+            if arrival.is_nan() && along >= len - 0.05 {
+                arrival = (i + 1) as f64 * dt;
+            }
+        }
+        (p, v, overshoot, arrival)
+    }
+
+    #[test]
+    fn forward_maneuver_arrives_and_holds() {
+        let mut ctrl = Controller::new(vehicle(), ControllerConfig::default()).unwrap();
+        let (p, v, overshoot, arrival) =
+            fly(&mut ctrl, [-2.0, 0.0, 1.5], [2.5, 0.0, 1.5], 0.0, 0.0, 6.0);
+        assert!((p[0] - 2.5).abs() < 0.02 && p[1].abs() < 1e-9, "{p:?}");
+        assert!(v[0].abs() < 0.02);
+        assert!(overshoot < 0.02, "overshoot {overshoot}");
+        // The analytic optimum for 4.5 m is ~1.96 s with this vehicle (see plan tests).
+        assert!(arrival < 2.1, "arrival {arrival}");
+        assert_eq!(ctrl.phase(), Phase::Hold);
+    }
+
+    #[test]
+    fn diagonal_under_yaw_matches_unrotated() {
+        let mut a = Controller::new(vehicle(), ControllerConfig::default()).unwrap();
+        let mut b = Controller::new(vehicle(), ControllerConfig::default()).unwrap();
+        let (pa, ..) = fly(&mut a, [-2.0, -2.0, 1.5], [2.0, 1.0, 1.5], 0.0, 0.0, 5.0);
+        let (pb, ..) = fly(&mut b, [-2.0, -2.0, 1.5], [2.0, 1.0, 1.5], 0.0, 0.7, 5.0);
+        for (pi, t) in pa.iter().zip([2.0, 1.0]) {
+            assert!((pi - t).abs() < 0.03, "{pa:?}");
+        }
+        for (pi, t) in pb.iter().zip([2.0, 1.0]) {
+            assert!((pi - t).abs() < 0.03, "{pb:?}");
+        }
+    }
+
+    #[test]
+    fn bad_input_leaves_state_untouched() {
+        let mut ctrl = Controller::new(vehicle(), ControllerConfig::default()).unwrap();
+        ctrl.update([0.0; 3], [0.0; 3], [3.0, 0.0, 0.0], 0.0, 0.0)
+            .unwrap();
+        let before = ctrl.clone();
+        assert_eq!(
+            ctrl.update([f64::NAN, 0.0, 0.0], [0.0; 3], [3.0, 0.0, 0.0], 0.0, 0.0),
+            Err(Error::NonFinite {
+                field: "position[0]"
+            })
+        );
+        assert!(ctrl
+            .update([0.0; 3], [0.0; 3], [3.0, 0.0, 0.0], -1.0, 0.0)
+            .is_err());
+        assert!(ctrl
+            .update([0.0; 3], [0.0; 3], [3.0e6, 0.0, 0.0], 0.0, 0.0)
+            .is_err());
+        assert_eq!(ctrl, before);
+    }
+
+    #[test]
+    fn config_validation() {
+        let cfg = ControllerConfig::<f64> {
+            dt: 0.0,
+            ..Default::default()
+        };
+        assert!(Controller::new(vehicle(), cfg).is_err());
+        let mut cfg = ControllerConfig::<f64>::default();
+        cfg.hold = HoldGains {
+            kp: f64::NAN,
+            ..cfg.hold
+        };
+        assert!(Controller::new(vehicle(), cfg).is_err());
+    }
+}

@@ -1,0 +1,365 @@
+//! Transition compensation (paper §5, §6.2).
+//!
+//! The planner assumes the tilt flips from +θmax to −θmax instantly at the switching time.
+//! A real vehicle rotates at a finite rate, so braking really starts later. Compensation
+//! starts the predicted braking phase from shifted initial conditions (Fig. 7):
+//! `t_s + Δt`, `x_s + Δx`, `v_s + Δv`, where (Δt, Δx, Δv) are the elapsed time, distance and
+//! speed change during the rotation, expressed along the direction of motion.
+//!
+//! All losses here are *linear in the switch speed* `v_i` (a [`LinearLoss`]):
+//! - [`RegressionSet`] is the paper's Eq. 6, `Δ = ξ0 + ξΔΘ·ΔΘ + ξvi·v_i`, with ΔΘ fixed by the
+//!   maneuver (a full flip, ΔΘ = 2·θmax);
+//! - [`RateLimitedTransition`] derives the same linear form from the inner loop's response
+//!   (a rate limit and a first-order lag). Because the translational model is linear, the
+//!   speed enters the losses exactly linearly and only the tilt profile needs integrating,
+//!   which is done once, at construction, by fixed 8-point Gauss–Legendre quadrature;
+//! - [`Transition::Online`] learns them in flight ([`OnlineEstimator`]).
+//!
+//! A [`Transition`] is what a user configures; [`Transition::compile`] turns it, for one
+//! vehicle, into the [`Compensation`] the planner and the controller use.
+
+mod online;
+mod rate_limited;
+mod regression;
+
+pub use online::{OnlineEstimator, Rls2, SwitchSnapshot, TransitionMeasurement};
+pub use rate_limited::RateLimitedTransition;
+pub use regression::RegressionSet;
+
+use crate::axis::{AxisId, PerAxis};
+use crate::error::{finite, Error, Result};
+use crate::vehicle::Vehicle;
+use crate::{c, Real};
+
+/// Losses of one transition at a given switch speed (along the direction of motion).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TransitionLoss<T> {
+    /// Duration of the rotation [s].
+    pub dt: T,
+    /// Distance flown during the rotation [m].
+    pub dx: T,
+    /// Speed change during the rotation [m/s].
+    pub dv: T,
+}
+
+/// Losses linear in the switch speed: each field is `[c0, cv]`, meaning `c0 + cv·v_i`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LinearLoss<T> {
+    /// Δt coefficients [s, s²/m].
+    pub dt: [T; 2],
+    /// Δx coefficients [m, s].
+    pub dx: [T; 2],
+    /// Δv coefficients [m/s, 1].
+    pub dv: [T; 2],
+}
+
+impl<T: Real> LinearLoss<T> {
+    /// No compensation: every loss is exactly zero.
+    pub fn zero() -> Self {
+        LinearLoss {
+            dt: [T::zero(); 2],
+            dx: [T::zero(); 2],
+            dv: [T::zero(); 2],
+        }
+    }
+
+    /// True when this is exactly [`LinearLoss::zero`].
+    pub fn is_zero(&self) -> bool {
+        *self == Self::zero()
+    }
+
+    /// The losses at switch speed `v_i` [m/s]; Δt is clamped to be non-negative.
+    #[inline]
+    pub fn at(&self, v_i: T) -> TransitionLoss<T> {
+        TransitionLoss {
+            dt: (self.dt[0] + self.dt[1] * v_i).max(T::zero()),
+            dx: self.dx[0] + self.dx[1] * v_i,
+            dv: self.dv[0] + self.dv[1] * v_i,
+        }
+    }
+}
+
+/// How the controller accounts for the finite rotation at the switch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Transition<T> {
+    /// Instantaneous attitude (the paper's uncompensated controller).
+    None,
+    /// The paper's regression (Eq. 6), one set per planned direction.
+    Regression {
+        /// Pitch maneuvers toward +x of the heading frame.
+        forward: RegressionSet<T>,
+        /// Pitch maneuvers toward −x.
+        backward: RegressionSet<T>,
+        /// Roll maneuvers (either side).
+        sideways: RegressionSet<T>,
+    },
+    /// Losses derived from the inner loop's rate limit and time constant.
+    RateLimited(RateLimitedTransition<T>),
+    /// Losses learnt in flight (the paper's future work): after each accelerate → brake
+    /// switch the controller measures the distance and speed change over `duration` and
+    /// updates a recursive-least-squares fit of `Δx = c0 + cv·v_i`, `Δv = c0 + cv·v_i`
+    /// per axis and direction. Starts from zero losses (uncompensated).
+    Online {
+        /// Transition duration Δt [s] (forced braking time), e.g. read off a step response.
+        duration: T,
+        /// RLS forgetting factor in (0, 1]; 1 = ordinary least squares.
+        forgetting: T,
+    },
+}
+
+impl<T: Real> Transition<T> {
+    /// The thesis code's coefficients fitted on a Parrot Bebop. Documented as a preset for
+    /// that vehicle; they are not right for other vehicles or for bbmpc's simulator.
+    pub fn bebop() -> Self {
+        let [forward, backward, sideways] = regression::bebop_sets();
+        Transition::Regression {
+            forward,
+            backward,
+            sideways,
+        }
+    }
+
+    /// Checks the parameters.
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            Transition::None => Ok(()),
+            Transition::Regression {
+                forward,
+                backward,
+                sideways,
+            } => {
+                forward.validate()?;
+                backward.validate()?;
+                sideways.validate()
+            }
+            Transition::RateLimited(m) => m.validate(),
+            Transition::Online {
+                duration,
+                forgetting,
+            } => {
+                if finite("duration", *duration)? < T::zero() {
+                    return Err(Error::OutOfRange {
+                        field: "duration",
+                        expected: ">= 0",
+                    });
+                }
+                let f = finite("forgetting", *forgetting)?;
+                if !(f > T::zero() && f <= T::one()) {
+                    return Err(Error::OutOfRange {
+                        field: "forgetting",
+                        expected: "0 < forgetting <= 1",
+                    });
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// The compensation for `vehicle`: losses per axis and direction, the forced-braking
+    /// time after a switch, and (for [`Transition::Online`]) the estimator. The transition
+    /// is a full flip, from `+θmax` to `−θmax` of the axis' tilt limit.
+    ///
+    /// ```
+    /// use bbmpc_core::{AxisId, RateLimitedTransition, Transition, Vehicle};
+    /// let v = Vehicle::new(0.42_f64, 0.56, 0.5, 9.81).unwrap();
+    /// let m = RateLimitedTransition { max_rate: 6.0, time_constant: 0.04 };
+    /// let comp = Transition::RateLimited(m).compile(&v);
+    /// assert_eq!(comp.for_axis(AxisId::X).positive, m.loss(0.5, 0.5, 9.81, v.drag_rate()));
+    /// assert_eq!(comp.transition_time(AxisId::Y), m.duration(1.0));
+    /// assert!(Transition::None.compile(&v).for_axis(AxisId::X).positive.is_zero());
+    /// ```
+    pub fn compile(&self, vehicle: &Vehicle<T>) -> Compensation<T> {
+        let tilt = PerAxis::new(vehicle.max_pitch, vehicle.max_roll);
+        let two: T = c(2.0);
+        let full_flip = tilt.map(|t| t * two);
+        let (losses, transition_time) = match *self {
+            Transition::None => (
+                PerAxis::splat(AxisLosses::none()),
+                PerAxis::splat(T::zero()),
+            ),
+            Transition::Regression {
+                forward,
+                backward,
+                sideways,
+            } => {
+                let fx = forward.at_angle(full_flip.x);
+                let bx = backward.at_angle(full_flip.x);
+                let sy = sideways.at_angle(full_flip.y);
+                (
+                    PerAxis::new(AxisLosses::new(fx, bx), AxisLosses::new(sy, sy)),
+                    PerAxis::new(fx.dt[0].max(T::zero()), sy.dt[0].max(T::zero())),
+                )
+            }
+            Transition::Online { duration, .. } => {
+                // Start uncompensated but force braking for `duration`; the RLS fills in Δx, Δv.
+                let l = LinearLoss {
+                    dt: [duration, T::zero()],
+                    ..LinearLoss::zero()
+                };
+                (
+                    PerAxis::splat(AxisLosses::new(l, l)),
+                    PerAxis::splat(duration),
+                )
+            }
+            Transition::RateLimited(m) => {
+                let k = vehicle.drag_rate();
+                let l = tilt.map(|t| m.loss(t, t, vehicle.g, k));
+                (
+                    l.map(|l| AxisLosses::new(l, l)),
+                    full_flip.map(|s| m.duration(s)),
+                )
+            }
+        };
+        Compensation {
+            losses,
+            transition_time,
+            full_flip,
+            attitude: match *self {
+                Transition::RateLimited(m) => Some(m),
+                _ => None,
+            },
+            online: match *self {
+                Transition::Online {
+                    duration,
+                    forgetting,
+                } => Some(OnlineEstimator::new(duration, forgetting)),
+                _ => None,
+            },
+        }
+    }
+}
+
+/// Direction of a move along an axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Direction {
+    /// Toward +axis.
+    Positive = 0,
+    /// Toward −axis.
+    Negative = 1,
+}
+
+impl Direction {
+    /// The direction of a sign (+1 or −1; zero counts as negative, like a non-positive sign).
+    pub fn of<T: Real>(sign: T) -> Self {
+        if sign > T::zero() {
+            Direction::Positive
+        } else {
+            Direction::Negative
+        }
+    }
+}
+
+/// The losses of one axis, for moves toward +axis and toward −axis.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AxisLosses<T> {
+    /// Moves toward +axis.
+    pub positive: LinearLoss<T>,
+    /// Moves toward −axis.
+    pub negative: LinearLoss<T>,
+}
+
+impl<T: Real> AxisLosses<T> {
+    /// From the losses of each direction.
+    pub fn new(positive: LinearLoss<T>, negative: LinearLoss<T>) -> Self {
+        AxisLosses { positive, negative }
+    }
+
+    /// The same losses in both directions.
+    pub fn symmetric(loss: LinearLoss<T>) -> Self {
+        Self::new(loss, loss)
+    }
+
+    /// No compensation.
+    pub fn none() -> Self {
+        Self::symmetric(LinearLoss::zero())
+    }
+
+    /// The losses for a move of sign `dir` (> 0 toward +axis).
+    pub fn toward(&self, dir: T) -> &LinearLoss<T> {
+        match Direction::of(dir) {
+            Direction::Positive => &self.positive,
+            Direction::Negative => &self.negative,
+        }
+    }
+
+    /// The losses of one direction, mutable.
+    pub fn toward_mut(&mut self, direction: Direction) -> &mut LinearLoss<T> {
+        match direction {
+            Direction::Positive => &mut self.positive,
+            Direction::Negative => &mut self.negative,
+        }
+    }
+
+    /// Checks that every coefficient is finite.
+    pub fn validate(&self) -> Result<()> {
+        for l in [&self.positive, &self.negative] {
+            for x in l.dt.iter().chain(l.dx.iter()).chain(l.dv.iter()) {
+                finite("transition loss", *x)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A [`Transition`] compiled for one vehicle (see [`Transition::compile`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Compensation<T> {
+    losses: PerAxis<AxisLosses<T>>,
+    /// How long braking is forced at full tilt after the switch, per axis [s].
+    transition_time: PerAxis<T>,
+    /// Size of a full flip, ±θmax, per axis [rad].
+    full_flip: PerAxis<T>,
+    /// The attitude model, where one is known.
+    attitude: Option<RateLimitedTransition<T>>,
+    online: Option<OnlineEstimator<T>>,
+}
+
+impl<T: Real> Compensation<T> {
+    /// The losses of `axis` (with [`Transition::Online`], the current estimates).
+    pub fn for_axis(&self, axis: AxisId) -> &AxisLosses<T> {
+        &self.losses[axis]
+    }
+
+    /// The losses of both axes.
+    pub fn losses(&self) -> &PerAxis<AxisLosses<T>> {
+        &self.losses
+    }
+
+    /// How long braking is forced at full tilt after a switch along `axis` [s].
+    pub fn transition_time(&self, axis: AxisId) -> T {
+        self.transition_time[axis]
+    }
+
+    /// Whether the losses are learnt in flight.
+    pub fn is_online(&self) -> bool {
+        self.online.is_some()
+    }
+
+    /// Effective delay [s] of the attitude response to a tilt step of `step` [rad] along
+    /// `axis`: with the rate-limited model, the centroid of the ramp (step/2r) plus the lag
+    /// τ; otherwise the centroid of a ramp lasting the full flip's transition time, scaled to
+    /// this step (none without compensation).
+    pub fn flip_delay(&self, step: T, axis: AxisId) -> T {
+        match self.attitude {
+            Some(m) => {
+                let ramp = if m.max_rate > T::zero() {
+                    step / (m.max_rate * c(2.0))
+                } else {
+                    T::zero()
+                };
+                ramp + m.time_constant
+            }
+            None => {
+                self.transition_time[axis] * c(0.5) * (step / self.full_flip[axis]).min(T::one())
+            }
+        }
+    }
+
+    /// Feeds one measured transition to the online estimator (no-op in the other modes).
+    pub fn learn(&mut self, measurement: &TransitionMeasurement<T>) {
+        if let Some(online) = self.online.as_mut() {
+            online.learn(measurement, &mut self.losses);
+        }
+    }
+}

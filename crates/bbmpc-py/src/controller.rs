@@ -1,0 +1,227 @@
+//! `Controller`, `Command`: the bang-bang MPC, one `update` per tick.
+
+use crate::errors::{core, err, vec3};
+use crate::transition;
+use crate::vehicle::Vehicle;
+use bbmpc_core as core_;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+pub fn method(name: &str) -> PyResult<core_::Method> {
+    match name {
+        "newton" => Ok(core_::Method::Newton),
+        "illinois" => Ok(core_::Method::Illinois),
+        "bisection" => Ok(core_::Method::Bisection),
+        _ => Err(err(format!(
+            "root_finder: expected 'newton', 'illinois' or 'bisection', got {name:?}"
+        ))),
+    }
+}
+
+pub fn status_name(s: core_::PlanStatus) -> &'static str {
+    match s {
+        core_::PlanStatus::Nominal => "nominal",
+        core_::PlanStatus::BrakeNow => "brake_now",
+        core_::PlanStatus::SpeedUnreachable => "speed_unreachable",
+        core_::PlanStatus::AtTarget => "at_target",
+    }
+}
+
+fn phase_name(p: core_::Phase) -> &'static str {
+    match p {
+        core_::Phase::Accelerate => "accelerate",
+        core_::Phase::Brake => "brake",
+        core_::Phase::Hold => "hold",
+    }
+}
+
+fn axis_name(a: core_::AxisId) -> &'static str {
+    match a {
+        core_::AxisId::X => "x",
+        core_::AxisId::Y => "y",
+    }
+}
+
+/// One controller tick's output.
+#[pyclass(module = "bbmpc._bbmpc", frozen, get_all)]
+pub struct Command {
+    pitch: f64,
+    roll: f64,
+    thrust: f64,
+    eta: f64,
+    /// "accelerate", "brake" or "hold".
+    phase: &'static str,
+    /// "x" or "y": the bang-bang axis of the heading frame.
+    critical: &'static str,
+    status: &'static str,
+    iterations: u32,
+}
+
+#[pymethods]
+impl Command {
+    fn __repr__(&self) -> String {
+        format!(
+            "Command(pitch={:.6}, roll={:.6}, thrust={:.6}, eta={:.6}, phase='{}', critical='{}')",
+            self.pitch, self.roll, self.thrust, self.eta, self.phase, self.critical
+        )
+    }
+}
+
+/// The bang-bang MPC. `update` once per control tick. Every keyword left at `None` takes the
+/// core's default (`ControllerConfig::default()`, see `bbmpc.default_config()`).
+#[pyclass(module = "bbmpc._bbmpc")]
+pub struct Controller {
+    pub inner: core_::Controller<f64>,
+    transition: Option<Py<PyAny>>,
+}
+
+#[pymethods]
+impl Controller {
+    #[new]
+    #[pyo3(signature = (vehicle, *, transition=None, dt=None, tolerance=None, max_iterations=None,
+        axis_hysteresis=None, capture_radius=None, arrival_margin=None, hold_gains=None,
+        altitude_gains=None, altitude_ki=None, max_thrust=None, root_finder=None, latency=None))]
+    #[allow(clippy::too_many_arguments)] // one keyword per setting, as Python users expect
+    fn new(
+        vehicle: &Vehicle,
+        transition: Option<&Bound<'_, PyAny>>,
+        dt: Option<f64>,
+        tolerance: Option<f64>,
+        max_iterations: Option<u32>,
+        axis_hysteresis: Option<f64>,
+        capture_radius: Option<f64>,
+        arrival_margin: Option<f64>,
+        hold_gains: Option<(f64, f64, f64)>,
+        altitude_gains: Option<(f64, f64)>,
+        altitude_ki: Option<f64>,
+        max_thrust: Option<f64>,
+        root_finder: Option<&str>,
+        latency: Option<f64>,
+    ) -> PyResult<Self> {
+        let d = core_::ControllerConfig::<f64>::default();
+        let hold = hold_gains.map_or(d.hold, |(kp, kd, ki)| core_::HoldGains {
+            kp,
+            kd,
+            ki,
+            ..d.hold
+        });
+        let (altitude_kp, altitude_kd) = altitude_gains.unwrap_or((d.altitude_kp, d.altitude_kd));
+        let config = core_::ControllerConfig {
+            dt: dt.unwrap_or(d.dt),
+            solver: core_::Solver {
+                tolerance: tolerance.unwrap_or(d.solver.tolerance),
+                max_iterations: max_iterations.unwrap_or(d.solver.max_iterations),
+                method: root_finder.map_or(Ok(d.solver.method), method)?,
+            },
+            axis_hysteresis: axis_hysteresis.unwrap_or(d.axis_hysteresis),
+            capture_radius: capture_radius.unwrap_or(d.capture_radius),
+            arrival_margin: arrival_margin.unwrap_or(d.arrival_margin),
+            hold,
+            altitude_kp,
+            altitude_kd,
+            altitude_ki: altitude_ki.unwrap_or(d.altitude_ki),
+            max_thrust: max_thrust.unwrap_or(d.max_thrust),
+            transition: transition::from_py(transition)?,
+            latency: latency.unwrap_or(d.latency),
+        };
+        Ok(Controller {
+            inner: core(core_::Controller::new(vehicle.inner, config))?,
+            transition: transition.map(|t| t.clone().unbind()),
+        })
+    }
+
+    /// One tick: world-frame position [m], velocity [m/s], target [m] (z up), desired speed
+    /// toward the target on arrival [m/s], heading yaw [rad].
+    #[pyo3(signature = (position, velocity, target, target_speed=0.0, yaw=0.0))]
+    fn update(
+        &mut self,
+        position: &Bound<'_, PyAny>,
+        velocity: &Bound<'_, PyAny>,
+        target: &Bound<'_, PyAny>,
+        target_speed: f64,
+        yaw: f64,
+    ) -> PyResult<Command> {
+        let p = vec3("position", position)?;
+        let v = vec3("velocity", velocity)?;
+        let t = vec3("target", target)?;
+        let c = core(self.inner.update(p, v, t, target_speed, yaw))?;
+        Ok(Command {
+            pitch: c.pitch,
+            roll: c.roll,
+            thrust: c.thrust,
+            eta: c.eta,
+            phase: phase_name(c.phase),
+            critical: axis_name(c.critical),
+            status: status_name(c.status),
+            iterations: c.iterations,
+        })
+    }
+
+    /// Forget the current maneuver.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    #[getter]
+    fn vehicle(&self) -> Vehicle {
+        Vehicle {
+            inner: *self.inner.vehicle(),
+        }
+    }
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.config().dt
+    }
+    #[getter]
+    fn transition(&self, py: Python<'_>) -> Option<Py<PyAny>> {
+        self.transition.as_ref().map(|t| t.clone_ref(py))
+    }
+    #[getter]
+    fn phase(&self) -> &'static str {
+        phase_name(self.inner.phase())
+    }
+
+    /// Losses in use: {"x+": {"dt": [c0, cv], "dx": [...], "dv": [...]}, "x-": ..., "y+", "y-"}
+    /// (each `c0 + cv·v_i`). With OnlineTransition these are the current RLS estimates.
+    fn transition_losses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let out = PyDict::new(py);
+        for axis in core_::AxisId::ALL {
+            let losses = self.inner.transition_losses()[axis];
+            for (sign, l) in [("+", losses.positive), ("-", losses.negative)] {
+                let d = PyDict::new(py);
+                d.set_item("dt", l.dt)?;
+                d.set_item("dx", l.dx)?;
+                d.set_item("dv", l.dv)?;
+                out.set_item(format!("{}{sign}", axis_name(axis)), d)?;
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// The core's default controller settings (what `Controller`'s `None` keywords mean).
+#[pyfunction]
+pub fn default_config<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let d = core_::ControllerConfig::<f64>::default();
+    let out = PyDict::new(py);
+    out.set_item("dt", d.dt)?;
+    out.set_item("tolerance", d.solver.tolerance)?;
+    out.set_item("max_iterations", d.solver.max_iterations)?;
+    out.set_item("axis_hysteresis", d.axis_hysteresis)?;
+    out.set_item("capture_radius", d.capture_radius)?;
+    out.set_item("arrival_margin", d.arrival_margin)?;
+    out.set_item("hold_gains", (d.hold.kp, d.hold.kd, d.hold.ki))?;
+    out.set_item("altitude_gains", (d.altitude_kp, d.altitude_kd))?;
+    out.set_item("altitude_ki", d.altitude_ki)?;
+    out.set_item("max_thrust", d.max_thrust)?;
+    out.set_item(
+        "root_finder",
+        match d.solver.method {
+            core_::Method::Newton => "newton",
+            core_::Method::Illinois => "illinois",
+            core_::Method::Bisection => "bisection",
+        },
+    )?;
+    out.set_item("latency", d.latency)?;
+    Ok(out)
+}

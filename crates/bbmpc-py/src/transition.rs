@@ -1,0 +1,212 @@
+//! The transition-compensation modes, and their conversion to the core's `Transition`.
+
+use crate::errors::{core, err};
+use crate::vehicle::Vehicle;
+use bbmpc_core as core_;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// Compensation from the inner loop's rate limit [rad/s] and time constant [s] (0 disables each).
+#[pyclass(module = "bbmpc._bbmpc", frozen, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct RateLimitedTransition {
+    inner: core_::RateLimitedTransition<f64>,
+}
+
+#[pymethods]
+impl RateLimitedTransition {
+    #[new]
+    #[pyo3(signature = (max_rate, time_constant=0.0))]
+    fn new(max_rate: f64, time_constant: f64) -> PyResult<Self> {
+        let inner = core_::RateLimitedTransition {
+            max_rate,
+            time_constant,
+        };
+        core(inner.validate())?;
+        Ok(RateLimitedTransition { inner })
+    }
+    #[getter]
+    fn max_rate(&self) -> f64 {
+        self.inner.max_rate
+    }
+    #[getter]
+    fn time_constant(&self) -> f64 {
+        self.inner.time_constant
+    }
+    /// Losses (dt [s], dx [m], dv [m/s]) of a flip from +tilt to −tilt at switch speed `speed`.
+    #[pyo3(signature = (tilt, speed, vehicle))]
+    fn losses(&self, tilt: f64, speed: f64, vehicle: &Vehicle) -> (f64, f64, f64) {
+        let v = &vehicle.inner;
+        let l = self.inner.loss(tilt, tilt, v.g, v.drag_rate()).at(speed);
+        (l.dt, l.dx, l.dv)
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "RateLimitedTransition(max_rate={}, time_constant={})",
+            self.inner.max_rate, self.inner.time_constant
+        )
+    }
+}
+
+/// Losses learnt in flight by recursive least squares (the paper's future work): braking is
+/// forced for `duration` [s] after each switch, and the distance and speed change over it
+/// are fitted as linear in the switch speed, per axis and direction.
+#[pyclass(module = "bbmpc._bbmpc", frozen, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct OnlineTransition {
+    duration: f64,
+    forgetting: f64,
+}
+
+impl OnlineTransition {
+    fn to_core(self) -> core_::Transition<f64> {
+        core_::Transition::Online {
+            duration: self.duration,
+            forgetting: self.forgetting,
+        }
+    }
+}
+
+#[pymethods]
+impl OnlineTransition {
+    #[new]
+    #[pyo3(signature = (duration, forgetting=1.0))]
+    fn new(duration: f64, forgetting: f64) -> PyResult<Self> {
+        let t = OnlineTransition {
+            duration,
+            forgetting,
+        };
+        core(t.to_core().validate())?;
+        Ok(t)
+    }
+    #[getter]
+    fn duration(&self) -> f64 {
+        self.duration
+    }
+    #[getter]
+    fn forgetting(&self) -> f64 {
+        self.forgetting
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "OnlineTransition(duration={}, forgetting={})",
+            self.duration, self.forgetting
+        )
+    }
+}
+
+/// Rows `[ξ0, ξΔΘ, ξvi]` for Δt [s], Δy [m], Δv [m/s].
+type Set = [[f64; 3]; 3];
+
+fn to_set(s: &Set) -> core_::RegressionSet<f64> {
+    core_::RegressionSet {
+        dt: s[0],
+        dy: s[1],
+        dv: s[2],
+    }
+}
+
+fn from_set(s: core_::RegressionSet<f64>) -> Set {
+    [s.dt, s.dy, s.dv]
+}
+
+/// The paper's regression (Eq. 6): for each of forward, backward, sideways, three rows
+/// `[ξ0, ξΔΘ, ξvi]` for Δt [s], Δy [m], Δv [m/s]. (`bbmpc.RegressionTransition` subclasses
+/// it with `from_file`.)
+#[pyclass(module = "bbmpc._bbmpc", frozen, subclass, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct RegressionTransition {
+    forward: Set,
+    backward: Set,
+    sideways: Set,
+}
+
+impl RegressionTransition {
+    fn to_core(self) -> core_::Transition<f64> {
+        core_::Transition::Regression {
+            forward: to_set(&self.forward),
+            backward: to_set(&self.backward),
+            sideways: to_set(&self.sideways),
+        }
+    }
+}
+
+#[pymethods]
+impl RegressionTransition {
+    #[new]
+    fn new(forward: Set, backward: Set, sideways: Set) -> PyResult<Self> {
+        let r = RegressionTransition {
+            forward,
+            backward,
+            sideways,
+        };
+        core(r.to_core().validate())?;
+        Ok(r)
+    }
+
+    /// A named coefficient set. Only "bebop" (the thesis code's Parrot Bebop fit) exists.
+    #[staticmethod]
+    fn preset(name: &str) -> PyResult<Self> {
+        let unknown = || {
+            err(format!(
+                "unknown transition preset {name:?}; known: 'bebop'"
+            ))
+        };
+        if name != "bebop" {
+            return Err(unknown());
+        }
+        let core_::Transition::Regression {
+            forward,
+            backward,
+            sideways,
+        } = core_::Transition::<f64>::bebop()
+        else {
+            return Err(unknown());
+        };
+        Ok(RegressionTransition {
+            forward: from_set(forward),
+            backward: from_set(backward),
+            sideways: from_set(sideways),
+        })
+    }
+
+    /// The coefficients as a dict of 3×3 nested lists.
+    #[allow(clippy::wrong_self_convention)] // pymethods take &self
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("forward", self.forward)?;
+        d.set_item("backward", self.backward)?;
+        d.set_item("sideways", self.sideways)?;
+        Ok(d)
+    }
+    #[getter]
+    fn forward(&self) -> Set {
+        self.forward
+    }
+    #[getter]
+    fn backward(&self) -> Set {
+        self.backward
+    }
+    #[getter]
+    fn sideways(&self) -> Set {
+        self.sideways
+    }
+}
+
+/// A Python transition argument (None or one of the three modes) as the core's `Transition`.
+pub fn from_py(transition: Option<&Bound<'_, PyAny>>) -> PyResult<core_::Transition<f64>> {
+    let Some(t) = transition else {
+        return Ok(core_::Transition::None);
+    };
+    if let Ok(r) = t.extract::<RateLimitedTransition>() {
+        Ok(core_::Transition::RateLimited(r.inner))
+    } else if let Ok(r) = t.extract::<RegressionTransition>() {
+        Ok(r.to_core())
+    } else if let Ok(o) = t.extract::<OnlineTransition>() {
+        Ok(o.to_core())
+    } else {
+        Err(err(
+            "transition: expected None, RateLimitedTransition, RegressionTransition or OnlineTransition",
+        ))
+    }
+}
