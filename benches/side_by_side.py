@@ -29,8 +29,8 @@ import numpy as np
 
 import bbmpc
 from bbmpc import maneuvers as mv
-from bbmpc.comparison import default_vehicle
 from bbmpc.pid import PidController
+from bbmpc.presets import default_vehicle
 from bbmpc.sim import SimConfig, Simulator
 
 

@@ -13,5 +13,6 @@ echo "== no_std tests";  cargo test -p bbmpc-core --no-default-features --releas
 echo "== ffi fmt/clippy"; (cd crates/bbmpc-ffi && cargo fmt -- --check && cargo clippy --release -- -D warnings)
 echo "== ffi + C";       bash scripts/ffi.sh
 echo "== ruff";          ruff check python tests benches && ruff format --check python tests benches
+echo "== mypy";          python -m mypy python/bbmpc
 echo "== stubtest";      python -m mypy.stubtest bbmpc._bbmpc
 echo "== pytest";        python -m pytest -q

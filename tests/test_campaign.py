@@ -4,7 +4,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
-from bbmpc import campaign
+from bbmpc.experiments import campaign
 
 
 def test_draw_is_reproducible_and_in_range():

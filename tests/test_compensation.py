@@ -8,9 +8,9 @@ import pytest
 import bbmpc
 from bbmpc import maneuvers as mv
 from bbmpc.calibration import TransitionSample, fit_regression, measure_transitions
-from bbmpc.comparison import default_vehicle
-from bbmpc.compensation import fly_modes, forced_braking, model_coefficients, sweep
+from bbmpc.experiments.compensation import fly_modes, forced_braking, model_coefficients, sweep
 from bbmpc.metrics import record_arrival_metrics
+from bbmpc.presets import default_vehicle
 from bbmpc.sim import SimConfig, Simulator
 
 VEH = default_vehicle()
@@ -78,7 +78,8 @@ def test_modes_table_and_sweep():
     rows = fly_modes(
         VEH, SIM, {"model": bbmpc.RateLimitedTransition(6.0, 0.04), "none": None}, names=["sideways"]
     )
-    assert rows[0]["overshoot"] * 3 < rows[1]["overshoot"]
+    assert [r.controller for r in rows] == ["model", "none"]
+    assert rows[0].overshoot * 3 < rows[1].overshoot
     out = sweep(VEH, SIM, [0.0, 1.0, 2.0])
     assert out[0]["velocity_error"] > 3 * out[1]["velocity_error"]
     assert out[2]["stop_short"] > 0.2  # over-compensation stops before the target

@@ -8,8 +8,9 @@ import pytest
 import bbmpc
 from bbmpc import maneuvers as mv
 from bbmpc.cli import main
-from bbmpc.comparison import PAPER_SET, default_vehicle, make_controller
+from bbmpc.experiments.common import make_controller
 from bbmpc.metrics import lap_metrics, record_arrival_metrics
+from bbmpc.presets import PAPER_SET, default_vehicle
 from bbmpc.sim import SimConfig, Simulator
 
 VEH = default_vehicle()
@@ -86,3 +87,26 @@ def test_cli_fly_json_and_errors(tmp_path, capsys):
     assert d["settled"] and (tmp_path / "r.npz").stat().st_size > 0
     assert main(["fly", "nowhere"]) == 2
     assert "unknown maneuver" in capsys.readouterr().err
+
+
+def test_cli_transition_none_and_model_differ(capsys):
+    import json
+
+    from bbmpc.cli import main
+
+    def fly(*extra: str) -> dict:
+        assert main(["fly", "forward", "--json", *extra]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    none = fly("--transition", "none")
+    model = fly("--transition", "model")
+    # Uncompensated braking starts late: it overshoots by decimetres, compensated by millimetres.
+    assert none["overshoot"] > 0.2 and model["overshoot"] < 0.02
+    # Either bang-bang name takes the spec; bangbang defaults to none, bangbang-comp to model.
+    plain = fly("--controller", "bangbang")
+    plain_model = fly("--controller", "bangbang", "--transition", "model")
+    default = fly()
+    for k in ("arrival_time", "overshoot", "velocity_error"):
+        assert plain[k] == none[k] and plain_model[k] == model[k] == default[k]
+    assert main(["fly", "forward", "--controller", "pid", "--transition", "model"]) == 2
+    assert "bang-bang controllers only" in capsys.readouterr().err

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bbmpc.metrics import arrival_metrics, lap_metrics
-from bbmpc.sim import FlightRecord
+from bbmpc.record import FlightRecord
 
 
 def line(s, v):

@@ -1,7 +1,9 @@
-"""Hypothesis over the public API: finite commands within limits, or a ValueError."""
+"""Hypothesis over the public API: inside the documented ranges a finite result within
+limits; outside them, exactly the error that names the offending argument."""
 
 import math
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -10,6 +12,15 @@ import bbmpc
 finite = st.floats(min_value=-1e4, max_value=1e4, allow_nan=False)
 anyfloat = st.floats(allow_nan=True, allow_infinity=True)
 vec = st.lists(finite, min_size=3, max_size=3)
+
+
+def range_error(name: str, x: float, limit: float) -> str | None:
+    """The message prefix the core gives for `x` against |x| <= limit, or None if valid."""
+    if not math.isfinite(x):
+        return f"{name}: value is NaN or infinite"
+    if abs(x) > limit:
+        return f"{name}: value is out of range"
+    return None
 
 
 @settings(max_examples=300, deadline=None)
@@ -28,51 +39,115 @@ def test_controller_total(p, v, t, vd, yaw, tilt):
     for x in (cmd.pitch, cmd.roll, cmd.thrust, cmd.eta):
         assert math.isfinite(x)
     assert abs(cmd.pitch) <= tilt + 1e-12 and abs(cmd.roll) <= tilt + 1e-12
+    assert cmd.phase in ("accelerate", "brake", "hold") and cmd.critical in ("x", "y")
 
 
 @settings(max_examples=200, deadline=None)
 @given(x=anyfloat, y=anyfloat)
-def test_bad_values_raise_value_error(x, y):
+def test_bad_values_name_the_field_and_keep_the_state(x, y):
     ctrl = bbmpc.Controller(bbmpc.Vehicle(0.42, 0.56, 0.5))
-    try:
+    first = ctrl.update([0, 0, 0], [0, 0, 0], [1, 1, 1])
+    expected = range_error(r"position\[0\]", x, 1e5) or range_error(r"velocity\[1\]", y, 1e3)
+    if expected is None:
         cmd = ctrl.update([x, 0, 0], [0, y, 0], [1, 1, 1])
-    except ValueError as e:
-        assert str(e)
-    else:
         assert math.isfinite(cmd.pitch) and math.isfinite(cmd.roll)
+        return
+    with pytest.raises(bbmpc.BbmpcError, match=expected):
+        ctrl.update([x, 0, 0], [0, y, 0], [1, 1, 1])
+    # The failed tick left the controller as it was: the next good tick repeats the first.
+    again = ctrl.update([0, 0, 0], [0, 0, 0], [1, 1, 1])
+    assert (again.phase, again.critical) == (first.phase, first.critical)
 
 
 @settings(max_examples=300, deadline=None)
-@given(p0=anyfloat, v0=anyfloat, target=anyfloat, vd=anyfloat, tilt=st.floats(0.05, 1.4))
+@given(
+    p0=st.one_of(finite, anyfloat),
+    v0=st.one_of(st.floats(-20, 20), anyfloat),
+    target=st.one_of(finite, anyfloat),
+    vd=st.one_of(st.floats(-1, 5), anyfloat),
+    tilt=st.floats(0.05, 1.4),
+)
 def test_plan_axis_is_total(p0, v0, target, vd, tilt):
     veh = bbmpc.Vehicle(0.42, 0.56, tilt)
-    try:
-        plan = bbmpc.plan_axis(p0, v0, target, vd, veh)
-    except ValueError as e:
-        assert str(e)
+    a = veh.g * math.tan(tilt)
+    if not (math.isfinite(p0) and math.isfinite(target)):
+        expected = "p0/target: value is NaN or infinite"
+    elif not math.isfinite(target - p0):
+        expected = "error: value is NaN or infinite"
+    elif not math.isfinite(v0):
+        expected = "velocity: value is NaN or infinite"
+    elif not math.isfinite(vd):
+        expected = "target_speed: value is NaN or infinite"
+    elif vd < 0:
+        expected = r"target_speed: value is out of range \(expected >= 0\)"
+    elif vd * veh.drag_rate >= a:
+        expected = "target speed is at or above the terminal speed"
     else:
-        assert math.isfinite(plan.switch_time) and math.isfinite(plan.eta)
-        assert 0.0 <= plan.switch_time <= plan.eta + 1e-9 or plan.status == "brake_now"
+        expected = None
+    if expected is not None:
+        with pytest.raises(bbmpc.BbmpcError, match=expected):
+            bbmpc.plan_axis(p0, v0, target, vd, veh)
+        return
+    if abs(target - p0) > 1e6 or abs(v0) > 1e3:
+        # Beyond any flight (no range is enforced yet): a plan, the overflow error, or the
+        # bounded bracket search giving up (48 doublings cover ~1e14 s) — never a bad plan.
+        try:
+            plan = bbmpc.plan_axis(p0, v0, target, vd, veh)
+        except bbmpc.BbmpcError as e:
+            assert str(e).startswith(("plan: value is NaN or infinite", "root finder interval"))
+            return
+    else:
+        plan = bbmpc.plan_axis(p0, v0, target, vd, veh)
+    assert math.isfinite(plan.switch_time) and math.isfinite(plan.eta)
+    assert plan.status in ("nominal", "brake_now", "speed_unreachable", "at_target")
+    assert 0.0 <= plan.switch_time <= plan.eta + 1e-9 or plan.status == "brake_now"
+    assert abs(plan.accel_tilt) == pytest.approx(tilt) and plan.brake_tilt == -plan.accel_tilt
 
 
 @settings(max_examples=200, deadline=None)
 @given(p0=anyfloat, v0=anyfloat, tilt=anyfloat, t=anyfloat)
 def test_predict_is_total(p0, v0, tilt, t):
     veh = bbmpc.Vehicle(0.42, 0.56, 0.5)
+    if not math.isfinite(tilt):
+        expected = "tilt/pitch: value is NaN or infinite"
+    elif not math.isfinite(p0):
+        expected = "position: value is NaN or infinite"
+    elif not math.isfinite(v0):
+        expected = "velocity: value is NaN or infinite"
+    elif not (math.isfinite(t) and t >= 0):
+        expected = r"t: value is out of range \(expected finite and >= 0 s\)"
+    else:
+        expected = None
+    if expected is not None:
+        with pytest.raises(bbmpc.BbmpcError, match=expected):
+            bbmpc.predict(p0, v0, tilt, t, veh)
+        return
     try:
         p, v = bbmpc.predict(p0, v0, tilt, t, veh)
-    except ValueError as e:
-        assert str(e)
+    except bbmpc.BbmpcError as e:
+        assert str(e).startswith("prediction: value is NaN or infinite")
+        scale = max(abs(p0), abs(v0) * t, abs(veh.g * math.tan(tilt)) * t * t / 2, abs(v0), t)
+        assert scale > 1e150, (p0, v0, tilt, t)
     else:
-        assert not (math.isnan(p) or math.isnan(v))
+        assert math.isfinite(p) and math.isfinite(v)
 
 
 @settings(max_examples=100, deadline=None)
 @given(mass=anyfloat, cd=anyfloat, tilt=anyfloat, g=anyfloat)
 def test_vehicle_rejects_or_accepts_cleanly(mass, cd, tilt, g):
-    try:
-        veh = bbmpc.Vehicle(mass, cd, tilt, g)
-    except ValueError as e:
-        assert str(e)
-    else:
-        assert veh.mass > 0 and veh.drag_coefficient > 0 and 0 < veh.max_tilt < math.pi / 2
+    expected = None
+    for name, x in (("mass", mass), ("drag_coefficient", cd), ("g", g), ("max_pitch", tilt)):
+        if not math.isfinite(x):
+            expected = f"{name}: value is NaN or infinite"
+        elif x <= 0:
+            expected = f"{name}: value must be strictly positive"
+        elif name == "max_pitch" and x >= math.radians(89.5):
+            expected = f"{name}: value is out of range"
+        if expected:
+            break
+    if expected is not None:
+        with pytest.raises(bbmpc.BbmpcError, match=expected):
+            bbmpc.Vehicle(mass, cd, tilt, g)
+        return
+    veh = bbmpc.Vehicle(mass, cd, tilt, g)
+    assert (veh.mass, veh.drag_coefficient, veh.g, veh.max_tilt) == (mass, cd, g, tilt)

@@ -52,16 +52,16 @@ def test_zero_lag_reproduces_core_prediction():
     np.testing.assert_allclose(rec.position[:, 2], 1.0, atol=1e-9)
 
 
-def test_coasting_under_drag():
-    cfg = SimConfig(wind=(0.0, 0.0, 0.0))
+def test_wind_drags_the_vehicle_to_its_speed():
     m = mv.Maneuver("coast", (0, 0, 1), [mv.Waypoint((1, 0, 1))], duration=1.0)
-    sim = Simulator(VEH, cfg)
-    # Start moving via a constant wind instead: drag pulls the vehicle toward the wind speed.
-    sim.config = SimConfig(wind=(2.0, 0.0, 0.0))
-    rec = sim.fly(Fixed(), m)
+    # Level and at rest in a 2 m/s wind: drag pulls the vehicle toward the wind speed.
+    rec = Simulator(VEH, SimConfig(wind=(2.0, 0.0, 0.0))).fly(Fixed(), m)
+    assert rec.meta["sim"]["wind"] == (2.0, 0.0, 0.0)
     k = VEH.drag_rate
     np.testing.assert_allclose(rec.velocity[:, 0], 2.0 * (1 - np.exp(-k * rec.time)), atol=1e-9)
-    assert cfg.wind == (0.0, 0.0, 0.0)
+    np.testing.assert_allclose(rec.velocity[:, 1:], 0.0, atol=1e-12)
+    calm = Simulator(VEH, SimConfig()).fly(Fixed(), m)
+    np.testing.assert_allclose(calm.velocity, 0.0, atol=1e-12)
 
 
 def test_attitude_loop_obeys_rate_limit():

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .sim import FlightRecord
+from .record import FlightRecord
 
 SETS = ("forward", "backward", "sideways")
 QUANTITIES = ("dt", "dy", "dv")

@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -83,7 +85,7 @@ class Maneuver:
         """The final waypoint."""
         return self.waypoints[-1]
 
-    def advance(self, index: int, position: Sequence[float]) -> tuple[int, bool]:
+    def advance(self, index: int, position: Sequence[float] | np.ndarray) -> tuple[int, bool]:
         """The active waypoint index after seeing `position`, and whether it changed."""
         w = self.waypoints[index]
         if index + 1 < len(self.waypoints) and w.speed > 0:

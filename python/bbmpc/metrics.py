@@ -10,6 +10,8 @@ For a point-to-point flight from ``start`` to ``target`` (distance L, unit direc
   vehicle stopped short). ``v_d`` is the desired target speed.
 * **final error**: distance to the target at the last sample [m].
 * **settled**: the final error ≤ 0.1 m and the distance stays ≤ 0.15 m over the last second.
+* **arrival within a radius** (:func:`first_within`, the campaign's): the first sample time
+  within ``radius`` of the target in 3-D distance.
 
 For waypoint flights (``bbmpc.maneuvers.circle``): a lap ends when the first waypoint of the
 next lap becomes active (or the last waypoint is reached); **lap time** is the time between
@@ -25,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from .sim import FlightRecord
+from .record import FlightRecord
 
 
 @dataclass
@@ -42,6 +44,27 @@ class ArrivalMetrics:
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+def along_track(
+    position: np.ndarray, start: Sequence[float], target: Sequence[float]
+) -> tuple[np.ndarray, float, np.ndarray]:
+    """The along-track progress ``s`` [m] of each (N, 3) position, the track length L [m] and
+    the unit direction u (see the module docs)."""
+    p0 = np.asarray(start, dtype=float)
+    pt = np.asarray(target, dtype=float)
+    length = float(np.linalg.norm(pt - p0))
+    if length == 0:
+        raise ValueError("start and target coincide")
+    u = (pt - p0) / length
+    return (np.asarray(position, dtype=float) - p0) @ u, length, u
+
+
+def first_within(time: np.ndarray, position: np.ndarray, target: Sequence[float], radius: float) -> float:
+    """The first sample time [s] within `radius` [m] of `target` (NaN if never)."""
+    d = np.linalg.norm(np.asarray(position, dtype=float) - np.asarray(target, dtype=float), axis=1)
+    within = np.flatnonzero(d <= radius)
+    return float(np.asarray(time)[within[0]]) if within.size else float("nan")
 
 
 def arrival_metrics(
@@ -63,13 +86,8 @@ def arrival_metrics(
         )
     if t.size == 0:
         raise ValueError("empty flight")
-    p0 = np.asarray(start, dtype=float)
     pt = np.asarray(target, dtype=float)
-    length = float(np.linalg.norm(pt - p0))
-    if length == 0:
-        raise ValueError("start and target coincide")
-    u = (pt - p0) / length
-    s = (p - p0) @ u
+    s, length, u = along_track(p, start, target)
     reached = np.flatnonzero(s >= length - tolerance)
     arrival = float(t[reached[0]]) if reached.size else float("nan")
     crossed = np.flatnonzero(s >= length)

@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .sim import FlightRecord  # noqa: E402
+from .record import FlightRecord  # noqa: E402
 
 COLORS = {"pid": "tab:red", "bangbang": "tab:blue", "bangbang-comp": "tab:green"}
 

@@ -27,9 +27,11 @@ from typing import Any, Callable
 
 import numpy as np
 
-from . import maneuvers as mv
-from ._bbmpc import Controller, RateLimitedTransition, Vehicle, plan_axis
-from .sim import SimConfig, Simulator
+from .. import maneuvers as mv
+from .._bbmpc import Controller, RateLimitedTransition, Vehicle, plan_axis
+from ..metrics import along_track, first_within
+from ..presets import default_vehicle
+from ..sim import SimConfig, Simulator
 
 SUCCESS_RADIUS = 0.15
 
@@ -75,10 +77,6 @@ def draw(seed: int) -> FlightSpec:
     )
 
 
-def _vehicle() -> Vehicle:
-    return Vehicle(mass=0.42, drag_coefficient=0.56, max_tilt=math.radians(30))
-
-
 def optimum_time(spec: FlightSpec, veh: Vehicle) -> float:
     """The analytic optimum of the critical axis from the initial state (instantaneous model)."""
     e = np.subtract(spec.target[:2], spec.start[:2])
@@ -90,7 +88,7 @@ def optimum_time(spec: FlightSpec, veh: Vehicle) -> float:
 def fly(seed: int) -> dict[str, Any]:
     """Fly one drawn flight with the compensated bang-bang controller; a result dict."""
     spec = draw(seed)
-    veh = _vehicle()
+    veh = default_vehicle()
     sim = SimConfig(
         latency=spec.latency,
         position_noise=spec.position_noise,
@@ -129,11 +127,9 @@ def fly(seed: int) -> dict[str, Any]:
     last = rec.time >= rec.time[-1] - 1.0
     tilt = float(np.abs(rec.command[:, :2]).max())
     finite = bool(np.all(np.isfinite(rec.command)))
-    within = np.flatnonzero(d <= SUCCESS_RADIUS)
-    arrival = float(rec.time[within[0]]) if within.size else float("nan")
-    p0 = np.asarray(spec.start)
-    u = (np.asarray(spec.target) - p0) / dist
-    overshoot = max(0.0, float(((rec.position - p0) @ u).max() - dist))
+    arrival = first_within(rec.time, rec.position, spec.target, SUCCESS_RADIUS)
+    along, length, _ = along_track(rec.position, spec.start, spec.target)
+    overshoot = max(0.0, float(along.max() - length))
     ok = bool(d[last].max() <= SUCCESS_RADIUS and tilt <= veh.max_pitch + 1e-9 and finite)
     return out | {
         "success": ok,
@@ -186,7 +182,7 @@ def run(
     own = executor is None
     ex = executor or ProcessPoolExecutor(max_workers=os.cpu_count() or 1)
     try:
-        it = ex.map(fly, seeds, chunksize=chunksize)
+        it: Iterable[dict[str, Any]] = ex.map(fly, seeds, chunksize=chunksize)
         if progress is not None:
             it = progress(it, n)
         flights = list(it)

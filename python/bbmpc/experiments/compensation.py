@@ -9,15 +9,17 @@ from typing import Any, Callable
 
 import numpy as np
 
-from . import maneuvers as mv
-from ._bbmpc import Controller, OnlineTransition, RateLimitedTransition, Vehicle
-from .calibration import calibration_maneuvers, fit_regression, measure_transitions
-from .metrics import record_arrival_metrics
-from .pid import PidController
-from .sim import SimConfig, Simulator
-from .transition import RegressionTransition
-
-TABLE3_SET = ("forward", "backward", "sideways", "forward-sideways")
+from .. import maneuvers as mv
+from .._bbmpc import Controller, OnlineTransition, RateLimitedTransition, Vehicle
+from ..calibration import calibration_maneuvers, fit_regression, measure_transitions
+from ..maneuvers import Maneuver
+from ..metrics import along_track, record_arrival_metrics
+from ..pid import PidController
+from ..presets import TABLE3_SET
+from ..record import FlightRecord
+from ..sim import SimConfig, Simulator
+from ..transition import RegressionTransition
+from .common import Row, fly_rows
 
 
 def forced_braking(duration: float) -> RegressionTransition:
@@ -65,39 +67,29 @@ def fly_modes(
     names: Iterable[str] = TABLE3_SET,
     seeds: int = 1,
     online_warmup: int = 2,
-) -> list[dict[str, Any]]:
-    """Table 3 per compensation mode. A mode is a transition object, ``"pid"``, or
-    ``("online", OnlineTransition)`` which first flies `online_warmup` rounds of the set."""
-    rows = []
+) -> list[Row]:
+    """Table 3 per compensation mode (the row's ``controller`` is the mode's label). A mode is
+    a transition object, ``None`` (uncompensated) or ``"pid"``; an ``OnlineTransition`` first
+    flies `online_warmup` rounds of the set."""
+    names = list(names)
     dt = 1 / sim.control_rate
-    for label, mode in modes.items():
-        for name in names:
-            m = mv.get(name)
-            res = []
-            for seed in range(seeds):
-                cfg = replace(sim, seed=seed)
-                if mode == "pid":
-                    ctrl: Any = PidController(vehicle, dt=dt)
-                elif isinstance(mode, OnlineTransition):
-                    ctrl = Controller(vehicle, transition=mode, dt=dt)
-                    for _ in range(online_warmup):
-                        for warm in names:
-                            Simulator(vehicle, cfg).fly(ctrl, mv.get(warm))
-                else:
-                    ctrl = Controller(vehicle, transition=mode, dt=dt)
-                rec = Simulator(vehicle, cfg).fly(ctrl, m)
-                res.append(record_arrival_metrics(rec, m.start, m.target.position))
-            rows.append(
-                {
-                    "mode": label,
-                    "maneuver": name,
-                    "n": seeds,
-                    "arrival_time": float(np.mean([r.arrival_time for r in res])),
-                    "overshoot": float(np.mean([r.overshoot for r in res])),
-                    "velocity_error": float(np.mean([r.velocity_error for r in res])),
-                    "settled": all(r.settled for r in res),
-                }
-            )
+
+    def fly(m: Maneuver, label: str, seed: int) -> FlightRecord:
+        cfg = replace(sim, seed=seed)
+        mode = modes[label]
+        if mode == "pid":
+            ctrl: Any = PidController(vehicle, dt=dt)
+        else:
+            ctrl = Controller(vehicle, transition=mode, dt=dt)
+        if isinstance(mode, OnlineTransition):
+            for _ in range(online_warmup):
+                for warm in names:
+                    Simulator(vehicle, cfg).fly(ctrl, mv.get(warm))
+        return Simulator(vehicle, cfg).fly(ctrl, m)
+
+    rows = []
+    for label in modes:
+        rows += fly_rows(names, [label], fly, seeds)[0]
     return rows
 
 
@@ -116,12 +108,9 @@ def sweep(
         ctrl = Controller(vehicle, transition=tr, dt=1 / sim.control_rate, arrival_margin=0.0)
         rec = Simulator(vehicle, sim).fly(ctrl, m)
         met = record_arrival_metrics(rec, m.start, m.target.position)
-        p0 = np.asarray(m.start)
-        u = (np.asarray(m.target.position) - p0) / np.linalg.norm(np.asarray(m.target.position) - p0)
-        along = (rec.position - p0) @ u
+        along, length, u = along_track(rec.position, m.start, m.target.position)
         vel = rec.velocity @ u
         # Speed when the target is passed, or 0 (and the shortfall) if it stops before it.
-        length = float(np.linalg.norm(np.asarray(m.target.position) - p0))
         first_stop = np.flatnonzero((vel[1:] <= 0) & (vel[:-1] > 0))
         stop_at = float(along[first_stop[0]]) if first_stop.size else float(along.max())
         out.append(

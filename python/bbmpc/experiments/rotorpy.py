@@ -8,15 +8,15 @@ import math
 from collections.abc import Iterable
 from typing import Any, Callable
 
-import numpy as np
-
-from . import maneuvers as mv
-from . import rotorpy_sim as rs
-from ._bbmpc import Controller, OnlineTransition, RateLimitedTransition, Vehicle
-from .comparison import PAPER_SET, Row
-from .metrics import lap_metrics, record_arrival_metrics
-from .pid import PidController, PidGains
-from .sim import FlightRecord
+from .. import maneuvers as mv
+from .. import rotorpy_sim as rs
+from .._bbmpc import Controller, OnlineTransition, RateLimitedTransition, Vehicle
+from ..maneuvers import Maneuver
+from ..metrics import lap_metrics
+from ..pid import PidController, PidGains
+from ..presets import PAPER_SET
+from ..record import FlightRecord
+from .common import Row, fly_rows, relative_to
 
 CONTROLLERS = ("pid", "bangbang", "bangbang-comp", "bangbang-online", "se3-minsnap")
 
@@ -79,26 +79,24 @@ def fly_set(
     """Table 3 in RotorPy. The online controller first flies one warm-up round of the set."""
     veh, idn = setup(vehicle, tilt_deg)
     names = list(names)
-    rows, recs = [], {}
+    controllers = list(controllers)
     online = None
     for c in controllers:
         if c == "bangbang-online":
             online = controller(c, veh, idn, rate, vehicle)
             for n in names:
                 rs.fly(online, mv.get(n), vehicle=vehicle, rate=rate, duration=duration)
-    jobs = [(n, c) for n in names for c in controllers]
-    for n, c in progress(jobs):
-        m = mv.get(n)
+
+    def fly(m: Maneuver, c: str, seed: int) -> FlightRecord:
         if c == "se3-minsnap":
             rec, _ = rs.fly_se3_minsnap(
                 m, math.radians(tilt_deg), vehicle=vehicle, rate=rate, duration=duration
             )
-        else:
-            ctrl = online if c == "bangbang-online" else controller(c, veh, idn, rate, vehicle)
-            rec = rs.fly(ctrl, m, vehicle=vehicle, rate=rate, duration=duration)
-        recs[(n, c)] = rec
-        r = record_arrival_metrics(rec, m.start, m.target.position)
-        rows.append(Row(n, c, 1, r.arrival_time, r.overshoot, r.velocity_error, r.final_error, r.settled))
+            return rec
+        ctrl = online if c == "bangbang-online" else controller(c, veh, idn, rate, vehicle)
+        return rs.fly(ctrl, m, vehicle=vehicle, rate=rate, duration=duration)
+
+    rows, recs = fly_rows(names, controllers, fly, 1, progress)
     return rows, recs, idn
 
 
@@ -126,9 +124,5 @@ def fly_circle(
 
 
 def summary(rows: list[Row]) -> dict[str, Any]:
-    pid = {r.maneuver: r.arrival_time for r in rows if r.controller == "pid"}
-    return {
-        r.maneuver + "/" + r.controller: 1 - r.arrival_time / pid[r.maneuver]
-        for r in rows
-        if r.controller != "pid" and r.maneuver in pid and np.isfinite(r.arrival_time)
-    }
+    """``maneuver/controller`` → 1 − arrival / the PID's arrival (positive = earlier)."""
+    return {f"{r['maneuver']}/{r['controller']}": r["earlier_than_pid"] for r in relative_to(rows)}

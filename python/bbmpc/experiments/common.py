@@ -1,0 +1,159 @@
+"""What every experiment shares: controllers by name, transition specs, and the one
+fly-and-average loop that turns flights into table rows."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass, field
+from typing import Any, Callable, Union
+
+import numpy as np
+
+from .. import maneuvers as mv
+from .._bbmpc import Controller, OnlineTransition, RateLimitedTransition, Vehicle
+from ..maneuvers import Maneuver
+from ..metrics import ArrivalMetrics, record_arrival_metrics
+from ..pid import PidController
+from ..record import FlightRecord
+from ..sim import SimConfig
+from ..transition import RegressionTransition
+
+CONTROLLERS = ("pid", "bangbang", "bangbang-comp")
+"""``pid``: the cascaded PID baseline; ``bangbang``: the paper's uncompensated controller;
+``bangbang-comp``: with transition compensation (by default the model of the simulator)."""
+
+Transition = Union[RateLimitedTransition, RegressionTransition, OnlineTransition, None]
+
+TRANSITION_SPECS = "none, model, bebop, rate:MAX_RATE:TAU, online[:DURATION] or a TOML/JSON file"
+
+ONLINE_DURATION = 0.335
+"""Forced braking of the online mode [s] when ``online`` is given without a duration: the
+rate-limited model's full-flip duration in the default simulator."""
+
+
+class Named:
+    """A controller with a display name (``name`` is what records and rows show)."""
+
+    def __init__(self, name: str, inner: Any) -> None:
+        self.name = name
+        self.inner = inner
+
+    def update(self, *a: Any, **k: Any) -> Any:
+        return self.inner.update(*a, **k)
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+
+def parse_transition(spec: str, sim: SimConfig) -> Transition:
+    """A transition spec (see ``TRANSITION_SPECS``) as a compensation mode; ``model`` is the
+    rate-limited model of `sim`'s attitude loop."""
+    if spec == "none":
+        return None
+    if spec == "model":
+        return RateLimitedTransition(sim.attitude_rate_limit, sim.attitude_time_constant)
+    if spec == "bebop":
+        return RegressionTransition.preset("bebop")
+    if spec.startswith("rate:"):
+        parts = spec.split(":")
+        if len(parts) != 3:
+            raise ValueError("rate transition: use rate:MAX_RATE:TIME_CONSTANT, e.g. rate:6:0.04")
+        return RateLimitedTransition(float(parts[1]), float(parts[2]))
+    if spec == "online" or spec.startswith("online:"):
+        parts = spec.split(":")
+        if len(parts) > 2:
+            raise ValueError("online transition: use online or online:DURATION, e.g. online:0.3")
+        return OnlineTransition(float(parts[1]) if len(parts) == 2 else ONLINE_DURATION)
+    return RegressionTransition.from_file(spec)
+
+
+def make_controller(kind: str, vehicle: Vehicle, sim: SimConfig, transition: str | None = None) -> Named:
+    """A controller by name (see ``CONTROLLERS``) for `sim`'s control rate. `transition`, a
+    spec for :func:`parse_transition`, sets the compensation of either bang-bang controller;
+    without it ``bangbang`` flies uncompensated and ``bangbang-comp`` with ``model``."""
+    dt = 1.0 / sim.control_rate
+    if kind == "pid":
+        return Named("pid", PidController(vehicle, dt=dt))
+    defaults = {"bangbang": "none", "bangbang-comp": "model"}
+    if kind not in defaults:
+        raise ValueError(f"unknown controller {kind!r}; known: {', '.join(CONTROLLERS)}")
+    tr = parse_transition(transition or defaults[kind], sim)
+    return Named(kind, Controller(vehicle, transition=tr, dt=dt))
+
+
+@dataclass
+class Row:
+    """Arrival metrics of one maneuver and controller, averaged over `n` flights."""
+
+    maneuver: str
+    controller: str
+    n: int
+    arrival_time: float
+    overshoot: float
+    velocity_error: float
+    final_error: float
+    settled: bool
+    extra: dict[str, float] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d.update(d.pop("extra"))
+        return d
+
+    @classmethod
+    def mean(cls, maneuver: str, controller: str, results: list[ArrivalMetrics]) -> Row:
+        return cls(
+            maneuver,
+            controller,
+            len(results),
+            float(np.mean([r.arrival_time for r in results])),
+            float(np.mean([r.overshoot for r in results])),
+            float(np.mean([r.velocity_error for r in results])),
+            float(np.mean([r.final_error for r in results])),
+            all(r.settled for r in results),
+        )
+
+
+FlyOne = Callable[[Maneuver, str, int], FlightRecord]
+"""(maneuver, controller label, seed) → the flight's record."""
+
+
+def fly_rows(
+    maneuvers: Iterable[str],
+    controllers: Iterable[str],
+    fly: FlyOne,
+    seeds: int = 1,
+    progress: Callable[[Iterable[Any]], Iterable[Any]] = lambda x: x,
+) -> tuple[list[Row], dict[tuple[str, str], FlightRecord]]:
+    """Flies every maneuver with every controller `seeds` times and averages the arrival
+    metrics into one row each; also returns the seed-0 record of each pair."""
+    if seeds < 1:
+        raise ValueError(f"seeds must be >= 1, got {seeds}")
+    rows = []
+    records: dict[tuple[str, str], FlightRecord] = {}
+    jobs = [(m, c) for m in maneuvers for c in controllers]
+    for m_name, c_name in progress(jobs):
+        m = mv.get(m_name)
+        results = []
+        for seed in range(seeds):
+            rec = fly(m, c_name, seed)
+            if seed == 0:
+                records[(m_name, c_name)] = rec
+            results.append(record_arrival_metrics(rec, m.start, m.target.position, m.target.speed))
+        rows.append(Row.mean(m_name, c_name, results))
+    return rows, records
+
+
+def relative_to(rows: list[Row], reference: str = "pid") -> list[dict[str, Any]]:
+    """Per maneuver and controller: 1 − arrival / the reference's arrival (positive = earlier)."""
+    ref = {r.maneuver: r.arrival_time for r in rows if r.controller == reference}
+    return [
+        {
+            "maneuver": r.maneuver,
+            "controller": r.controller,
+            "earlier_than_pid": 1.0 - r.arrival_time / ref[r.maneuver],
+        }
+        for r in rows
+        if r.controller != reference and r.maneuver in ref and math.isfinite(r.arrival_time)
+    ]

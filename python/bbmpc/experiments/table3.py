@@ -1,0 +1,63 @@
+"""The main job: the paper's maneuver set and the circle with the PID, the bang-bang MPC and
+the compensated bang-bang MPC in this package's simulator (Table 3 and the lap comparison)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import replace
+from typing import Any, Callable
+
+from .. import maneuvers as mv
+from .._bbmpc import Vehicle
+from ..maneuvers import Maneuver
+from ..metrics import lap_metrics
+from ..presets import PAPER_SET
+from ..record import FlightRecord
+from ..sim import SimConfig, Simulator
+from .common import CONTROLLERS, Row, fly_rows, make_controller
+
+
+def fly_point_to_point(
+    vehicle: Vehicle,
+    sim: SimConfig,
+    names: Iterable[str] = PAPER_SET,
+    controllers: Iterable[str] = CONTROLLERS,
+    seeds: int = 1,
+    transition: str | None = None,
+    progress: Callable[[Iterable[Any]], Iterable[Any]] = lambda x: x,
+) -> tuple[list[Row], dict[tuple[str, str], FlightRecord]]:
+    """Each maneuver with each controller `seeds` times (noise seeds 0..seeds-1), mean metrics.
+    `transition` is a spec for the bang-bang controllers (see ``make_controller``)."""
+
+    def fly(m: Maneuver, c_name: str, seed: int) -> FlightRecord:
+        cfg = replace(sim, seed=seed)
+        return Simulator(vehicle, cfg).fly(make_controller(c_name, vehicle, cfg, transition), m)
+
+    return fly_rows(names, controllers, fly, seeds, progress)
+
+
+def fly_circle(
+    vehicle: Vehicle,
+    sim: SimConfig,
+    controllers: Iterable[str] = CONTROLLERS,
+    transition: str | None = None,
+) -> tuple[list[dict[str, Any]], dict[str, FlightRecord]]:
+    """Three laps of the circle per controller: lap times and waypoint distances."""
+    m = mv.circle()
+    out = []
+    recs = {}
+    for c_name in controllers:
+        rec = Simulator(vehicle, sim).fly(make_controller(c_name, vehicle, sim, transition), m)
+        lm = lap_metrics(rec, [w.position for w in m.waypoints], m.lap_length)
+        recs[c_name] = rec
+        out.append(
+            {
+                "controller": c_name,
+                "laps": len(lm.lap_times),
+                "lap_times": lm.lap_times,
+                "mean_lap_time": lm.mean_lap_time,
+                "mean_min_distance": lm.mean_min_distance,
+                "min_distances": lm.min_distances,
+            }
+        )
+    return out, recs
