@@ -59,10 +59,10 @@ def test_bad_values_name_the_field_and_keep_the_state(x, y):
     assert (again.phase, again.critical) == (first.phase, first.critical)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=400, deadline=None)
 @given(
-    p0=st.one_of(finite, anyfloat),
-    v0=st.one_of(st.floats(-20, 20), anyfloat),
+    p0=st.one_of(finite, st.floats(-2e6, 2e6), anyfloat),
+    v0=st.one_of(st.floats(-20, 20), st.floats(-2e4, 2e4), anyfloat),
     target=st.one_of(finite, anyfloat),
     vd=st.one_of(st.floats(-1, 5), anyfloat),
     tilt=st.floats(0.05, 1.4),
@@ -70,34 +70,23 @@ def test_bad_values_name_the_field_and_keep_the_state(x, y):
 def test_plan_axis_is_total(p0, v0, target, vd, tilt):
     veh = bbmpc.Vehicle(0.42, 0.56, tilt)
     a = veh.g * math.tan(tilt)
+    expected = None
     if not (math.isfinite(p0) and math.isfinite(target)):
         expected = "p0/target: value is NaN or infinite"
-    elif not math.isfinite(target - p0):
-        expected = "error: value is NaN or infinite"
-    elif not math.isfinite(v0):
-        expected = "velocity: value is NaN or infinite"
-    elif not math.isfinite(vd):
-        expected = "target_speed: value is NaN or infinite"
-    elif vd < 0:
-        expected = r"target_speed: value is out of range \(expected >= 0\)"
-    elif vd * veh.drag_rate >= a:
-        expected = "target speed is at or above the terminal speed"
     else:
-        expected = None
+        expected = range_error("error", target - p0, 1e6) or range_error("velocity", v0, 1e4)
+    if expected is None:
+        if not math.isfinite(vd):
+            expected = "target_speed: value is NaN or infinite"
+        elif vd < 0:
+            expected = r"target_speed: value is out of range \(expected >= 0\)"
+        elif vd * veh.drag_rate >= a:
+            expected = "target speed is at or above the terminal speed"
     if expected is not None:
         with pytest.raises(bbmpc.BbmpcError, match=expected):
             bbmpc.plan_axis(p0, v0, target, vd, veh)
         return
-    if abs(target - p0) > 1e6 or abs(v0) > 1e3:
-        # Beyond any flight (no range is enforced yet): a plan, the overflow error, or the
-        # bounded bracket search giving up (48 doublings cover ~1e14 s) — never a bad plan.
-        try:
-            plan = bbmpc.plan_axis(p0, v0, target, vd, veh)
-        except bbmpc.BbmpcError as e:
-            assert str(e).startswith(("plan: value is NaN or infinite", "root finder interval"))
-            return
-    else:
-        plan = bbmpc.plan_axis(p0, v0, target, vd, veh)
+    plan = bbmpc.plan_axis(p0, v0, target, vd, veh)
     assert math.isfinite(plan.switch_time) and math.isfinite(plan.eta)
     assert plan.status in ("nominal", "brake_now", "speed_unreachable", "at_target")
     assert 0.0 <= plan.switch_time <= plan.eta + 1e-9 or plan.status == "brake_now"

@@ -5,12 +5,13 @@ from typing import Any, final, overload
 
 import numpy as np
 import numpy.typing as npt
-from typing_extensions import Self
+from typing_extensions import Self, disjoint_base
 
 _Vec3 = Sequence[float] | npt.NDArray[np.float64]
 _Set = list[list[float]]
 
 __all__ = [
+    "_bench_update",
     "AxisPlan",
     "BbmpcError",
     "Command",
@@ -70,6 +71,7 @@ class RateLimitedTransition:
     def time_constant(self) -> float: ...
     def losses(self, tilt: float, speed: float, vehicle: Vehicle) -> tuple[float, float, float]: ...
 
+@disjoint_base
 class RegressionTransition:
     def __new__(cls, forward: _Set, backward: _Set, sideways: _Set) -> Self: ...
     @staticmethod

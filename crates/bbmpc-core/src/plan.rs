@@ -9,7 +9,7 @@
 //! as fast as `v_d`, which makes a bracketing search safe.
 
 use crate::brake::time_to_position;
-use crate::error::{finite, positive, Error, Result};
+use crate::error::{bounded, finite, positive, Error, Result};
 use crate::prediction::{braking_distance, propagate, time_to_speed, AxisState};
 use crate::solver::{Bracket, Solver};
 use crate::transition::{AxisLosses, LinearLoss};
@@ -86,11 +86,22 @@ pub(crate) struct Checked<T> {
     pub k: T,
 }
 
-/// Validates a problem and model as every search needs them: finite error and velocity,
-/// a target speed in `[0, terminal speed)`, positive limits.
+/// Largest |error| a per-axis search accepts [m] (beyond any flight; keeps every bounded
+/// search inside its iteration budget).
+pub const MAX_AXIS_ERROR: f64 = 1.0e6;
+/// Largest |velocity| a per-axis search accepts [m/s].
+pub const MAX_AXIS_VELOCITY: f64 = 1.0e4;
+
+/// Validates a problem and model as every search needs them: |error| ≤ 1e6 m, |velocity| ≤
+/// 1e4 m/s, a target speed in `[0, terminal speed)`, positive limits.
 pub(crate) fn check<T: Real>(p: &AxisProblem<T>, m: &AxisModel<T>) -> Result<Checked<T>> {
-    let error = finite("error", p.error)?;
-    let velocity = finite("velocity", p.velocity)?;
+    let error = bounded("error", p.error, c(MAX_AXIS_ERROR), "|error| <= 1e6 m")?;
+    let velocity = bounded(
+        "velocity",
+        p.velocity,
+        c(MAX_AXIS_VELOCITY),
+        "|velocity| <= 1e4 m/s",
+    )?;
     let target_speed = finite("target_speed", p.target_speed)?;
     if target_speed < T::zero() {
         return Err(Error::OutOfRange {

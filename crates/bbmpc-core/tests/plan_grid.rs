@@ -206,21 +206,31 @@ fn bad_inputs_are_typed_errors() {
 
 #[test]
 fn fuzzer_finding_overflow_is_an_error_not_an_infinite_plan() {
-    // Found by `cargo fuzz run plan_axis`: finite but extreme inputs overflowed the ETA.
-    let l = LinearLoss {
-        dt: [3.3502389922309875e178, 2.7744800176268267e180],
-        dx: [0.0; 2],
-        dv: [0.0; 2],
-    };
+    // Found by `cargo fuzz run plan_axis`: finite but extreme inputs overflowed the ETA. The
+    // velocity it used (4.6e101 m/s) is now out of range; extreme losses still overflow.
     let model = AxisModel {
         accel_max: 4.03e175,
         drag_rate: 9.1e-260,
     };
+    let solver = Solver::default();
+    let fuzzed = AxisProblem::new(4.03e-265_f64, 4.575682163245344e101, 3.38e-308);
+    assert!(matches!(
+        plan_axis(&fuzzed, &model, &AxisLosses::none(), &solver),
+        Err(Error::OutOfRange {
+            field: "velocity",
+            ..
+        })
+    ));
+    let l = LinearLoss {
+        dt: [1e308, 1e308],
+        dx: [0.0; 2],
+        dv: [0.0; 2],
+    };
     let r = plan_axis(
-        &AxisProblem::new(4.03e-265_f64, 4.575682163245344e101, 3.38e-308),
+        &AxisProblem::new(4.03e-265_f64, 1e3, 3.38e-308),
         &model,
         &AxisLosses::symmetric(l),
-        &Solver::default(),
+        &solver,
     );
     assert_eq!(r, Err(Error::NonFinite { field: "plan" }));
 }
