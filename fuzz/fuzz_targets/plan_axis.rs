@@ -8,7 +8,7 @@ fuzz_target!(|data: &[u8]| {
     let mut next = || it.next().unwrap_or(0.0);
     let (e, v, vd, a, k) = (next(), next(), next(), next(), next());
     let loss = LinearLoss { dt: [next(), next()], dx: [next(), next()], dv: [next(), next()] };
-    let model = AxisModel { accel_max: a, drag_rate: k };
+    let model = AxisModel::new(a, k);
     let losses = AxisLosses::symmetric(loss);
     if let Ok(p) = plan_axis(&AxisProblem::new(e, v, vd), &model, &losses, &Solver::default()) {
         assert!(p.switch_time.is_finite() && p.eta.is_finite() && p.switch_time >= 0.0);

@@ -131,6 +131,9 @@ class Controller:
         max_thrust: float | None = None,
         root_finder: str | None = None,
         latency: float | None = None,
+        estimation: bool | None = None,
+        velocity_noise: float | None = None,
+        estimate_drag: bool | None = None,
     ) -> Self: ...
     def update(
         self, position: _Vec3, velocity: _Vec3, target: _Vec3, target_speed: float = 0.0, yaw: float = 0.0
@@ -144,6 +147,8 @@ class Controller:
     def transition(self) -> RateLimitedTransition | RegressionTransition | OnlineTransition | None: ...
     @property
     def phase(self) -> str: ...
+    @property
+    def estimates(self) -> dict[str, Any] | None: ...
     def transition_losses(self) -> dict[str, dict[str, list[float]]]: ...
 
 @overload

@@ -20,13 +20,14 @@ pub struct BrakePlan<T> {
     pub iterations: u32,
 }
 
-/// The constant deceleration in `[0, accel_max]` that brings the speed toward the target
-/// down to `problem.target_speed` exactly at the target. `problem.hint` is an expected
-/// deceleration magnitude [m/s²] (the previous tick's).
+/// The constant deceleration command in `[0, accel_max]` that brings the speed toward the
+/// target down to `problem.target_speed` exactly at the target; under a disturbance `d` the
+/// vehicle decelerates at the command minus `d` along the motion. `problem.hint` is an
+/// expected deceleration magnitude [m/s²] (the previous tick's).
 ///
 /// ```
 /// use bbmpc_core::{brake_accel, braking_distance, AxisModel, AxisProblem, Solver};
-/// let model = AxisModel { accel_max: 8.0_f64, drag_rate: 1.0 };
+/// let model = AxisModel::new(8.0_f64, 1.0);
 /// let b = brake_accel(&AxisProblem::new(1.0, 3.0, 0.0), &model, &Solver::new(1e-10, 100)).unwrap();
 /// assert!(b.exact && b.accel < 0.0);
 /// assert!((braking_distance(3.0, 0.0, -b.accel, 1.0).unwrap() - 1.0).abs() < 1e-6);
@@ -58,6 +59,8 @@ fn brake_checked<T: Real>(
     } else {
         -T::one()
     };
+    // The disturbance along the motion: it shortens (d < 0) or lengthens the braking.
+    let dn = x.disturbance * dir;
     let d = x.error.abs();
     let u = x.velocity * dir;
     let done = |accel: T, eta: T, exact, iterations| BrakePlan {
@@ -67,41 +70,60 @@ fn brake_checked<T: Real>(
         iterations,
     };
     if u <= vd {
-        // Already at or below the desired speed: no braking needed.
+        // Already at or below the desired speed: no braking needed; just cancel the
+        // disturbance along the motion.
         let eta = if u > T::zero() { d / u } else { T::zero() };
-        return Ok(done(T::zero(), eta, false, 0));
+        let cancel = if x.disturbance == T::zero() {
+            T::zero()
+        } else {
+            dn
+        };
+        return Ok(done(cancel, eta, false, 0));
     }
-    let stop = |decel: T| braking_distance(u, vd, decel, k).unwrap_or(T::zero()) - d;
+    // Stop-point error for a deceleration command. Below `lo` a tailwind overpowers the
+    // command and the vehicle never stops (counted as far past the target); at `lo` it coasts
+    // on drag alone.
+    let never: T = c(NEVER_STOPS);
+    let stop = |decel: T| braking_distance(u, vd, decel - dn, k).map_or(never, |x| x - d);
+    let lo = if dn > T::zero() {
+        dn.min(a_max)
+    } else {
+        T::zero()
+    };
     // The searched variable is a deceleration: scale the time tolerance by the limit.
     let tol = solver.with_tolerance(solver.tolerance * a_max);
     if let Some(h) = problem
         .hint
-        .filter(|h| h.is_finite() && *h > T::zero() && *h < a_max)
+        .filter(|h| h.is_finite() && *h > lo && *h < a_max)
     {
         let w = tol.tolerance * c(4.0) + h * c(0.01);
-        let (a0, b0) = ((h - w).max(T::zero()), (h + w).min(a_max));
+        let (a0, b0) = ((h - w).max(lo), (h + w).min(a_max));
         let (fa, fb) = (stop(a0), stop(b0));
         // The stop point falls as the deceleration grows: f(a0) > 0 ≥ f(b0) brackets it.
         if fa > T::zero() && fb <= T::zero() {
             let r = tol.solve(stop, Bracket::new(a0, fa, b0, fb)?)?;
-            let eta = time_to_speed(u, vd, -r.x, k).unwrap_or(d / u);
+            let eta = time_to_speed(u, vd, dn - r.x, k).unwrap_or(d / u);
             return Ok(done(r.x, eta, true, r.iterations + 2));
         }
     }
     let f_max = stop(a_max);
     if f_max >= T::zero() {
         let start = AxisState::new(T::zero(), u);
-        let (eta, it) = time_to_position(start, -a_max, k, d, vd, solver);
+        let (eta, it) = time_to_position(start, dn - a_max, k, d, vd, solver);
         return Ok(done(a_max, eta, false, it + 1));
     }
-    let f_zero = stop(T::zero());
-    if f_zero <= T::zero() {
-        return Ok(done(T::zero(), d / u, false, 2));
+    let f_lo = stop(lo);
+    if f_lo <= T::zero() {
+        return Ok(done(lo, d / u, false, 2));
     }
-    let r = tol.solve(stop, Bracket::new(T::zero(), f_zero, a_max, f_max)?)?;
-    let eta = time_to_speed(u, vd, -r.x, k).unwrap_or(d / u);
+    let r = tol.solve(stop, Bracket::new(lo, f_lo, a_max, f_max)?)?;
+    let eta = time_to_speed(u, vd, dn - r.x, k).unwrap_or(d / u);
     Ok(done(r.x, eta, true, r.iterations + 2))
 }
+
+/// Stop-point error [m] of a braking command that never stops the vehicle: far enough past
+/// any target to order correctly, small enough for f32.
+const NEVER_STOPS: f64 = 1.0e12;
 
 /// Bound on the Newton steps of [`time_to_position`].
 const MAX_POSITION_STEPS: u32 = 16;

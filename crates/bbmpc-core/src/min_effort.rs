@@ -11,13 +11,14 @@ use crate::prediction::{phi1, phi2, propagate, AxisState};
 use crate::solver::{Bracket, Root, Solver};
 use crate::{c, Real};
 
-/// The constant acceleration [m/s²] (clamped to ±`accel_max`) that covers `problem.error`
-/// [m] in exactly `eta` [s] from `problem.velocity` [m/s] (the paper's constant angle; the
-/// target speed and hint are not used: position only).
+/// The constant acceleration command [m/s²] (clamped to ±`accel_max`) that covers
+/// `problem.error` [m] in exactly `eta` [s] from `problem.velocity` [m/s] under the model's
+/// disturbance (the paper's constant angle; the target speed and hint are not used:
+/// position only).
 ///
 /// ```
 /// use bbmpc_core::{min_effort_accel, propagate, AxisModel, AxisProblem, AxisState};
-/// let model = AxisModel { accel_max: 10.0_f64, drag_rate: 1.3 };
+/// let model = AxisModel::new(10.0_f64, 1.3);
 /// let a = min_effort_accel(&AxisProblem::new(1.0, 0.0, 0.0), 1.5, &model).unwrap();
 /// let s = propagate(AxisState::new(0.0, 0.0), a, 1.3, 1.5);
 /// assert!((s.position - 1.0).abs() < 1e-12);
@@ -30,7 +31,7 @@ pub fn min_effort_accel<T: Real>(
     let x = check(problem, model)?;
     let (k, accel_max) = (x.k, x.accel_max);
     let t = eta_floor(eta)?;
-    let a = (x.error - x.velocity * phi1(k, t)) / phi2(k, t);
+    let a = (x.error - x.velocity * phi1(k, t)) / phi2(k, t) - x.disturbance;
     Ok(a.clamp(-accel_max, accel_max))
 }
 
@@ -41,10 +42,13 @@ fn eta_floor<T: Real>(eta: T) -> Result<T> {
 }
 
 /// A minimum-effort two-segment profile for the non-critical axis (see [`min_effort_profile`]).
+/// The commands are `bias + accel` for `switch_time`, then `bias − accel`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EffortProfile<T> {
-    /// Signed acceleration of the first segment [m/s²]; the second segment is its negative.
+    /// Signed net acceleration of the first segment [m/s²]; the second segment is its negative.
     pub accel: T,
+    /// The command that cancels the disturbance [m/s²] (−d; 0 without one).
+    pub bias: T,
     /// Duration of the first segment [s], in `[0, eta]`.
     pub switch_time: T,
     /// True if |accel| had to be clamped to the limit (the axis cannot make the ETA).
@@ -54,7 +58,9 @@ pub struct EffortProfile<T> {
 }
 
 /// Beyond the paper: the smallest-amplitude profile that reaches both `problem.error` [m]
-/// *and* the speed `problem.target_speed` toward the target at `eta` [s]. The paper's
+/// *and* the speed `problem.target_speed` toward the target at `eta` [s]. Under a disturbance
+/// `d` the effort is counted from the command that cancels it: `−d ± accel`, with |accel|
+/// bounded by what the tilt leaves, `accel_max − |d|`. The paper's
 /// constant angle matches only the position, so the non-critical axis arrives moving and
 /// overshoots once the critical axis has stopped. With a fixed arrival time, the minimum-peak
 /// control of this second-order system is itself a bang-bang `+α` then `−α`; the end state is
@@ -64,7 +70,7 @@ pub struct EffortProfile<T> {
 ///
 /// ```
 /// use bbmpc_core::{min_effort_profile, propagate, AxisModel, AxisProblem, AxisState, Solver};
-/// let model = AxisModel { accel_max: 10.0_f64, drag_rate: 1.33 };
+/// let model = AxisModel::new(10.0_f64, 1.33);
 /// let p = min_effort_profile(&AxisProblem::new(3.0, 0.0, 0.0), 1.9, &model,
 ///     &Solver::new(1e-10, 100)).unwrap();
 /// let s1 = propagate(AxisState::new(0.0, 0.0), p.accel, 1.33, p.switch_time);
@@ -86,6 +92,7 @@ pub fn min_effort_profile<T: Real>(
     } else {
         T::zero()
     };
+    // Where the axis drifts with the disturbance cancelled.
     let free = propagate(AxisState::new(T::zero(), x.velocity), T::zero(), k, t);
     let (dx, dv) = (x.error - free.position, vt - free.velocity);
     // End state per unit α for a switch after `ts`.
@@ -110,10 +117,12 @@ pub fn min_effort_profile<T: Real>(
         dv / u.velocity
     };
     let alpha = if alpha.is_finite() { alpha } else { T::zero() };
+    let room = accel_max - x.disturbance.abs();
     Ok(EffortProfile {
-        accel: alpha.clamp(-accel_max, accel_max),
+        accel: alpha.clamp(-room, room),
+        bias: -x.disturbance,
         switch_time: r.x,
-        saturated: alpha.abs() > accel_max,
+        saturated: alpha.abs() > room,
         iterations: r.iterations,
     })
 }

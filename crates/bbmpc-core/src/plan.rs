@@ -10,9 +10,9 @@
 
 use crate::brake::time_to_position;
 use crate::error::{bounded, finite, positive, Error, Result};
-use crate::prediction::{braking_distance, propagate, time_to_speed, AxisState};
+use crate::prediction::{braking_distance, phi1, phi2, propagate, time_to_speed, AxisState};
 use crate::solver::{Bracket, Solver};
-use crate::transition::{AxisLosses, LinearLoss};
+use crate::transition::{AxisLosses, LinearLoss, TransitionLoss};
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
 
@@ -49,29 +49,58 @@ impl<T: Real> AxisProblem<T> {
     }
 }
 
-/// What one axis can do: `ẍ = u − k·ẋ` with `|u| ≤ accel_max`.
+/// What one axis can do: `ẍ = u − k·ẋ + d` with `|u| ≤ accel_max` and a constant
+/// disturbance acceleration `d` (wind k·w, a tilt-gain bias, a CoG offset).
+///
+/// With `d ≠ 0` the closed form still holds with the acceleration shifted by `d`, so a move
+/// becomes asymmetric: it accelerates at `accel_max + d` and brakes at `accel_max − d` (in the
+/// direction of motion).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AxisModel<T> {
     /// Acceleration at full tilt [m/s²] (g·tanθmax for pitch, Eq. 3).
     pub accel_max: T,
     /// Drag rate k = Cd/m [1/s].
     pub drag_rate: T,
+    /// Disturbance acceleration d along the axis [m/s²], |d| < `accel_max`.
+    pub disturbance: T,
 }
 
 impl<T: Real> AxisModel<T> {
+    /// An axis without disturbance.
+    pub fn new(accel_max: T, drag_rate: T) -> Self {
+        AxisModel {
+            accel_max,
+            drag_rate,
+            disturbance: T::zero(),
+        }
+    }
+
     /// The longitudinal (pitch) axis of `vehicle` at full pitch.
     pub fn pitch(vehicle: &Vehicle<T>) -> Self {
-        AxisModel {
-            accel_max: vehicle.pitch_accel(vehicle.max_pitch),
-            drag_rate: vehicle.drag_rate(),
-        }
+        Self::new(vehicle.pitch_accel(vehicle.max_pitch), vehicle.drag_rate())
     }
 
     /// The lateral (roll) axis of `vehicle` at full roll, flown at `pitch` [rad] (Eq. 5).
     pub fn roll(vehicle: &Vehicle<T>, pitch: T) -> Self {
+        Self::new(
+            vehicle.roll_accel(vehicle.max_roll, pitch),
+            vehicle.drag_rate(),
+        )
+    }
+
+    /// The same axis under a disturbance acceleration `d` [m/s²].
+    pub fn with_disturbance(self, d: T) -> Self {
         AxisModel {
-            accel_max: vehicle.roll_accel(vehicle.max_roll, pitch),
-            drag_rate: vehicle.drag_rate(),
+            disturbance: d,
+            ..self
+        }
+    }
+
+    /// The same axis with another drag rate [1/s].
+    pub fn with_drag_rate(self, k: T) -> Self {
+        AxisModel {
+            drag_rate: k,
+            ..self
         }
     }
 }
@@ -84,6 +113,7 @@ pub(crate) struct Checked<T> {
     pub target_speed: T,
     pub accel_max: T,
     pub k: T,
+    pub disturbance: T,
 }
 
 /// Largest |error| a per-axis search accepts [m] (beyond any flight; keeps every bounded
@@ -111,7 +141,16 @@ pub(crate) fn check<T: Real>(p: &AxisProblem<T>, m: &AxisModel<T>) -> Result<Che
     }
     let accel_max = positive("accel_max", m.accel_max)?;
     let k = positive("drag_rate", m.drag_rate)?;
-    if target_speed * k >= accel_max {
+    let disturbance = finite("disturbance", m.disturbance)?;
+    if disturbance.abs() >= accel_max {
+        return Err(Error::OutOfRange {
+            field: "disturbance",
+            expected: "|disturbance| < accel_max",
+        });
+    }
+    // Toward the target the net acceleration at full tilt is accel_max ± d: the desired speed
+    // must stay below the terminal speed in the harder direction.
+    if target_speed * k >= accel_max - disturbance.abs() {
         return Err(Error::TargetSpeedUnreachable);
     }
     Ok(Checked {
@@ -120,6 +159,7 @@ pub(crate) fn check<T: Real>(p: &AxisProblem<T>, m: &AxisModel<T>) -> Result<Che
         target_speed,
         accel_max,
         k,
+        disturbance,
     })
 }
 
@@ -167,7 +207,7 @@ const MAX_DOUBLINGS: u32 = 48;
 /// ```
 /// use bbmpc_core::{plan_axis, propagate, braking_distance, AxisLosses, AxisModel, AxisProblem,
 ///     AxisState, PlanStatus, Solver};
-/// let model = AxisModel { accel_max: 9.81 * 0.5f64.tan(), drag_rate: 1.3 };
+/// let model = AxisModel::new(9.81 * 0.5f64.tan(), 1.3);
 /// let p = plan_axis(&AxisProblem::new(4.5, 0.0, 0.0), &model, &AxisLosses::none(),
 ///     &Solver::new(1e-9, 100)).unwrap();
 /// assert_eq!(p.status, PlanStatus::Nominal);
@@ -232,15 +272,20 @@ fn plan_checked<T: Real>(
     ))
 }
 
-/// One move in the normalised frame: the target `d` ahead, speed `u` toward it.
+/// One move in the normalised frame: the target `d` ahead, speed `u` toward it; full tilt
+/// accelerates at `a` and brakes at `decel` (both net of the disturbance `dn` along the move).
 struct Move<T> {
     dir: T,
     d: T,
     u: T,
     vd: T,
     a: T,
+    decel: T,
+    dn: T,
     k: T,
     loss: LinearLoss<T>,
+    /// The command's own acceleration (±accel_max), reported in the plan.
+    accel_max: T,
 }
 
 impl<T: Real> Move<T> {
@@ -250,14 +295,18 @@ impl<T: Real> Move<T> {
         } else {
             -T::one()
         };
+        let dn = x.disturbance * dir;
         Move {
             dir,
             d: x.error.abs(),
             u: x.velocity * dir,
             vd: x.target_speed,
-            a: x.accel_max,
+            a: x.accel_max + dn,
+            decel: x.accel_max - dn,
+            dn,
             k: x.k,
             loss: *losses.toward(dir),
+            accel_max: x.accel_max,
         }
     }
 
@@ -270,7 +319,7 @@ impl<T: Real> Move<T> {
             direction: self.dir,
             switch_time,
             eta,
-            accel: self.a * self.dir,
+            accel: self.accel_max * self.dir,
             status,
             iterations,
         }
@@ -279,13 +328,13 @@ impl<T: Real> Move<T> {
     /// Stop-point error if the switch is commanded after `ts` (the searched function).
     fn stop_error(&self, ts: T) -> T {
         let s1 = propagate(self.start(), self.a, self.k, ts);
-        let l = self.loss.at(s1.velocity);
+        let l = self.transition_loss(s1.velocity);
         // A rotation slows the vehicle but cannot reverse it: clamp bad loss models there.
         let (xt, vt) = (
             s1.position + l.dx,
             (s1.velocity + l.dv).max(s1.velocity.min(T::zero())),
         );
-        match braking_distance(vt, self.vd, self.a, self.k) {
+        match braking_distance(vt, self.vd, self.decel, self.k) {
             Some(dist) => xt + dist - self.d,
             None => xt - self.d,
         }
@@ -299,7 +348,7 @@ impl<T: Real> Move<T> {
         let (a, k) = (self.a, self.k);
         let s1 = propagate(self.start(), a, k, ts);
         let (v1, a1) = (s1.velocity, a - k * s1.velocity);
-        let l = self.loss.at(v1);
+        let l = self.transition_loss(v1);
         let floor = v1.min(T::zero());
         let (xt, raw_vt) = (s1.position + l.dx, v1 + l.dv);
         let (vt, dvt) = if raw_vt >= floor {
@@ -308,8 +357,9 @@ impl<T: Real> Move<T> {
             (floor, T::zero())
         };
         let dxt = v1 + self.loss.dx[1] * a1;
-        match braking_distance(vt, self.vd, a, k) {
-            Some(dist) => (xt + dist - self.d, dxt + vt / (a + k * vt) * dvt),
+        let b = self.decel;
+        match braking_distance(vt, self.vd, b, k) {
+            Some(dist) => (xt + dist - self.d, dxt + vt / (b + k * vt) * dvt),
             None => (xt - self.d, dxt),
         }
     }
@@ -317,8 +367,23 @@ impl<T: Real> Move<T> {
     /// Arrival time for a switch after `ts`: accelerate, rotate, brake down to v_d.
     fn arrival(&self, ts: T) -> T {
         let s1 = propagate(self.start(), self.a, self.k, ts);
-        let l = self.loss.at(s1.velocity);
-        ts + l.dt + time_to_speed(s1.velocity + l.dv, self.vd, -self.a, self.k).unwrap_or(T::zero())
+        let l = self.transition_loss(s1.velocity);
+        let braking = time_to_speed(s1.velocity + l.dv, self.vd, -self.decel, self.k);
+        ts + l.dt + braking.unwrap_or(T::zero())
+    }
+
+    /// The transition losses at switch speed `v1`, with what the disturbance adds over the
+    /// rotation (d·φ2, d·φ1: the losses are measured or modelled without it).
+    fn transition_loss(&self, v1: T) -> TransitionLoss<T> {
+        let l = self.loss.at(v1);
+        if self.dn == T::zero() {
+            return l;
+        }
+        TransitionLoss {
+            dx: l.dx + self.dn * phi2(self.k, l.dt),
+            dv: l.dv + self.dn * phi1(self.k, l.dt),
+            ..l
+        }
     }
 
     /// Switching at the earliest possible time `t_lo` already reaches the target.
@@ -326,7 +391,7 @@ impl<T: Real> Move<T> {
         let (a, k, d) = (self.a, self.k, self.d);
         if t_lo == T::zero() {
             // Too fast already: braking right now passes the target before reaching v_d.
-            let (eta, it) = time_to_position(self.start(), -a, k, d, self.vd, solver);
+            let (eta, it) = time_to_position(self.start(), -self.decel, k, d, self.vd, solver);
             return Ok(self.plan(T::zero(), eta, PlanStatus::BrakeNow, it));
         }
         if propagate(self.start(), a, k, t_lo).position >= d {

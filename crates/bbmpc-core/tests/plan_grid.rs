@@ -8,10 +8,7 @@ use bbmpc_core::{
 
 /// The uncompensated plan of one move.
 fn plan<T: Real>(e: T, v: T, vd: T, a: T, k: T, solver: &Solver<T>) -> Result<AxisPlan<T>> {
-    let model = AxisModel {
-        accel_max: a,
-        drag_rate: k,
-    };
+    let model = AxisModel::new(a, k);
     plan_axis(
         &AxisProblem::new(e, v, vd),
         &model,
@@ -105,19 +102,13 @@ fn min_effort_arrives_at_eta() {
         (0.2, -1.0, 0.8),
         (3.0, 0.0, 1.96),
     ] {
-        let model = AxisModel {
-            accel_max: amax,
-            drag_rate: k,
-        };
+        let model = AxisModel::new(amax, k);
         let a = min_effort_accel(&AxisProblem::new(e, v, 0.0), t, &model).unwrap();
         let s = propagate(AxisState::new(0.0, v), a, k, t);
         assert!((s.position - e).abs() < 1e-9, "e={e} v={v} t={t}");
     }
     // Too far for the time available: saturates at the limit.
-    let weak = AxisModel {
-        accel_max: 5.0,
-        drag_rate: k,
-    };
+    let weak = AxisModel::new(5.0, k);
     assert_eq!(
         min_effort_accel(&AxisProblem::new(100.0, 0.0, 0.0), 1.0, &weak),
         Ok(5.0)
@@ -158,10 +149,7 @@ fn bad_inputs_are_typed_errors() {
         dx: [f64::NAN, 0.0],
         ..LinearLoss::zero()
     };
-    let model = AxisModel {
-        accel_max: 5.0,
-        drag_rate: 1.0,
-    };
+    let model = AxisModel::new(5.0, 1.0);
     assert_eq!(
         plan_axis(
             &AxisProblem::new(1.0, 0.0, 0.0),
@@ -208,10 +196,7 @@ fn bad_inputs_are_typed_errors() {
 fn fuzzer_finding_overflow_is_an_error_not_an_infinite_plan() {
     // Found by `cargo fuzz run plan_axis`: finite but extreme inputs overflowed the ETA. The
     // velocity it used (4.6e101 m/s) is now out of range; extreme losses still overflow.
-    let model = AxisModel {
-        accel_max: 4.03e175,
-        drag_rate: 9.1e-260,
-    };
+    let model = AxisModel::new(4.03e175, 9.1e-260);
     let solver = Solver::default();
     let fuzzed = AxisProblem::new(4.03e-265_f64, 4.575682163245344e101, 3.38e-308);
     assert!(matches!(
@@ -233,4 +218,104 @@ fn fuzzer_finding_overflow_is_an_error_not_an_infinite_plan() {
         &solver,
     );
     assert_eq!(r, Err(Error::NonFinite { field: "plan" }));
+}
+
+/// RK4 of ẍ = u − k·ẋ + d over `t` (an integrator independent of the closed form).
+fn rk4(x: f64, v: f64, u: f64, d: f64, k: f64, t: f64) -> (f64, f64) {
+    let n = 4000;
+    let h = t / n as f64;
+    let f = |v: f64| u + d - k * v;
+    let (mut x, mut v) = (x, v);
+    for _ in 0..n {
+        let (k1x, k1v) = (v, f(v));
+        let (k2x, k2v) = (v + 0.5 * h * k1v, f(v + 0.5 * h * k1v));
+        let (k3x, k3v) = (v + 0.5 * h * k2v, f(v + 0.5 * h * k2v));
+        let (k4x, k4v) = (v + h * k3v, f(v + h * k3v));
+        x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+        v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+    }
+    (x, v)
+}
+
+#[test]
+fn disturbed_plans_land_on_the_target_under_an_independent_integrator() {
+    let (a, k) = (9.80665 * 30f64.to_radians().tan(), 0.56 / 0.42);
+    let solver = Solver::new(1e-10, 200);
+    let mut nominal = 0;
+    for &dist in &[0.8, 2.5, 4.5, 9.0] {
+        for &sign in &[1.0, -1.0] {
+            for &frac in &[-0.5, -0.2, 0.0, 0.2, 0.5] {
+                for &(v0, vd) in &[(0.0, 0.0), (1.0, 0.0), (0.0, 1.5), (-1.0, 1.0)] {
+                    let d = frac * a;
+                    let model = AxisModel::new(a, k).with_disturbance(d);
+                    let problem = AxisProblem::new(sign * dist, sign * v0, vd);
+                    let p = plan_axis(&problem, &model, &AxisLosses::none(), &solver).unwrap();
+                    if p.status != PlanStatus::Nominal {
+                        continue;
+                    }
+                    nominal += 1;
+                    // Fly it in world coordinates: full tilt toward the target, then against.
+                    let (x1, v1) = rk4(0.0, sign * v0, p.accel, d, k, p.switch_time);
+                    let (x2, v2) = rk4(x1, v1, -p.accel, d, k, p.eta - p.switch_time);
+                    let ctx = format!("dist={dist} sign={sign} d={frac}a v0={v0} vd={vd}");
+                    assert!((x2 - sign * dist).abs() < 1e-6, "{ctx}: ends at {x2}");
+                    assert!((v2 - sign * vd).abs() < 1e-6, "{ctx}: speed {v2}");
+                }
+            }
+        }
+    }
+    assert!(nominal > 100, "{nominal} nominal plans");
+    // A disturbance the tilt cannot overcome is refused, naming it.
+    let strong = AxisModel::new(a, k).with_disturbance(-a);
+    assert!(matches!(
+        plan_axis(
+            &AxisProblem::new(1.0, 0.0, 0.0),
+            &strong,
+            &AxisLosses::none(),
+            &solver
+        ),
+        Err(Error::OutOfRange {
+            field: "disturbance",
+            ..
+        })
+    ));
+}
+
+#[test]
+fn disturbed_braking_and_min_effort_hold_under_an_independent_integrator() {
+    use bbmpc_core::{brake_accel, min_effort_profile};
+    let (a, k) = (5.66, 1.33);
+    let solver = Solver::new(1e-12, 200);
+    for &d in &[-1.5_f64, -0.4, 0.0, 0.7, 2.0] {
+        let model = AxisModel::new(a, k).with_disturbance(d);
+        // Beyond what coasting reaches under a tailwind no constant command stops there.
+        let far = brake_accel(&AxisProblem::new(10.0, 3.0, 0.0), &model, &solver).unwrap();
+        assert!(!far.exact, "d={d}");
+        // Braking at 3 m/s toward a target between the stops of the weakest command (none, or
+        // just cancelling a tailwind) and of full command: it lands at rest on the target.
+        let (soft, hard) = (
+            braking_distance(3.0, 0.0, (-d).max(0.0), k).unwrap(),
+            braking_distance(3.0, 0.0, a - d, k).unwrap(),
+        );
+        let target = 0.5 * (soft + hard);
+        let b = brake_accel(&AxisProblem::new(target, 3.0, 0.0), &model, &solver).unwrap();
+        assert!(b.exact, "d={d}");
+        let (x, v) = rk4(0.0, 3.0, b.accel, d, k, b.eta);
+        assert!(
+            (x - target).abs() < 1e-6 && v.abs() < 1e-6,
+            "brake d={d}: {x} {v}"
+        );
+        // Minimum effort: 1.5 m in 2 s, arriving at rest.
+        let p = min_effort_profile(&AxisProblem::new(1.5, 0.2, 0.0), 2.0, &model, &solver).unwrap();
+        assert_eq!(p.bias, -d);
+        let (x1, v1) = rk4(0.0, 0.2, p.bias + p.accel, d, k, p.switch_time);
+        let (x2, v2) = rk4(x1, v1, p.bias - p.accel, d, k, 2.0 - p.switch_time);
+        assert!(
+            (x2 - 1.5).abs() < 1e-6 && v2.abs() < 1e-6,
+            "profile d={d}: {x2} {v2}"
+        );
+        let c = min_effort_accel(&AxisProblem::new(1.5, 0.2, 0.0), 2.0, &model).unwrap();
+        let (xc, _) = rk4(0.0, 0.2, c, d, k, 2.0);
+        assert!((xc - 1.5).abs() < 1e-6, "constant d={d}: {xc}");
+    }
 }

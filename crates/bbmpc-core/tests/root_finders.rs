@@ -14,10 +14,7 @@ fn plan_with(
     tol: f64,
     loss: &LinearLoss<f64>,
 ) -> (f64, u32) {
-    let model = AxisModel {
-        accel_max: 9.80665 * 30f64.to_radians().tan(),
-        drag_rate: 0.56 / 0.42,
-    };
+    let model = AxisModel::new(9.80665 * 30f64.to_radians().tan(), 0.56 / 0.42);
     let solver = Solver::new(tol, 200).with_method(method);
     let problem = AxisProblem::new(d, v0, vd);
     let p = plan_axis(&problem, &model, &AxisLosses::symmetric(*loss), &solver).unwrap();

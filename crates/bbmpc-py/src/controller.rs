@@ -80,7 +80,8 @@ impl Controller {
     #[new]
     #[pyo3(signature = (vehicle, *, transition=None, dt=None, tolerance=None, max_iterations=None,
         axis_hysteresis=None, capture_radius=None, arrival_margin=None, hold_gains=None,
-        altitude_gains=None, altitude_ki=None, max_thrust=None, root_finder=None, latency=None))]
+        altitude_gains=None, altitude_ki=None, max_thrust=None, root_finder=None, latency=None,
+        estimation=None, velocity_noise=None, estimate_drag=None))]
     #[allow(clippy::too_many_arguments)] // one keyword per setting, as Python users expect
     fn new(
         vehicle: &Vehicle,
@@ -97,6 +98,9 @@ impl Controller {
         max_thrust: Option<f64>,
         root_finder: Option<&str>,
         latency: Option<f64>,
+        estimation: Option<bool>,
+        velocity_noise: Option<f64>,
+        estimate_drag: Option<bool>,
     ) -> PyResult<Self> {
         let d = core_::ControllerConfig::<f64>::default();
         let hold = hold_gains.map_or(d.hold, |(kp, kd, ki)| core_::HoldGains {
@@ -123,6 +127,22 @@ impl Controller {
             max_thrust: max_thrust.unwrap_or(d.max_thrust),
             transition: transition::from_py(transition)?,
             latency: latency.unwrap_or(d.latency),
+            estimator: {
+                let e = core_::EstimatorConfig {
+                    enabled: estimation.unwrap_or(d.estimator.enabled),
+                    velocity_noise: velocity_noise.unwrap_or(d.estimator.velocity_noise),
+                    ..d.estimator
+                };
+                match estimate_drag {
+                    // k fixed at the vehicle's: no prior uncertainty, no random walk.
+                    Some(false) => core_::EstimatorConfig {
+                        drag_walk: 0.0,
+                        drag_prior: 0.0,
+                        ..e
+                    },
+                    _ => e,
+                }
+            },
         };
         Ok(Controller {
             inner: core(core_::Controller::new(vehicle.inner, config))?,
@@ -181,6 +201,24 @@ impl Controller {
         phase_name(self.inner.phase())
     }
 
+    /// The estimator's belief, or None with estimation off: {"disturbance": (dx, dy) [m/s²]
+    /// in the world frame, "disturbance_std": (σx, σy), "drag_rate": k [1/s], "updates": n}.
+    #[getter]
+    fn estimates<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(e) = self.inner.estimates() else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        d.set_item("disturbance", (e.disturbance[0], e.disturbance[1]))?;
+        d.set_item(
+            "disturbance_std",
+            (e.disturbance_std[0], e.disturbance_std[1]),
+        )?;
+        d.set_item("drag_rate", e.drag_rate)?;
+        d.set_item("updates", e.updates)?;
+        Ok(Some(d))
+    }
+
     /// Losses in use: {"x+": {"dt": [c0, cv], "dx": [...], "dv": [...]}, "x-": ..., "y+", "y-"}
     /// (each `c0 + cv·v_i`). With OnlineTransition these are the current RLS estimates.
     fn transition_losses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -223,5 +261,7 @@ pub fn default_config<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         },
     )?;
     out.set_item("latency", d.latency)?;
+    out.set_item("estimation", d.estimator.enabled)?;
+    out.set_item("velocity_noise", d.estimator.velocity_noise)?;
     Ok(out)
 }

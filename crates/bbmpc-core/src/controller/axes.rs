@@ -224,10 +224,10 @@ impl<T: Real> Controller<T> {
         let step = self.vehicle.pitch_for_accel(prof.accel).abs() * c(2.0);
         let lead = self.compensation.flip_delay(step, axis);
         if prof.switch_time > cfg.dt * c(SWITCH_WITHIN_TICKS) + lead {
-            Ok(prof.accel)
+            Ok(prof.bias + prof.accel)
         } else {
             st.nc_braking = true;
-            Ok(-prof.accel)
+            Ok(prof.bias - prof.accel)
         }
     }
 }

@@ -1,12 +1,14 @@
 //! Controller settings: everything but the vehicle.
 
 use crate::error::{finite, positive, Error, Result};
+use crate::estimator::EstimatorConfig;
 use crate::solver::Solver;
 use crate::transition::Transition;
 use crate::{c, Real};
 
 /// Gains of the low-gain position hold that takes over after the target is crossed.
-/// Acceleration command per horizontal axis: `kp·e − kd·v + ki·∫e` [m/s²].
+/// Acceleration command per horizontal axis: `kp·e − kd·v + ki·∫e − d̂` [m/s²], with the
+/// estimated disturbance `d̂` fed forward when estimation is on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HoldGains<T> {
     /// Position gain [1/s²].
@@ -15,8 +17,10 @@ pub struct HoldGains<T> {
     pub kd: T,
     /// Integral gain [1/s³].
     pub ki: T,
-    /// Bound on |∫e| [m·s] (anti-windup).
-    pub integral_limit: T,
+    /// Anti-windup: |ki·∫e| is bounded to this fraction of the full-tilt acceleration, so the
+    /// integral can hold the vehicle against whatever the tilt limit can (a breeze needs
+    /// ~g·tan θ of a few degrees) without a fixed acceleration cap.
+    pub authority: T,
 }
 
 /// Controller settings (everything but the vehicle).
@@ -54,6 +58,9 @@ pub struct ControllerConfig<T> {
     /// measured state is first predicted that far ahead with the last command's acceleration,
     /// so the plan starts where the vehicle will be when this command acts. 0 disables.
     pub latency: T,
+    /// Online estimation of the disturbance and the drag rate ([`crate::estimator`]); the
+    /// plans, the latency prediction and the hold then use the estimates.
+    pub estimator: EstimatorConfig<T>,
 }
 
 impl<T: Real> Default for ControllerConfig<T> {
@@ -69,7 +76,7 @@ impl<T: Real> Default for ControllerConfig<T> {
                 kp: c(2.0),
                 kd: c(2.5),
                 ki: c(0.2),
-                integral_limit: c(1.0),
+                authority: c(0.5),
             },
             altitude_kp: c(6.0),
             altitude_kd: c(4.0),
@@ -77,6 +84,10 @@ impl<T: Real> Default for ControllerConfig<T> {
             max_thrust: T::zero(),
             transition: Transition::None,
             latency: T::zero(),
+            estimator: EstimatorConfig {
+                enabled: false,
+                ..EstimatorConfig::default()
+            },
         }
     }
 }
@@ -99,7 +110,7 @@ impl<T: Real> ControllerConfig<T> {
             ("hold.kp", self.hold.kp),
             ("hold.kd", self.hold.kd),
             ("hold.ki", self.hold.ki),
-            ("hold.integral_limit", self.hold.integral_limit),
+            ("hold.authority", self.hold.authority),
             ("altitude_kp", self.altitude_kp),
             ("altitude_kd", self.altitude_kd),
             ("altitude_ki", self.altitude_ki),
@@ -113,6 +124,7 @@ impl<T: Real> ControllerConfig<T> {
                 });
             }
         }
+        self.estimator.validate()?;
         self.transition.validate()
     }
 }

@@ -31,21 +31,29 @@ pub(crate) fn altitude_accel<T: Real>(
     az.clamp(-g * c(MAX_DESCENT_FRACTION_OF_G), g)
 }
 
-/// Horizontal acceleration of the hold PID per axis [m/s²], updating its integral.
+/// Horizontal acceleration of the hold PID per axis [m/s²], updating its integral; `d` is
+/// the estimated disturbance (fed forward), `a_max` the full-tilt acceleration [m/s²].
 pub(crate) fn hold_accel<T: Real>(
     cfg: &ControllerConfig<T>,
     st: &mut State<T>,
     e: &PerAxis<T>,
     v: &PerAxis<T>,
+    d: &PerAxis<T>,
+    a_max: T,
 ) -> PerAxis<T> {
     let h = &cfg.hold;
-    let lim = h.integral_limit;
+    // No integral gain: nothing to bound (and nothing integrates into the command).
+    let lim = if h.ki > T::zero() {
+        h.authority * a_max / h.ki
+    } else {
+        T::zero()
+    };
     PerAxis::from_fn(|axis: AxisId| {
         // Conditional integration: only near the target, so a large handover error cannot
         // wind the integrator up.
         if e[axis].abs() <= cfg.capture_radius {
             st.integral[axis] = (st.integral[axis] + e[axis] * cfg.dt).clamp(-lim, lim);
         }
-        h.kp * e[axis] - h.kd * v[axis] + h.ki * st.integral[axis]
+        h.kp * e[axis] - h.kd * v[axis] + h.ki * st.integral[axis] - d[axis]
     })
 }

@@ -15,9 +15,10 @@ pub use state::Phase;
 
 use crate::axis::{AxisId, PerAxis};
 use crate::error::{bounded, finite, Error, Result};
+use crate::estimator::{Estimates, Estimator};
 use crate::plan::{AxisModel, PlanStatus};
 use crate::prediction::{propagate, AxisState};
-use crate::transition::{AxisLosses, Compensation};
+use crate::transition::{AxisLosses, Compensation, Transition};
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
 use axes::{hand_over, select_critical_axis, Tick, TickPlan};
@@ -51,7 +52,22 @@ pub struct Controller<T> {
     config: ControllerConfig<T>,
     compensation: Compensation<T>,
     state: State<T>,
+    /// What the vehicle flies (updated each tick with the state; reset with it).
+    estimator: Estimator<T>,
 }
+
+/// What a tick believes of the vehicle, in the heading frame.
+#[derive(Debug, Clone, Copy)]
+struct Belief<T> {
+    /// Disturbance acceleration per axis [m/s²].
+    disturbance: PerAxis<T>,
+    /// Drag rate [1/s].
+    drag_rate: T,
+}
+
+/// The disturbance is kept this far inside the full-tilt acceleration of each axis, so a
+/// move can always make progress against it.
+const MAX_DISTURBANCE_FRACTION: f64 = 0.9;
 
 /// Largest accepted |position| or |target| component [m]: beyond this the model is meaningless.
 const MAX_POSITION: f64 = 1.0e5;
@@ -73,7 +89,16 @@ impl<T: Real> Controller<T> {
             config,
             compensation: config.transition.compile(&vehicle),
             state: State::new(),
+            estimator: Self::fresh_estimator(&vehicle, &config),
         })
+    }
+
+    fn fresh_estimator(vehicle: &Vehicle<T>, config: &ControllerConfig<T>) -> Estimator<T> {
+        let attitude = match config.transition {
+            Transition::RateLimited(m) => Some(m),
+            _ => None,
+        };
+        Estimator::new(vehicle, config.dt, attitude, config.estimator)
     }
 
     /// The vehicle model.
@@ -102,9 +127,18 @@ impl<T: Real> Controller<T> {
         self.state.phase
     }
 
-    /// Forgets the current maneuver (the next update starts a new one).
+    /// What the estimator believes (world frame); `None` with estimation off.
+    pub fn estimates(&self) -> Option<Estimates<T>> {
+        self.config
+            .estimator
+            .enabled
+            .then(|| self.estimator.estimates())
+    }
+
+    /// Forgets the current maneuver and the estimates (the next update starts a new flight).
     pub fn reset(&mut self) {
         self.state = State::new();
+        self.estimator = Self::fresh_estimator(&self.vehicle, &self.config);
     }
 
     /// One control tick.
@@ -128,10 +162,20 @@ impl<T: Real> Controller<T> {
         } else {
             self.state
         };
-        let cmd = self.step(&mut st, position, velocity, target_speed, yaw)?;
+        let mut estimator = self.estimator;
+        let estimating = self.config.estimator.enabled;
+        if estimating {
+            estimator.observe([velocity[0], velocity[1]], self.config.dt);
+        }
+        let belief = self.belief(&estimator, yaw);
+        let cmd = self.step(&mut st, &belief, position, velocity, target_speed, yaw)?;
         for v in [cmd.pitch, cmd.roll, cmd.thrust, cmd.eta] {
             finite("command", v)?;
         }
+        if estimating {
+            estimator.command(&self.vehicle, cmd.pitch, cmd.roll, yaw, self.config.dt);
+        }
+        self.estimator = estimator;
         st.last_pitch = cmd.pitch;
         st.last_accel = PerAxis::new(
             self.vehicle.pitch_accel(cmd.pitch),
@@ -144,10 +188,42 @@ impl<T: Real> Controller<T> {
         Ok(cmd)
     }
 
+    /// The estimates in the heading frame, or the vehicle's model without estimation.
+    fn belief(&self, estimator: &Estimator<T>, yaw: T) -> Belief<T> {
+        if !self.config.estimator.enabled {
+            return Belief {
+                disturbance: PerAxis::splat(T::zero()),
+                drag_rate: self.vehicle.drag_rate(),
+            };
+        }
+        let est = estimator.estimates();
+        let [dx, dy] = est.disturbance;
+        let (s, co) = yaw.sin_cos();
+        Belief {
+            // World → heading frame (rotate by −yaw).
+            disturbance: PerAxis::new(co * dx + s * dy, -s * dx + co * dy),
+            drag_rate: est.drag_rate,
+        }
+    }
+
+    /// The axis models of this tick: full tilt (roll at the last pitch, Eq. 5) under the
+    /// believed drag and disturbance.
+    fn axis_model(&self, axis: AxisId, pitch: T, belief: &Belief<T>) -> AxisModel<T> {
+        let veh = &self.vehicle;
+        let m = match axis {
+            AxisId::X => AxisModel::pitch(veh),
+            AxisId::Y => AxisModel::roll(veh, pitch),
+        };
+        let bound = m.accel_max * c(MAX_DISTURBANCE_FRACTION);
+        m.with_drag_rate(belief.drag_rate)
+            .with_disturbance(belief.disturbance[axis].clamp(-bound, bound))
+    }
+
     /// The paper's loop on a copy of the state.
     fn step(
         &self,
         st: &mut State<T>,
+        belief: &Belief<T>,
         p: [T; 3],
         v: [T; 3],
         target_speed: T,
@@ -155,16 +231,18 @@ impl<T: Real> Controller<T> {
     ) -> Result<Command<T>> {
         let veh = &self.vehicle;
         let az = hold::altitude_accel(&self.config, st, veh.g, st.target[2] - p[2], v[2]);
-        let (e, vh) = self.heading_frame_state(st, p, v, yaw);
-        let model = PerAxis::new(AxisModel::pitch(veh), AxisModel::roll(veh, st.last_pitch));
+        let (e, vh) = self.heading_frame_state(st, belief, p, v, yaw);
+        let model = PerAxis::from_fn(|axis| self.axis_model(axis, st.last_pitch, belief));
         let crit = select_critical_axis(st, &e, self.config.axis_hysteresis);
-        let terminal = model[crit].accel_max / model[crit].drag_rate;
+        let m = &model[crit];
+        let terminal = (m.accel_max - m.disturbance.abs()) / m.drag_rate;
         let vd = target_speed.min(terminal * c(TERMINAL_SPEED_FRACTION));
         self.observe_transition(st, &e, &vh);
         hand_over(st, crit, &e, &vh, vd, self.config.capture_radius);
         let mut out = TickPlan::hold();
         let accel = if st.phase == Phase::Hold {
-            hold::hold_accel(&self.config, st, &e, &vh)
+            let a_max = veh.pitch_accel(veh.max_pitch);
+            hold::hold_accel(&self.config, st, &e, &vh, &belief.disturbance, a_max)
         } else {
             let tick = Tick {
                 e,
@@ -176,10 +254,7 @@ impl<T: Real> Controller<T> {
             acc[crit] = self.critical_accel(st, crit, &tick, &model[crit], &mut out)?;
             let nc = crit.other();
             // The non-critical roll axis is planned at zero pitch.
-            let nc_model = match nc {
-                AxisId::X => model.x,
-                AxisId::Y => AxisModel::roll(veh, T::zero()),
-            };
+            let nc_model = self.axis_model(nc, T::zero(), belief);
             acc[nc] = self.non_critical_accel(st, nc, &tick, &nc_model, &mut out)?;
             acc
         };
@@ -202,6 +277,7 @@ impl<T: Real> Controller<T> {
     fn heading_frame_state(
         &self,
         st: &State<T>,
+        belief: &Belief<T>,
         p: [T; 3],
         v: [T; 3],
         yaw: T,
@@ -215,14 +291,10 @@ impl<T: Real> Controller<T> {
         if latency <= T::zero() {
             return (e, vh);
         }
-        let k = self.vehicle.drag_rate();
+        let k = belief.drag_rate;
         let ahead = PerAxis::from_fn(|axis| {
-            propagate(
-                AxisState::new(T::zero(), vh[axis]),
-                st.last_accel[axis],
-                k,
-                latency,
-            )
+            let a = st.last_accel[axis] + belief.disturbance[axis];
+            propagate(AxisState::new(T::zero(), vh[axis]), a, k, latency)
         });
         (
             PerAxis::from_fn(|axis| e[axis] - ahead[axis].position),
