@@ -27,6 +27,21 @@ def test_simplified_min_time_equals_bang_bang_plan(distance, cd, tilt_deg):
     assert u[0] == pytest.approx(1.0, abs=1e-6) and u[-1] == pytest.approx(-1.0, abs=1e-6)
 
 
+@pytest.mark.parametrize("d", [1.3, -1.3, 2.0])
+def test_disturbed_plan_equals_casadi_min_time_with_the_same_disturbance(d):
+    """A constant wind-like acceleration along the move: the asymmetric bang-bang plan is the
+    minimum time of the simplified model with that disturbance."""
+    veh = bbmpc.Vehicle(0.42, 0.56, math.radians(30))
+    tr = ref.min_time(veh, (0, 0, 1), [(4.5, 0, 1)], intervals=80, disturbance=(d, 0.0))
+    plan = bbmpc.plan_axis(0.0, 0.0, 4.5, 0.0, veh, tolerance=1e-9, disturbance=d)
+    nominal = bbmpc.plan_axis(0.0, 0.0, 4.5, 0.0, veh, tolerance=1e-9)
+    assert tr.duration == pytest.approx(plan.eta, rel=5e-3)
+    assert abs(plan.eta - nominal.eta) > 0.05  # the disturbance matters at this size
+    assert abs(tr.switch_time - plan.switch_time) < 3 / 512
+    with pytest.raises(ValueError, match="disturbance"):
+        ref.min_time(veh, (0, 0, 1), [(1, 0, 1)], disturbance=(1.0,))
+
+
 def test_full_model_and_waypoints():
     veh = bbmpc.Vehicle(0.42, 0.56, math.radians(30))
     simp = ref.min_time(veh, (0, 0, 1.5), [(4.5, 0, 1.5)], intervals=40)

@@ -177,6 +177,7 @@ def plan_axis(
     tolerance: float = 1e-6,
     max_iterations: int = 100,
     root_finder: str = "newton",
+    disturbance: float = 0.0,
 ) -> AxisPlan: ...
 def min_effort_tilt(
     error: float, velocity: float, eta: float, vehicle: Vehicle, *, axis: str = "y", pitch: float = 0.0

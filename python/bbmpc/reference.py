@@ -95,11 +95,14 @@ def min_time(
     attitude_rate: float = 6.0,
     altitude_band: float = 1.0,
     pass_radius: float = 0.0,
+    disturbance: Sequence[float] = (0.0, 0.0),
 ) -> Trajectory:
     """Minimum-time rest-to-rest trajectory through `waypoints` (the last is the target).
 
     ``pass_radius`` [m] > 0 lets the path pass intermediate waypoints within that distance, as
-    the simulated controllers do when they switch to the next waypoint (§6.4's threshold)."""
+    the simulated controllers do when they switch to the next waypoint (§6.4's threshold).
+    ``disturbance`` is a constant horizontal acceleration (x, y) [m/s²] acting throughout
+    (wind k·w), the model the adaptive controller plans with."""
     ca = _casadi()
     if model not in ("simplified", "full"):
         raise ValueError(f"model must be 'simplified' or 'full', got {model!r}")
@@ -107,6 +110,9 @@ def min_time(
         raise ValueError("intervals must be >= 4")
     pts = _legs(start, waypoints)
     k, g = vehicle.drag_rate, vehicle.g
+    if len(disturbance) != 2 or not all(math.isfinite(x) for x in disturbance):
+        raise ValueError(f"disturbance must be two finite accelerations (x, y), got {disturbance!r}")
+    dx, dy = (float(x) for x in disturbance)
     tp, tr = math.tan(vehicle.max_pitch), math.tan(vehicle.max_roll)
     full = model == "full"
     nx, nu = (8, 3) if full else (4, 2)
@@ -116,13 +122,15 @@ def min_time(
             # x = [px, py, pz, vx, vy, vz, pitch, roll]; u = [thrust/m, pitch rate, roll rate]
             th, ph = x[6], x[7]
             a = ca.vertcat(
-                u[0] * ca.cos(ph) * ca.sin(th) - k * x[3],
-                u[0] * ca.sin(ph) - k * x[4],
+                u[0] * ca.cos(ph) * ca.sin(th) - k * x[3] + dx,
+                u[0] * ca.sin(ph) - k * x[4] + dy,
                 u[0] * ca.cos(ph) * ca.cos(th) - g - k * x[5],
             )
             return ca.vertcat(x[3], x[4], x[5], a, u[1], u[2])
         # x = [px, py, vx, vy]; u = [tan(pitch), tan(roll)] (Eq. 3, 5: 1/cosθ = sqrt(1+tan²θ))
-        return ca.vertcat(x[2], x[3], g * u[0] - k * x[2], g * u[1] * ca.sqrt(1 + u[0] ** 2) - k * x[3])
+        return ca.vertcat(
+            x[2], x[3], g * u[0] - k * x[2] + dx, g * u[1] * ca.sqrt(1 + u[0] ** 2) - k * x[3] + dy
+        )
 
     opti = ca.Opti()
     legs = len(pts) - 1

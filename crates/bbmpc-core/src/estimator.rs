@@ -1,5 +1,6 @@
 //! Online estimation of what the vehicle really flies: a horizontal disturbance acceleration
-//! per world axis (wind k·w, a tilt-gain bias, a CoG offset) and the drag rate k.
+//! per world axis (wind k·w, a tilt-gain bias, a CoG offset), the drag rate k, and vertically
+//! the hover thrust (mass × thrust scale, as an acceleration error of the altitude command).
 //!
 //! An extended Kalman filter on the state `[v_x, v_y, d_x, d_y, k]` (world frame, z up):
 //!
@@ -16,13 +17,17 @@
 //! are bounded: |d| by a fraction of the full-tilt acceleration, k within a factor of four of
 //! the vehicle's.
 //!
+//! Vertically a separate two-state filter `[v_z, d_z]` (`v_z⁺ = v_z + Δ·(a_z + d_z)`, `a_z` the
+//! altitude hold's command) learns the hover-thrust error d_z; the horizontal model uses the
+//! vertical acceleration it implies, `(g + a_z + d_z)·tanθ` (climbs and a heavy vehicle alike).
+//!
 //! Fixed size, no allocation, no loops beyond the fixed 5×5 algebra.
 
 use crate::error::{finite, Error, Result};
 use crate::transition::RateLimitedTransition;
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 
 type Vec5<T> = SVector<T, 5>;
 type Mat5<T> = SMatrix<T, 5, 5>;
@@ -111,15 +116,21 @@ pub struct Estimates<T> {
     pub drag_rate: T,
     /// Standard deviation of each disturbance estimate [m/s²].
     pub disturbance_std: [T; 2],
+    /// Vertical acceleration error of the altitude command [m/s²] (negative: the vehicle is
+    /// heavier, or its thrust weaker, than the model).
+    pub vertical_disturbance: T,
+    /// The collective thrust that hovers this vehicle [N], from the vertical error.
+    pub hover_thrust: T,
     /// Ticks on which d and k learnt (not frozen).
     pub updates: u32,
 }
 
-/// The expected attitude counts as settled while it moves slower than this [rad/s] (a flip
-/// runs at the rate limit, several rad/s; noise-driven hold commands move it ~0.3 rad/s) ...
-const SETTLED_RATE: f64 = 1.0;
-/// ... and lags its command by less than this [rad].
-const SETTLED_TILT: f64 = 0.05;
+/// A transient the attitude model may get wrong: the expected attitude lags its command by
+/// more than this [rad], or jumps by more than this in one tick (instantaneous model). Noisy
+/// commands (a few hundredths of a radian) are not transients; flips (0.5–1 rad) are.
+const TRANSIENT_TILT: f64 = 0.15;
+/// ... or the expected attitude is running at (nearly) the rate limit, i.e. flipping.
+const RATE_LIMITED_FRACTION: f64 = 0.9;
 /// The drag rate stays within this factor of the vehicle's.
 const DRAG_FACTOR: f64 = 4.0;
 
@@ -129,6 +140,11 @@ const DRAG_FACTOR: f64 = 4.0;
 pub struct Estimator<T> {
     x: Vec5<T>,
     p: Mat5<T>,
+    /// Vertical filter: [v_z, d_z] and its covariance.
+    z: Vector2<T>,
+    pz: Matrix2<T>,
+    /// The vertical acceleration the last command applies at the expected tilt [m/s²].
+    az: T,
     started: bool,
     /// Expected (pitch, roll) [rad] delivered by the attitude loop.
     attitude: [T; 2],
@@ -143,6 +159,8 @@ pub struct Estimator<T> {
     config: EstimatorConfig<T>,
     k0: T,
     accel_limit: T,
+    mass: T,
+    g: T,
 }
 
 impl<T: Real> Estimator<T> {
@@ -174,6 +192,9 @@ impl<T: Real> Estimator<T> {
         Estimator {
             x: Vec5::from([T::zero(), T::zero(), T::zero(), T::zero(), k0]),
             p: Mat5::zeros(),
+            z: Vector2::zeros(),
+            pz: Matrix2::zeros(),
+            az: T::zero(),
             started: false,
             attitude: [T::zero(); 2],
             accel: [T::zero(); 2],
@@ -184,6 +205,8 @@ impl<T: Real> Estimator<T> {
             config,
             k0,
             accel_limit: a_max * config.disturbance_limit,
+            mass: vehicle.mass,
+            g: vehicle.g,
         }
     }
 
@@ -193,8 +216,17 @@ impl<T: Real> Estimator<T> {
             disturbance: [self.x[2], self.x[3]],
             drag_rate: self.x[4],
             disturbance_std: [self.p[(2, 2)].sqrt(), self.p[(3, 3)].sqrt()],
+            vertical_disturbance: self.z[1],
+            hover_thrust: self.hover_thrust(),
             updates: self.updates,
         }
+    }
+
+    /// m·g²/(g + d_z): in hover the model's thrust m·g yields g + d_z, so the vehicle's
+    /// weight is m·g·g/(g + d_z).
+    fn hover_thrust(&self) -> T {
+        let g = self.g;
+        self.mass * g * g / (g + self.z[1])
     }
 
     /// Whether d and k may learn on this tick.
@@ -203,24 +235,55 @@ impl<T: Real> Estimator<T> {
     }
 
     /// One tick: predicts across `dt` [s] with the expected acceleration, then corrects with
-    /// the measured world-frame horizontal velocity `v` [m/s].
-    pub fn observe(&mut self, v: [T; 2], dt: T) {
+    /// the measured world-frame velocity `v` [m/s] (z up).
+    pub fn observe(&mut self, v: [T; 3], dt: T) {
         let cfg = self.config;
         let r = cfg.velocity_noise * cfg.velocity_noise;
+        let [vx, vy, vz] = v;
         if !self.started {
             let (sd, sk) = (cfg.disturbance_prior, cfg.drag_prior * self.k0);
-            self.x = Vec5::from([v[0], v[1], T::zero(), T::zero(), self.k0]);
+            self.x = Vec5::from([vx, vy, T::zero(), T::zero(), self.k0]);
             self.p = Mat5::from_diagonal(&Vec5::from([r, r, sd * sd, sd * sd, sk * sk]));
+            self.z = Vector2::new(vz, T::zero());
+            self.pz = Matrix2::new(r, T::zero(), T::zero(), sd * sd);
             self.started = true;
             return;
         }
-        let before = (self.x, self.p);
+        let before = (self.x, self.p, self.z, self.pz);
         self.predict(dt);
-        self.correct(v, r);
+        self.correct([vx, vy], r);
+        self.vertical(vz, r, dt);
         self.bound();
-        if !(self.x.iter().all(|x| x.is_finite()) && self.p.iter().all(|x| x.is_finite())) {
+        let finite = self.x.iter().chain(self.p.iter()).all(|x| x.is_finite())
+            && self.z.iter().chain(self.pz.iter()).all(|x| x.is_finite());
+        if !finite {
             // Numerically lost (never seen): keep the last good belief.
-            (self.x, self.p) = before;
+            (self.x, self.p, self.z, self.pz) = before;
+        }
+    }
+
+    /// The vertical filter: predict with the altitude command, correct with v_z.
+    fn vertical(&mut self, vz: T, r: T, dt: T) {
+        let cfg = self.config;
+        let k = self.x[4];
+        let v = self.z[0];
+        self.z[0] = v + dt * (self.az + self.z[1] - k * v);
+        let f = Matrix2::new(T::one() - k * dt, dt, T::zero(), T::one());
+        let qa = cfg.accel_noise * cfg.accel_noise * dt * dt;
+        let qd = cfg.disturbance_walk * cfg.disturbance_walk * dt;
+        self.pz = f * self.pz * f.transpose() + Matrix2::new(qa, T::zero(), T::zero(), qd);
+        let s = self.pz[(0, 0)] + r;
+        let mut gain = self.pz.column(0) / s;
+        if !self.learning() {
+            gain[1] = T::zero();
+        }
+        self.z += gain * (vz - self.z[0]);
+        let a = Matrix2::identity() - gain * Vector2::new(T::one(), T::zero()).transpose();
+        self.pz = a * self.pz * a.transpose() + gain * gain.transpose() * r;
+        if !self.learning() {
+            // Frozen, as horizontally: no correlation left to turn into a jump later.
+            self.pz[(0, 1)] = T::zero();
+            self.pz[(1, 0)] = T::zero();
         }
     }
 
@@ -286,21 +349,32 @@ impl<T: Real> Estimator<T> {
         }
         let f: T = c(DRAG_FACTOR);
         self.x[4] = self.x[4].clamp(self.k0 / f, self.k0 * f);
+        // The thrust can be off by at most half the weight either way.
+        let half_g = self.g * c(0.5);
+        self.z[1] = self.z[1].clamp(-half_g, half_g);
     }
 
-    /// Records the command of this tick (pitch and roll [rad] in the heading frame at `yaw`):
-    /// advances the expected attitude one tick through the attitude model and derives the
-    /// acceleration the next [`Estimator::observe`] predicts with.
-    pub fn command(&mut self, vehicle: &Vehicle<T>, pitch: T, roll: T, yaw: T, dt: T) {
+    /// Records the command of this tick — `tilt` (pitch, roll) [rad] in the heading frame at
+    /// `yaw`, with the altitude hold's vertical acceleration `az` [m/s²] — advances the expected
+    /// attitude one tick through the attitude model, and derives the acceleration the next
+    /// [`Estimator::observe`] predicts with. The thrust yields `g + az + d_z` vertically, so
+    /// the horizontal acceleration is `(g + az + d_z)·tanθ` (Eq. 3 with the climb).
+    pub fn command(&mut self, vehicle: &Vehicle<T>, tilt: (T, T), az: T, yaw: T, dt: T) {
+        let (pitch, roll) = tilt;
         let mut settled = true;
+        let big: T = c(TRANSIENT_TILT);
+        let fast = if self.max_step > T::zero() {
+            (self.max_step * c(RATE_LIMITED_FRACTION)).min(big)
+        } else {
+            big
+        };
         for (angle, cmd) in self.attitude.iter_mut().zip([pitch, roll]) {
             let mut step = (cmd - *angle) * self.lag;
             if self.max_step > T::zero() {
                 step = step.clamp(-self.max_step, self.max_step);
             }
             *angle += step;
-            settled &=
-                (cmd - *angle).abs() <= c(SETTLED_TILT) && step.abs() <= c::<T>(SETTLED_RATE) * dt;
+            settled &= (cmd - *angle).abs() <= big && step.abs() < fast;
         }
         self.settled_for = if settled {
             self.settled_for + dt
@@ -308,7 +382,17 @@ impl<T: Real> Estimator<T> {
             T::zero()
         };
         let [th, ph] = self.attitude;
-        let ah = [vehicle.pitch_accel(th), vehicle.roll_accel(ph, th)];
+        let g = vehicle.g;
+        // The thrust is sized for the commanded tilt; at the expected tilt its vertical part
+        // differs (a flip from level briefly climbs): the applied vertical acceleration.
+        let tilt_ratio = (th.cos() * ph.cos()) / (pitch.cos() * roll.cos());
+        self.az = (g + az) * tilt_ratio - g;
+        // What the thrust really does vertically (the hover error included), per g.
+        let lift = (g + self.az + self.z[1]) / g;
+        let ah = [
+            vehicle.pitch_accel(th) * lift,
+            vehicle.roll_accel(ph, th) * lift,
+        ];
         let (s, co) = yaw.sin_cos();
         // Heading → world frame (rotate by +yaw).
         self.accel = [co * ah[0] - s * ah[1], s * ah[0] + co * ah[1]];
@@ -352,6 +436,7 @@ mod tests {
             let z = [
                 v[0] + vel_noise * noise(2 * i as u64),
                 v[1] + vel_noise * noise(2 * i as u64 + 1),
+                0.0,
             ];
             est.observe(z, dt);
             let pitch = if t < 0.3 {
@@ -361,8 +446,8 @@ mod tests {
             } else {
                 -0.3
             };
-            est.command(&veh, pitch, 0.1, 0.0, dt);
-            plant.command(&veh, pitch, 0.1, 0.0, dt);
+            est.command(&veh, (pitch, 0.1), 0.0, 0.0, dt);
+            plant.command(&veh, (pitch, 0.1), 0.0, 0.0, dt);
             for j in 0..2 {
                 v[j] = propagate(AxisState::new(0.0, v[j]), plant.accel[j] + d[j], k, dt).velocity;
             }

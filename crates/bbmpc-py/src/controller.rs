@@ -202,7 +202,8 @@ impl Controller {
     }
 
     /// The estimator's belief, or None with estimation off: {"disturbance": (dx, dy) [m/s²]
-    /// in the world frame, "disturbance_std": (σx, σy), "drag_rate": k [1/s], "updates": n}.
+    /// in the world frame, "disturbance_std": (σx, σy), "drag_rate": k [1/s],
+    /// "vertical_disturbance": d_z [m/s²], "hover_thrust" [N], "updates": n}.
     #[getter]
     fn estimates<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
         let Some(e) = self.inner.estimates() else {
@@ -215,6 +216,8 @@ impl Controller {
             (e.disturbance_std[0], e.disturbance_std[1]),
         )?;
         d.set_item("drag_rate", e.drag_rate)?;
+        d.set_item("vertical_disturbance", e.vertical_disturbance)?;
+        d.set_item("hover_thrust", e.hover_thrust)?;
         d.set_item("updates", e.updates)?;
         Ok(Some(d))
     }

@@ -83,9 +83,10 @@ pub fn predict<'py>(
     ))
 }
 
-/// Algorithm 1 along the pitch axis (or the roll axis with `axis="y"`, at zero pitch).
+/// Algorithm 1 along the pitch axis (or the roll axis with `axis="y"`, at zero pitch), under
+/// a constant `disturbance` acceleration along the axis [m/s²].
 #[pyfunction]
-#[pyo3(signature = (p0, v0, target, target_speed, vehicle, *, axis="x", transition=None, tolerance=1e-6, max_iterations=100, root_finder="newton"))]
+#[pyo3(signature = (p0, v0, target, target_speed, vehicle, *, axis="x", transition=None, tolerance=1e-6, max_iterations=100, root_finder="newton", disturbance=0.0))]
 #[allow(clippy::too_many_arguments)] // one keyword per setting, as Python users expect
 pub fn plan_axis(
     p0: f64,
@@ -98,13 +99,15 @@ pub fn plan_axis(
     tolerance: f64,
     max_iterations: u32,
     root_finder: &str,
+    disturbance: f64,
 ) -> PyResult<AxisPlan> {
     let veh = &vehicle.inner;
     let id = self::axis(axis)?;
     let model = match id {
         core_::AxisId::X => core_::AxisModel::pitch(veh),
         core_::AxisId::Y => core_::AxisModel::roll(veh, 0.0),
-    };
+    }
+    .with_disturbance(disturbance);
     let compensation = transition::from_py(transition)?.compile(veh);
     let solver = core_::Solver {
         tolerance,

@@ -84,6 +84,7 @@ impl<T: Real> Default for ControllerConfig<T> {
             max_thrust: T::zero(),
             transition: Transition::None,
             latency: T::zero(),
+            // Off: on, the nominal Table 3 is up to 2.6 % slower (forward-up; README).
             estimator: EstimatorConfig {
                 enabled: false,
                 ..EstimatorConfig::default()

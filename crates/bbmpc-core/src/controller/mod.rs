@@ -33,6 +33,8 @@ pub struct Command<T> {
     pub roll: T,
     /// Collective thrust [N].
     pub thrust: T,
+    /// Vertical acceleration the altitude hold asked for [m/s²] (the thrust is sized for it).
+    pub vertical_accel: T,
     /// Predicted time to arrival [s] (0 in hold).
     pub eta: T,
     /// Maneuver phase.
@@ -165,7 +167,7 @@ impl<T: Real> Controller<T> {
         let mut estimator = self.estimator;
         let estimating = self.config.estimator.enabled;
         if estimating {
-            estimator.observe([velocity[0], velocity[1]], self.config.dt);
+            estimator.observe(velocity, self.config.dt);
         }
         let belief = self.belief(&estimator, yaw);
         let cmd = self.step(&mut st, &belief, position, velocity, target_speed, yaw)?;
@@ -173,7 +175,8 @@ impl<T: Real> Controller<T> {
             finite("command", v)?;
         }
         if estimating {
-            estimator.command(&self.vehicle, cmd.pitch, cmd.roll, yaw, self.config.dt);
+            let tilt = (cmd.pitch, cmd.roll);
+            estimator.command(&self.vehicle, tilt, cmd.vertical_accel, yaw, self.config.dt);
         }
         self.estimator = estimator;
         st.last_pitch = cmd.pitch;
@@ -263,6 +266,7 @@ impl<T: Real> Controller<T> {
             pitch,
             roll,
             thrust: self.thrust(pitch, roll, az),
+            vertical_accel: az,
             eta: out.eta,
             phase: st.phase,
             critical: crit,

@@ -1,0 +1,166 @@
+"""Off-model flights: a seeded suite of rest-to-rest moves on a plant that differs from the
+controller's model in every way the adaptive controller must absorb.
+
+Each flight is drawn from its seed alone:
+
+* a horizontal move of 1–6 m in a random direction, at a random heading (yaw);
+* a constant wind of 0–1.5 m/s from any horizontal direction;
+* plant drag and mass each off the model: Cd ×0.7–1.3, mass ×0.85–1.15;
+* the attitude loop: time constant 0.03–0.06 s, rate limit 5–8 rad/s;
+* command latency 0–20 ms; measurement noise σ = 0.02 m and 0.02 m/s.
+
+Every controller is told only the nominal model: the default vehicle, the attitude model of
+the default simulator (6 rad/s, 0.04 s) and no latency. Flights last 8 s.
+
+Per flight: the arrival (first time within 5 cm along track), the overshoot along track and
+the final distance to the target, for the bang-bang controller with estimation, without it,
+and the PID.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from .. import maneuvers as mv
+from .._bbmpc import Controller, RateLimitedTransition, Vehicle
+from ..metrics import arrival_metrics
+from ..pid import PidController, PidGains
+from ..presets import default_vehicle
+from ..sim import SimConfig, Simulator
+
+DURATION = 8.0
+"""[s]"""
+NOMINAL = SimConfig()
+"""The simulator the controllers are told about."""
+CONTROLLERS = ("bangbang-adaptive", "bangbang-comp", "pid")
+
+
+@dataclass
+class OffModelSpec:
+    seed: int
+    distance: float
+    direction: float
+    yaw: float
+    wind: tuple[float, float, float]
+    drag_scale: float
+    mass_scale: float
+    attitude_time_constant: float
+    attitude_rate_limit: float
+    latency: float
+
+
+def draw(seed: int) -> OffModelSpec:
+    """The flight of `seed` (see the module docs)."""
+    rng = np.random.default_rng([seed, 12])
+    ws, wa = float(rng.uniform(0, 1.5)), float(rng.uniform(0, 2 * math.pi))
+    return OffModelSpec(
+        seed=seed,
+        distance=float(rng.uniform(1.0, 6.0)),
+        direction=float(rng.uniform(0, 2 * math.pi)),
+        yaw=float(rng.uniform(-math.pi, math.pi)),
+        wind=(ws * math.cos(wa), ws * math.sin(wa), 0.0),
+        drag_scale=float(rng.uniform(0.7, 1.3)),
+        mass_scale=float(rng.uniform(0.85, 1.15)),
+        attitude_time_constant=float(rng.uniform(0.03, 0.06)),
+        attitude_rate_limit=float(rng.uniform(5.0, 8.0)),
+        latency=float(rng.uniform(0.0, 0.02)),
+    )
+
+
+def plant(spec: OffModelSpec, veh: Vehicle) -> SimConfig:
+    return SimConfig(
+        attitude_time_constant=spec.attitude_time_constant,
+        attitude_rate_limit=spec.attitude_rate_limit,
+        latency=spec.latency,
+        position_noise=0.02,
+        velocity_noise=0.02,
+        seed=spec.seed,
+        wind=spec.wind,
+        plant_mass=veh.mass * spec.mass_scale,
+        plant_drag=veh.drag_coefficient * spec.drag_scale,
+    )
+
+
+def maneuver(spec: OffModelSpec) -> mv.Maneuver:
+    start = (0.0, 0.0, 1.5)
+    target = (spec.distance * math.cos(spec.direction), spec.distance * math.sin(spec.direction), 1.5)
+    return mv.Maneuver(f"offmodel-{spec.seed}", start, [mv.Waypoint(target)], duration=DURATION)
+
+
+def controller(kind: str, veh: Vehicle, pid_gains: PidGains | None = None) -> Any:
+    """A controller told only the nominal model."""
+    dt = 1.0 / NOMINAL.control_rate
+    model = RateLimitedTransition(NOMINAL.attitude_rate_limit, NOMINAL.attitude_time_constant)
+    if kind == "bangbang-adaptive":
+        return Controller(veh, transition=model, dt=dt, estimation=True)
+    if kind == "bangbang-comp":
+        return Controller(veh, transition=model, dt=dt, estimation=False)
+    if kind == "pid":
+        return PidController(veh, pid_gains, dt=dt)
+    raise ValueError(f"unknown controller {kind!r}; known: {', '.join(CONTROLLERS)}")
+
+
+def fly(seed: int, kind: str, pid_gains: PidGains | None = None) -> dict[str, Any]:
+    """One drawn flight with one controller: its spec and metrics."""
+    spec = draw(seed)
+    veh = default_vehicle()
+    m = maneuver(spec)
+    rec = Simulator(veh, plant(spec, veh)).fly(controller(kind, veh, pid_gains), m, yaw=spec.yaw)
+    met = arrival_metrics(rec.time, rec.position, rec.velocity, m.start, m.target.position)
+    return {
+        "seed": seed,
+        "controller": kind,
+        "arrival_time": met.arrival_time,
+        "overshoot": met.overshoot,
+        "final_error": met.final_error,
+        **{k: v for k, v in asdict(spec).items() if k != "seed"},
+    }
+
+
+@dataclass
+class Suite:
+    flights: list[dict[str, Any]]
+
+    def of(self, kind: str) -> list[dict[str, Any]]:
+        return [f for f in self.flights if f["controller"] == kind]
+
+    def summary(self, reference: str = "pid") -> dict[str, dict[str, float]]:
+        """Per controller: final-error max, overshoot median and max, and the share of flights
+        arriving no later than `reference` (and the median arrival ratio to it)."""
+        ref = {f["seed"]: f["arrival_time"] for f in self.of(reference)}
+        out = {}
+        for kind in dict.fromkeys(f["controller"] for f in self.flights):
+            fs = self.of(kind)
+            arr = np.array([f["arrival_time"] for f in fs])
+            r = np.array([ref.get(f["seed"], np.nan) for f in fs])
+            ok = np.isfinite(arr) & (~np.isfinite(r) | (arr <= r))
+            out[kind] = {
+                "flights": float(len(fs)),
+                "final_error_max": float(max(f["final_error"] for f in fs)),
+                "final_error_over_5cm": float(sum(f["final_error"] > 0.05 for f in fs)),
+                "overshoot_median": float(np.median([f["overshoot"] for f in fs])),
+                "overshoot_max": float(max(f["overshoot"] for f in fs)),
+                "never_arrived": float(np.sum(~np.isfinite(arr))),
+                "no_later_than_" + reference: float(np.mean(ok)),
+                "arrival_ratio_median": float(np.nanmedian(arr / r)),
+            }
+        return out
+
+
+def run(
+    n: int = 50,
+    base_seed: int = 0,
+    controllers: Sequence[str] = CONTROLLERS,
+    pid_gains: PidGains | None = None,
+    progress: Callable[[Iterable[Any]], Iterable[Any]] = lambda x: x,
+) -> Suite:
+    """Flies seeds base_seed … base_seed+n−1 with each controller."""
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n}")
+    jobs = [(s, k) for s in range(base_seed, base_seed + n) for k in controllers]
+    return Suite([fly(s, k, pid_gains) for s, k in progress(jobs)])
