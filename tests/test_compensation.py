@@ -117,3 +117,40 @@ def test_latency_compensation():
     assert aware.overshoot < 0.01 and aware.velocity_error < 0.05  # ... unless it is predicted across
     with pytest.raises(ValueError, match="latency"):
         bbmpc.Controller(VEH, latency=-0.01)
+
+
+def test_estimation_holds_the_target_in_wind():
+    """A 1.5 m/s wind: without estimation the controller stops a metre off; with it the target
+    is held, the estimate is drag x wind, and the estimates read back from Python."""
+    m = mv.get("sideways")
+    cfg = SimConfig(wind=(0.0, 1.5, 0.0), position_noise=0.02, velocity_noise=0.02, seed=1)
+    tr = bbmpc.RateLimitedTransition(6.0, 0.04)
+    plain = bbmpc.Controller(VEH, transition=tr)
+    assert plain.estimates is None
+    off = record_arrival_metrics(Simulator(VEH, cfg).fly(plain, m, duration=8.0), m.start, m.target.position)
+    assert off.final_error > 0.5
+    ctrl = bbmpc.Controller(VEH, transition=tr, estimation=True)
+    on = record_arrival_metrics(Simulator(VEH, cfg).fly(ctrl, m, duration=8.0), m.start, m.target.position)
+    assert on.final_error < 0.03 and on.overshoot < 0.1
+    e = ctrl.estimates
+    assert e["disturbance"][1] == pytest.approx(VEH.drag_rate * 1.5, abs=0.1)
+    assert abs(e["disturbance"][0]) < 0.1 and e["drag_rate"] == pytest.approx(VEH.drag_rate, rel=0.2)
+    assert e["hover_thrust"] == pytest.approx(VEH.mass * VEH.g, rel=0.05) and e["updates"] > 1000
+    with pytest.raises(bbmpc.BbmpcError, match="velocity_noise"):
+        bbmpc.Controller(VEH, estimation=True, velocity_noise=0.0)
+
+
+def test_offmodel_suite_smoke(capsys):
+    """Three off-model flights: the adaptive controller ends within 5 cm in each; the CLI prints
+    its table."""
+    from bbmpc.cli import main
+    from bbmpc.experiments import offmodel
+    from bbmpc.pid import PidGains
+
+    s = offmodel.run(3, pid_gains=PidGains(kp_pos=3.5, kp_vel=13.75))
+    assert len(s.flights) == 9
+    assert all(f["final_error"] < 0.05 for f in s.of("bangbang-adaptive"))
+    assert s.summary()["pid"]["no_later_than_pid"] == 1.0
+    assert offmodel.draw(7) == offmodel.draw(7)
+    assert main(["offmodel", "-n", "2", "--pid-gains", "3.5", "13.75", "--quiet"]) == 0
+    assert "bangbang-adaptive" in capsys.readouterr().out

@@ -1,7 +1,8 @@
 /* Flies the paper's forward-sideways maneuver (-2,-2,1.5) -> (2,1,1.5) with the bbmpc C ABI
  * against a simple integrated plant: translational dynamics with linear drag and an attitude
- * loop that tracks the command at 6 rad/s with a 40 ms lag. Exits 0 if the vehicle arrives
- * within 5 cm, stays, and never exceeds the tilt limit.
+ * loop that tracks the command at 6 rad/s with a 40 ms lag; then again in a 1 m/s crosswind
+ * with online estimation on. Exits 0 if both flights arrive within 5 cm, stay, and never
+ * exceed the tilt limit, and the estimator found the wind.
  *
  * Build (see README): cc -std=c99 -Wall -Wextra -Werror examples/c/fly.c \
  *   -Icrates/bbmpc-ffi/include crates/bbmpc-ffi/target/release/libbbmpc_ffi.a -lm
@@ -18,13 +19,16 @@ static float track(float angle, float cmd, float tau, float rate, float h) {
     return angle + clampf(step, -rate * h, rate * h);
 }
 
-int main(void) {
+static const BbmpcVehicle vehicle = {0.42f, 0.56f, 0.5235988f, 0.5235988f, 9.80665f};
+
+/* One flight in a wind of (wind_x, wind_y) m/s; 0 on success. */
+static int fly(int estimation, float wind_x, float wind_y) {
     static BbmpcController ctrl; /* caller-owned; static storage, no heap */
-    const BbmpcVehicle vehicle = {0.42f, 0.56f, 0.5235988f, 0.5235988f, 9.80665f};
     BbmpcConfig config;
     int32_t s = bbmpc_config_default(&config);
     config.attitude_rate_limit = 6.0f;     /* compensate the inner loop's finite rotation */
     config.attitude_time_constant = 0.04f;
+    config.estimation = (uint32_t)estimation;
     if (s == BBMPC_OK) s = bbmpc_controller_init(&ctrl, &vehicle, &config);
     if (s != BBMPC_OK) {
         fprintf(stderr, "init: %s\n", bbmpc_status_message(s));
@@ -59,7 +63,8 @@ int main(void) {
             pitch = track(pitch, cmd.pitch, 0.04f, 6.0f, h);
             roll = track(roll, cmd.roll, 0.04f, 6.0f, h);
             const float f = cmd.thrust / vehicle.mass;
-            const float a[3] = {f * cosf(roll) * sinf(pitch) - k * v[0], f * sinf(roll) - k * v[1],
+            const float a[3] = {f * cosf(roll) * sinf(pitch) - k * (v[0] - wind_x),
+                                f * sinf(roll) - k * (v[1] - wind_y),
                                 f * cosf(roll) * cosf(pitch) - g - k * v[2]};
             for (int j = 0; j < 3; ++j) {
                 p[j] += h * v[j] + 0.5f * h * h * a[j];
@@ -78,6 +83,27 @@ int main(void) {
         fprintf(stderr, "FAILED\n");
         return 1;
     }
+    BbmpcEstimates e;
+    s = bbmpc_controller_estimates(&ctrl, &e);
+    if (estimation) {
+        /* The wind shows as a disturbance of drag rate x wind speed. */
+        printf("estimated disturbance (%.3f, %.3f) m/s^2 (wind x k: (%.3f, %.3f)), hover thrust %.3f N\n",
+               (double)e.disturbance[0], (double)e.disturbance[1], (double)(k * wind_x),
+               (double)(k * wind_y), (double)e.hover_thrust);
+        if (s != BBMPC_OK || fabsf(e.disturbance[0] - k * wind_x) > 0.1f ||
+            fabsf(e.disturbance[1] - k * wind_y) > 0.1f) {
+            fprintf(stderr, "FAILED: estimates\n");
+            return 1;
+        }
+    } else if (s != BBMPC_ERROR_OUT_OF_RANGE) {
+        fprintf(stderr, "FAILED: estimates without estimation\n");
+        return 1;
+    }
+    return 0;
+}
+
+int main(void) {
+    if (fly(0, 0.0f, 0.0f) != 0 || fly(1, 0.0f, 1.0f) != 0) return 1;
     printf("ok\n");
     return 0;
 }

@@ -9,6 +9,7 @@ bbmpc calibrate             fly a calibration set and fit the paper's transition
 bbmpc compensation          Table 3 for each transition-compensation mode
 bbmpc sweep-compensation    Fig. 8: velocity error against the amount of compensation
 bbmpc campaign              Monte Carlo campaign under faults (parallel; --replay SEED)
+bbmpc offmodel              off-model suite: wind, drag/mass/attitude/latency mismatch, noise
 
 The studies live in ``bbmpc.experiments``; this module only parses, calls and prints.
 """
@@ -119,6 +120,19 @@ def _sim_parent() -> argparse.ArgumentParser:
         help=f"compensation of the bang-bang controllers: {TRANSITION_SPECS} "
         "(default: none for bangbang, model — the simulator's attitude model — for bangbang-comp)",
     )
+    g.add_argument(
+        "--estimation",
+        action="store_true",
+        help="bang-bang controllers estimate wind, drag and hover thrust in flight (default off)",
+    )
+    g.add_argument(
+        "--wind",
+        type=float,
+        nargs=2,
+        default=(0.0, 0.0),
+        metavar=("X", "Y"),
+        help="constant horizontal wind of the simulated plant [m/s] (default 0 0)",
+    )
     return p
 
 
@@ -137,6 +151,7 @@ def _sim_config(a: argparse.Namespace) -> SimConfig:
         latency=a.latency_ms / 1000.0,
         position_noise=a.pos_noise,
         velocity_noise=a.vel_noise,
+        wind=(float(a.wind[0]), float(a.wind[1]), 0.0),
     )
 
 
@@ -226,8 +241,9 @@ def cmd_compare(a: argparse.Namespace) -> int:
         seeds=a.seeds,
         transition=a.transition,
         progress=lambda j: _progress(j, not a.quiet, desc="flights"),
+        estimation=a.estimation,
     )
-    circle, crecs = fly_circle(veh, sim, transition=a.transition)
+    circle, crecs = fly_circle(veh, sim, transition=a.transition, estimation=a.estimation)
     elapsed = time.perf_counter() - t0
     speed = relative_to(rows)
     if a.json:
@@ -265,7 +281,7 @@ def cmd_fly(a: argparse.Namespace) -> int:
     if a.controller == "pid" and a.transition is not None:
         raise ValueError("--transition applies to the bang-bang controllers only, not to pid")
     m = mv.load(a.maneuver) if a.maneuver.endswith(".toml") else mv.get(a.maneuver)
-    ctrl = make_controller(a.controller, veh, sim, a.transition)
+    ctrl = make_controller(a.controller, veh, sim, a.transition, a.estimation)
     t0 = time.perf_counter()
     rec = Simulator(veh, sim).fly(ctrl, m, duration=a.duration)
     el = time.perf_counter() - t0
@@ -492,6 +508,49 @@ def cmd_campaign(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_offmodel(a: argparse.Namespace) -> int:
+    from .experiments import offmodel, tuning
+    from .pid import PidController, PidGains
+
+    if a.pid_gains:
+        gains = PidGains(kp_pos=a.pid_gains[0], kp_vel=a.pid_gains[1])
+    else:
+        # The PID at its accuracy limit in the nominal simulator: coarse grid, then refined.
+        veh, sim = default_vehicle(), offmodel.NOMINAL
+
+        def fly_pid(g: PidGains, m: mv.Maneuver) -> Any:
+            return Simulator(veh, sim).fly(PidController(veh, g, dt=1 / sim.control_rate), m)
+
+        opt, _ = tuning.tune(PAPER_SET, fly_pid)
+        gains = PidGains(kp_pos=opt.kp_pos, kp_vel=opt.kp_vel)
+    t0 = time.perf_counter()
+    n = len(offmodel.CONTROLLERS) * a.n
+    suite = offmodel.run(
+        a.n, a.seed, pid_gains=gains, progress=lambda j: _progress(j, not a.quiet, total=n, desc="flights")
+    )
+    summary = suite.summary()
+    if a.json:
+        print(to_json({"pid_gains": vars(gains), "summary": summary, "flights": suite.flights}))
+        return 0
+    print(
+        f"{a.n} off-model flights per controller in {time.perf_counter() - t0:.0f} s "
+        f"(PID kp_pos={gains.kp_pos:g}, kp_vel={gains.kp_vel:g}, refined-tuned in the nominal simulator)"
+    )
+    emit(
+        [{"controller": k, **v} for k, v in summary.items()],
+        columns=[
+            ("controller", "controller", "<18"),
+            ("final_error_max", "final max[m]", ">12.3f"),
+            ("final_error_over_5cm", ">5cm", ">5.0f"),
+            ("overshoot_median", "overshoot p50[m]", ">16.3f"),
+            ("overshoot_max", "max[m]", ">7.3f"),
+            ("no_later_than_pid", "no later than PID", ">17.2f"),
+            ("arrival_ratio_median", "arrival/PID p50", ">15.3f"),
+        ],
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="bbmpc",
@@ -556,6 +615,18 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--plot", help="distributions figure (.png)")
     mc.add_argument("--csv", help="per-flight results (.csv)")
     mc.set_defaults(func=cmd_campaign)
+
+    om = sub.add_parser("offmodel", parents=[out], help="off-model suite: the adaptive controller vs the PID")
+    om.add_argument("-n", type=int, default=50, help="flights per controller (default 50)")
+    om.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    om.add_argument(
+        "--pid-gains",
+        type=float,
+        nargs=2,
+        metavar=("KP_POS", "KP_VEL"),
+        help="PID gains (default: tuned by grid and refinement first, ~1 min)",
+    )
+    om.set_defaults(func=cmd_offmodel)
 
     t1 = sub.add_parser("table1", parents=[sim, out], help="Table 1 against minimum snap and minimum time")
     t1.add_argument("--intervals", type=int, default=60, help="shooting intervals per leg (default 60)")

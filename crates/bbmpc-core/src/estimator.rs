@@ -462,4 +462,75 @@ mod tests {
         assert!((e.disturbance[1] + 0.7).abs() < 0.05, "{e:?}");
         assert!((e.drag_rate - 0.56 / 0.42).abs() < 0.1, "{e:?}");
     }
+
+    #[test]
+    fn converges_within_a_second_of_steady_flight_under_noise() {
+        // σ = 0.02 m/s velocity noise, a 1.1 m/s wind on a 30 % lighter-drag plant: 512 ticks
+        // (1 s) after the flip at 1.2 s settles, d is within 0.15 m/s² and k within 25 %.
+        let k = 0.7 * 0.56 / 0.42;
+        let d = [k * 1.1, 0.0];
+        let e = run(d, k, 0.02, 2.4).estimates();
+        assert!((e.disturbance[0] - d[0]).abs() < 0.15, "{e:?} vs {d:?}");
+        assert!(e.disturbance[1].abs() < 0.15, "{e:?}");
+        assert!((e.drag_rate - k).abs() < 0.25 * k, "{e:?} vs {k}");
+        assert!(e.updates > 500, "{e:?}");
+    }
+
+    #[test]
+    fn frozen_through_flips() {
+        // Before the expected attitude settles (the first 0.1 s and each flip) nothing learns.
+        let e = run([1.0, 0.0], 0.56 / 0.42, 0.0, 0.05).estimates();
+        assert_eq!((e.updates, e.disturbance), (0, [0.0, 0.0]), "{e:?}");
+    }
+
+    #[test]
+    fn bounded_on_adversarial_input() {
+        let veh = vehicle();
+        let dt = 1.0 / 512.0;
+        let mut est = Estimator::new(&veh, dt, None, EstimatorConfig::default());
+        let a_max = veh.pitch_accel(veh.max_pitch);
+        for i in 0..5000u64 {
+            // Velocities jumping by ±1000 m/s, alternating, with a steady command.
+            let v = if i % 2 == 0 { 1.0e3 } else { -1.0e3 };
+            est.observe([v, -v, v], dt);
+            est.command(&veh, (0.1, -0.1), 0.0, 0.3, dt);
+            let e = est.estimates();
+            assert!(e
+                .disturbance
+                .iter()
+                .all(|d| d.is_finite() && d.abs() <= 0.6 * a_max + 1e-9));
+            assert!(e.drag_rate >= veh.drag_rate() / 4.0 && e.drag_rate <= veh.drag_rate() * 4.0);
+            assert!(e.vertical_disturbance.abs() <= veh.g / 2.0 + 1e-9);
+            assert!(e.hover_thrust.is_finite() && e.hover_thrust > 0.0);
+        }
+    }
+
+    #[test]
+    fn config_is_validated() {
+        let bad = [
+            EstimatorConfig {
+                velocity_noise: 0.0,
+                ..EstimatorConfig::default()
+            },
+            EstimatorConfig {
+                drag_walk: f64::NAN,
+                ..EstimatorConfig::default()
+            },
+            EstimatorConfig {
+                disturbance_limit: 0.95,
+                ..EstimatorConfig::default()
+            },
+        ];
+        let fields: [&str; 3] = [
+            "estimator.velocity_noise",
+            "estimator.drag_walk",
+            "estimator.disturbance_limit",
+        ];
+        for (cfg, field) in bad.iter().zip(fields) {
+            let got = cfg.validate();
+            let named = matches!(got, Err(Error::NotPositive { field: f }) | Err(Error::NonFinite { field: f }) | Err(Error::OutOfRange { field: f, .. }) if f == field);
+            assert!(named, "{got:?} should name {field}");
+        }
+        assert_eq!(EstimatorConfig::<f64>::default().validate(), Ok(()));
+    }
 }

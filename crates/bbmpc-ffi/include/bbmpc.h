@@ -105,6 +105,15 @@ typedef struct {
    * Known command-to-effect delay [s] to predict across; 0 = off.
    */
   float latency;
+  /**
+   * 1: estimate the disturbance (wind), the drag rate and the hover thrust in flight and
+   * plan with them; 0: plan with the vehicle's model only.
+   */
+  uint32_t estimation;
+  /**
+   * Standard deviation of the measured velocity [m/s] (the estimator's measurement noise).
+   */
+  float velocity_noise;
 } BbmpcConfig;
 
 /**
@@ -175,6 +184,32 @@ typedef struct {
   uint32_t iterations;
 } BbmpcCommand;
 
+/**
+ * What the estimator believes (world frame, z up); see `bbmpc_controller_estimates`.
+ */
+typedef struct {
+  /**
+   * Disturbance acceleration along world x and y [m/s²] (wind: drag rate × wind speed).
+   */
+  float disturbance[2];
+  /**
+   * Drag rate Cd/m [1/s].
+   */
+  float drag_rate;
+  /**
+   * Vertical acceleration error of the altitude command [m/s²].
+   */
+  float vertical_disturbance;
+  /**
+   * Collective thrust that hovers the vehicle [N].
+   */
+  float hover_thrust;
+  /**
+   * Ticks on which the estimates learnt.
+   */
+  uint32_t updates;
+} BbmpcEstimates;
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -213,7 +248,16 @@ int32_t bbmpc_controller_update(BbmpcController *ctrl,
                                 BbmpcCommand *out);
 
 /**
- * Forgets the current maneuver.
+ * Writes what the estimator believes to `out`; `BBMPC_ERROR_OUT_OF_RANGE` (and `out`
+ * untouched) when the controller was initialised with `estimation = 0`.
+ *
+ * # Safety
+ * Pointers must be NULL or valid (`out`: one `BbmpcEstimates`).
+ */
+int32_t bbmpc_controller_estimates(BbmpcController *ctrl, BbmpcEstimates *out);
+
+/**
+ * Forgets the current maneuver and the estimates.
  *
  * # Safety
  * `ctrl` must be NULL or a valid pointer.

@@ -7,8 +7,8 @@
 #![warn(missing_docs)]
 
 use bbmpc_core::{
-    AxisId, Controller, ControllerConfig, Error, Phase, RateLimitedTransition, Solver, Transition,
-    Vehicle,
+    AxisId, Controller, ControllerConfig, Error, EstimatorConfig, Phase, RateLimitedTransition,
+    Solver, Transition, Vehicle,
 };
 use core::mem::{align_of, size_of, MaybeUninit};
 
@@ -84,6 +84,27 @@ pub struct BbmpcConfig {
     pub max_thrust: f32,
     /// Known command-to-effect delay [s] to predict across; 0 = off.
     pub latency: f32,
+    /// 1: estimate the disturbance (wind), the drag rate and the hover thrust in flight and
+    /// plan with them; 0: plan with the vehicle's model only.
+    pub estimation: u32,
+    /// Standard deviation of the measured velocity [m/s] (the estimator's measurement noise).
+    pub velocity_noise: f32,
+}
+
+/// What the estimator believes (world frame, z up); see `bbmpc_controller_estimates`.
+#[repr(C)]
+#[derive(Clone, Copy, Default)]
+pub struct BbmpcEstimates {
+    /// Disturbance acceleration along world x and y [m/s²] (wind: drag rate × wind speed).
+    pub disturbance: [f32; 2],
+    /// Drag rate Cd/m [1/s].
+    pub drag_rate: f32,
+    /// Vertical acceleration error of the altitude command [m/s²].
+    pub vertical_disturbance: f32,
+    /// Collective thrust that hovers the vehicle [N].
+    pub hover_thrust: f32,
+    /// Ticks on which the estimates learnt.
+    pub updates: u32,
 }
 
 /// One tick's output (heading frame).
@@ -134,6 +155,8 @@ pub unsafe extern "C" fn bbmpc_config_default(out: *mut BbmpcConfig) -> i32 {
         arrival_margin: d.arrival_margin,
         max_thrust: d.max_thrust,
         latency: d.latency,
+        estimation: u32::from(d.estimator.enabled),
+        velocity_noise: d.estimator.velocity_noise,
     };
     match out.as_mut() {
         Some(o) => {
@@ -179,6 +202,11 @@ pub unsafe extern "C" fn bbmpc_controller_init(
         max_thrust: c.max_thrust,
         latency: c.latency,
         transition,
+        estimator: EstimatorConfig {
+            enabled: c.estimation != 0,
+            velocity_noise: c.velocity_noise,
+            ..EstimatorConfig::default()
+        },
         ..ControllerConfig::default()
     };
     match Controller::new(vehicle, config) {
@@ -260,7 +288,39 @@ pub unsafe extern "C" fn bbmpc_controller_update(
     }
 }
 
-/// Forgets the current maneuver.
+/// Writes what the estimator believes to `out`; `BBMPC_ERROR_OUT_OF_RANGE` (and `out`
+/// untouched) when the controller was initialised with `estimation = 0`.
+///
+/// # Safety
+/// Pointers must be NULL or valid (`out`: one `BbmpcEstimates`).
+#[no_mangle]
+pub unsafe extern "C" fn bbmpc_controller_estimates(
+    ctrl: *mut BbmpcController,
+    out: *mut BbmpcEstimates,
+) -> i32 {
+    let c = match inner(ctrl) {
+        Ok(c) => c,
+        Err(s) => return s,
+    };
+    let Some(out) = out.as_mut() else {
+        return BBMPC_ERROR_NULL_POINTER;
+    };
+    match c.estimates() {
+        Some(e) => {
+            *out = BbmpcEstimates {
+                disturbance: e.disturbance,
+                drag_rate: e.drag_rate,
+                vertical_disturbance: e.vertical_disturbance,
+                hover_thrust: e.hover_thrust,
+                updates: e.updates,
+            };
+            BBMPC_OK
+        }
+        None => BBMPC_ERROR_OUT_OF_RANGE,
+    }
+}
+
+/// Forgets the current maneuver and the estimates.
 ///
 /// # Safety
 /// `ctrl` must be NULL or a valid pointer.

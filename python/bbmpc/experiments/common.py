@@ -68,10 +68,18 @@ def parse_transition(spec: str, sim: SimConfig) -> Transition:
     return RegressionTransition.from_file(spec)
 
 
-def make_controller(kind: str, vehicle: Vehicle, sim: SimConfig, transition: str | None = None) -> Named:
+def make_controller(
+    kind: str,
+    vehicle: Vehicle,
+    sim: SimConfig,
+    transition: str | None = None,
+    estimation: bool = False,
+) -> Named:
     """A controller by name (see ``CONTROLLERS``) for `sim`'s control rate. `transition`, a
     spec for :func:`parse_transition`, sets the compensation of either bang-bang controller;
-    without it ``bangbang`` flies uncompensated and ``bangbang-comp`` with ``model``."""
+    without it ``bangbang`` flies uncompensated and ``bangbang-comp`` with ``model``.
+    `estimation` turns on the bang-bang controllers' online estimation of wind, drag and
+    hover thrust."""
     dt = 1.0 / sim.control_rate
     if kind == "pid":
         return Named("pid", PidController(vehicle, dt=dt))
@@ -79,7 +87,7 @@ def make_controller(kind: str, vehicle: Vehicle, sim: SimConfig, transition: str
     if kind not in defaults:
         raise ValueError(f"unknown controller {kind!r}; known: {', '.join(CONTROLLERS)}")
     tr = parse_transition(transition or defaults[kind], sim)
-    return Named(kind, Controller(vehicle, transition=tr, dt=dt))
+    return Named(kind, Controller(vehicle, transition=tr, dt=dt, estimation=estimation))
 
 
 @dataclass

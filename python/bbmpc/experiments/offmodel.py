@@ -139,6 +139,8 @@ class Suite:
             arr = np.array([f["arrival_time"] for f in fs])
             r = np.array([ref.get(f["seed"], np.nan) for f in fs])
             ok = np.isfinite(arr) & (~np.isfinite(r) | (arr <= r))
+            ratio = arr / r
+            ratio = ratio[np.isfinite(ratio)]
             out[kind] = {
                 "flights": float(len(fs)),
                 "final_error_max": float(max(f["final_error"] for f in fs)),
@@ -147,7 +149,7 @@ class Suite:
                 "overshoot_max": float(max(f["overshoot"] for f in fs)),
                 "never_arrived": float(np.sum(~np.isfinite(arr))),
                 "no_later_than_" + reference: float(np.mean(ok)),
-                "arrival_ratio_median": float(np.nanmedian(arr / r)),
+                "arrival_ratio_median": float(np.median(ratio)) if ratio.size else float("nan"),
             }
         return out
 

@@ -25,13 +25,15 @@ def fly_point_to_point(
     seeds: int = 1,
     transition: str | None = None,
     progress: Callable[[Iterable[Any]], Iterable[Any]] = lambda x: x,
+    estimation: bool = False,
 ) -> tuple[list[Row], dict[tuple[str, str], FlightRecord]]:
     """Each maneuver with each controller `seeds` times (noise seeds 0..seeds-1), mean metrics.
-    `transition` is a spec for the bang-bang controllers (see ``make_controller``)."""
+    `transition` and `estimation` configure the bang-bang controllers (``make_controller``)."""
 
     def fly(m: Maneuver, c_name: str, seed: int) -> FlightRecord:
         cfg = replace(sim, seed=seed)
-        return Simulator(vehicle, cfg).fly(make_controller(c_name, vehicle, cfg, transition), m)
+        ctrl = make_controller(c_name, vehicle, cfg, transition, estimation)
+        return Simulator(vehicle, cfg).fly(ctrl, m)
 
     return fly_rows(names, controllers, fly, seeds, progress)
 
@@ -41,13 +43,15 @@ def fly_circle(
     sim: SimConfig,
     controllers: Iterable[str] = CONTROLLERS,
     transition: str | None = None,
+    estimation: bool = False,
 ) -> tuple[list[dict[str, Any]], dict[str, FlightRecord]]:
     """Three laps of the circle per controller: lap times and waypoint distances."""
     m = mv.circle()
     out = []
     recs = {}
     for c_name in controllers:
-        rec = Simulator(vehicle, sim).fly(make_controller(c_name, vehicle, sim, transition), m)
+        ctrl = make_controller(c_name, vehicle, sim, transition, estimation)
+        rec = Simulator(vehicle, sim).fly(ctrl, m)
         lm = lap_metrics(rec, [w.position for w in m.waypoints], m.lap_length)
         recs[c_name] = rec
         out.append(

@@ -404,6 +404,19 @@ mod tests {
         yaw: f64,
         secs: f64,
     ) -> ([f64; 3], [f64; 3], f64, f64) {
+        fly_in(ctrl, p0, target, vd, yaw, secs, [0.0; 2])
+    }
+
+    /// [`fly`] under a constant world-frame disturbance acceleration `d` [m/s²].
+    fn fly_in(
+        ctrl: &mut Controller<f64>,
+        p0: [f64; 3],
+        target: [f64; 3],
+        vd: f64,
+        yaw: f64,
+        secs: f64,
+        d: [f64; 2],
+    ) -> ([f64; 3], [f64; 3], f64, f64) {
         let veh = *ctrl.vehicle();
         let k = veh.drag_rate();
         let dt = ctrl.config().dt;
@@ -425,7 +438,7 @@ mod tests {
             let (s, c) = yaw.sin_cos();
             let aw = [c * ah[0] - s * ah[1], s * ah[0] + c * ah[1]];
             for j in 0..2 {
-                let st = propagate(AxisState::new(p[j], v[j]), aw[j], k, dt);
+                let st = propagate(AxisState::new(p[j], v[j]), aw[j] + d[j], k, dt);
                 p[j] = st.position;
                 v[j] = st.velocity;
             }
@@ -484,6 +497,86 @@ mod tests {
             .update([0.0; 3], [0.0; 3], [3.0e6, 0.0, 0.0], 0.0, 0.0)
             .is_err());
         assert_eq!(ctrl, before);
+    }
+
+    fn adaptive() -> Controller<f64> {
+        let cfg = ControllerConfig {
+            estimator: crate::EstimatorConfig::default(),
+            ..ControllerConfig::default()
+        };
+        Controller::new(vehicle(), cfg).unwrap()
+    }
+
+    #[test]
+    fn estimation_reaches_the_target_in_a_breeze() {
+        // A 1.5 m/s wind on this vehicle (k = 1.33 /s) is 2 m/s² of disturbance: without
+        // estimation the hold stops ~1 m short; with it the target is held within 2 cm.
+        let wind = [0.0, 2.0];
+        let mut plain = Controller::new(vehicle(), ControllerConfig::default()).unwrap();
+        let (p, ..) = fly_in(
+            &mut plain,
+            [0.0, 0.0, 1.0],
+            [3.0, 0.0, 1.0],
+            0.0,
+            0.4,
+            8.0,
+            wind,
+        );
+        assert!(p[1] > 0.5, "uncompensated drift {p:?}");
+        let mut ctrl = adaptive();
+        let (p, v, overshoot, arrival) = fly_in(
+            &mut ctrl,
+            [0.0, 0.0, 1.0],
+            [3.0, 0.0, 1.0],
+            0.0,
+            0.4,
+            8.0,
+            wind,
+        );
+        assert!((p[0] - 3.0).abs() < 0.02 && p[1].abs() < 0.02, "{p:?}");
+        assert!(v[0].abs() < 0.02 && v[1].abs() < 0.02);
+        assert!(overshoot < 0.05 && arrival < 2.5, "{overshoot} {arrival}");
+        let e = ctrl.estimates().unwrap();
+        assert!(
+            (e.disturbance[1] - 2.0).abs() < 0.05 && e.disturbance[0].abs() < 0.05,
+            "{e:?}"
+        );
+        assert!(plain.estimates().is_none());
+    }
+
+    #[test]
+    fn estimation_is_neutral_without_disturbance() {
+        let mut a = adaptive();
+        let (p, _, overshoot, arrival) =
+            fly(&mut a, [-2.0, 0.0, 1.5], [2.5, 0.0, 1.5], 0.0, 0.0, 6.0);
+        assert!(
+            (p[0] - 2.5).abs() < 0.02 && overshoot < 0.02 && arrival < 2.1,
+            "{p:?}"
+        );
+        let e = a.estimates().unwrap();
+        assert!(e.disturbance.iter().all(|d| d.abs() < 0.02), "{e:?}");
+        assert!((e.drag_rate - vehicle().drag_rate()).abs() < 0.05, "{e:?}");
+    }
+
+    #[test]
+    fn bad_input_leaves_the_estimates_untouched() {
+        let mut ctrl = adaptive();
+        for _ in 0..300 {
+            ctrl.update([0.0; 3], [0.1, 0.0, 0.0], [3.0, 0.0, 0.0], 0.0, 0.0)
+                .unwrap();
+        }
+        let before = ctrl.clone();
+        assert!(ctrl
+            .update([0.0; 3], [f64::NAN, 0.0, 0.0], [3.0, 0.0, 0.0], 0.0, 0.0)
+            .is_err());
+        assert!(ctrl
+            .update([0.0; 3], [0.0; 3], [3.0, 0.0, 0.0], 0.0, 1e9)
+            .is_err());
+        assert_eq!(ctrl, before);
+        assert_eq!(ctrl.estimates(), before.estimates());
+        // reset() forgets them.
+        ctrl.reset();
+        assert_eq!(ctrl.estimates().unwrap().updates, 0);
     }
 
     #[test]
