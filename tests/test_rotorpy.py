@@ -54,3 +54,22 @@ def test_identify_and_fly_hummingbird():
     assert met.overshoot < 0.4 and met.final_error < 0.05
     with pytest.raises(ValueError, match="unknown RotorPy vehicle"):
         rs.quad_params("blimp")
+
+
+def test_generic_identification_and_a_windy_flight_with_the_second_order_model():
+    """`bbmpc.identify` on an open-loop RotorPy record gives the mass and a second-order
+    attitude loop; compensated with it at the default margin, a move into a 1 m/s crosswind
+    ends on the target without the old 0.15 m hand margin."""
+    idn = bbmpc.identify(rs.identification_record("hummingbird"))
+    assert idn.mass == pytest.approx(0.5, rel=0.02)
+    assert 5.0 < idn.attitude.natural_frequency < 60.0 and idn.attitude.rms < 0.01
+    veh = idn.vehicle(math.radians(30), g=9.81)
+    ctrl = bbmpc.Controller(veh, transition=idn.transition(), dt=1 / 250, estimation=True)
+    m = mv.get("sideways")
+    rec = rs.fly(ctrl, m, rate=250.0, duration=5.0, wind=(0.0, -1.0, 0.0))
+    met = record_arrival_metrics(rec, m.start, m.target.position)
+    assert met.final_error < 0.05 and met.overshoot < 0.1 and met.arrival_time < 2.0
+    e = ctrl.estimates
+    assert e is not None and e["disturbance"][1] < -0.2  # the headwind, seen as drag x wind
+    with pytest.raises(ValueError, match="wind"):
+        rs.fly(ctrl, m, wind=(1.0, 2.0))

@@ -14,12 +14,14 @@ from ._bbmpc import (
     Controller,
     OnlineTransition,
     RateLimitedTransition,
+    SecondOrderTransition,
     Vehicle,
     default_config,
     min_effort_tilt,
     plan_axis,
     predict,
 )
+from .identification import identify
 from .transition import RegressionTransition
 
 __all__ = [
@@ -30,8 +32,10 @@ __all__ = [
     "OnlineTransition",
     "RateLimitedTransition",
     "RegressionTransition",
+    "SecondOrderTransition",
     "Vehicle",
     "default_config",
+    "identify",
     "min_effort_tilt",
     "plan_axis",
     "predict",

@@ -19,6 +19,7 @@ __all__ = [
     "OnlineTransition",
     "RateLimitedTransition",
     "RegressionTransition",
+    "SecondOrderTransition",
     "Vehicle",
     "default_config",
     "min_effort_tilt",
@@ -85,12 +86,29 @@ class RegressionTransition:
     def sideways(self) -> _Set: ...
 
 @final
+class SecondOrderTransition:
+    def __new__(
+        cls, natural_frequency: float, damping: float, max_rate: float = 0.0, delay: float = 0.0
+    ) -> Self: ...
+    @property
+    def natural_frequency(self) -> float: ...
+    @property
+    def damping(self) -> float: ...
+    @property
+    def max_rate(self) -> float: ...
+    @property
+    def delay(self) -> float: ...
+    def losses(self, tilt: float, speed: float, vehicle: Vehicle) -> tuple[float, float, float]: ...
+
+@final
 class OnlineTransition:
     def __new__(cls, duration: float, forgetting: float = 1.0) -> Self: ...
     @property
     def duration(self) -> float: ...
     @property
     def forgetting(self) -> float: ...
+
+_Transition = RateLimitedTransition | SecondOrderTransition | RegressionTransition | OnlineTransition | None
 
 @final
 class AxisPlan:
@@ -118,7 +136,7 @@ class Controller:
         cls,
         vehicle: Vehicle,
         *,
-        transition: RateLimitedTransition | RegressionTransition | OnlineTransition | None = None,
+        transition: _Transition = None,
         dt: float | None = None,
         tolerance: float | None = None,
         max_iterations: int | None = None,
@@ -144,7 +162,7 @@ class Controller:
     @property
     def dt(self) -> float: ...
     @property
-    def transition(self) -> RateLimitedTransition | RegressionTransition | OnlineTransition | None: ...
+    def transition(self) -> _Transition: ...
     @property
     def phase(self) -> str: ...
     @property
@@ -173,7 +191,7 @@ def plan_axis(
     vehicle: Vehicle,
     *,
     axis: str = "x",
-    transition: RateLimitedTransition | RegressionTransition | OnlineTransition | None = None,
+    transition: _Transition = None,
     tolerance: float = 1e-6,
     max_iterations: int = 100,
     root_finder: str = "newton",

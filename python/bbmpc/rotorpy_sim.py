@@ -148,12 +148,18 @@ def fly(
     rate: float = 250.0,
     duration: float | None = None,
     yaw: float = 0.0,
+    wind: Sequence[float] = (0.0, 0.0, 0.0),
 ) -> FlightRecord:
-    """Fly `maneuver` in RotorPy with a bbmpc-style controller at `rate` [Hz]."""
+    """Fly `maneuver` in RotorPy with a bbmpc-style controller at `rate` [Hz], in a constant
+    `wind` [m/s] (RotorPy's drag acts on the airspeed)."""
     if not (math.isfinite(rate) and rate > 0):
         raise ValueError(f"rate must be positive, got {rate}")
+    w = np.asarray(wind, float)
+    if w.shape != (3,) or not np.all(np.isfinite(w)):
+        raise ValueError(f"wind must be 3 finite numbers [m/s], got {wind!r}")
     duration = maneuver.duration if duration is None else duration
     veh, qp, s = _make_vehicle(vehicle, maneuver.start, "cmd_ctatt")
+    s["wind"] = w
     wrapper = RotorPyController(controller, maneuver, yaw)
     wrapper.reset()
     n = int(math.ceil(duration * rate))
@@ -173,12 +179,13 @@ def fly(
         eta[i] = e if e is not None else np.nan
         phase[i] = phase_code(getattr(cmd, "phase", None))
         s = veh.step(s, out, dt)
+        s["wind"] = w  # the wind is an input to RotorPy's Multirotor, not integrated
     return FlightRecord(
         time=np.arange(n) * dt,
         eta=eta,
         phase=phase,
         waypoint=wps,
-        meta={"sim": "rotorpy", "vehicle": vehicle, "maneuver": maneuver.name},
+        meta={"sim": "rotorpy", "vehicle": vehicle, "maneuver": maneuver.name, "wind": tuple(w)},
         **cols,
     )
 
@@ -241,6 +248,34 @@ def fly_se3_minsnap(
         **cols,
     )
     return rec, t_traj
+
+
+def identification_record(
+    vehicle: str = "hummingbird", tilt: float = math.radians(30), rate: float = 250.0
+) -> FlightRecord:
+    """An open-loop RotorPy flight for :func:`bbmpc.identify`: hover, then pitch steps to
+    ±`tilt` and back (flips included) with altitude-holding thrust for the nominal mass."""
+    veh, qp, s = _make_vehicle(vehicle, (0.0, 0.0, 5.0), "cmd_ctatt")
+    dt = 1.0 / rate
+    steps = [0.0, tilt, -tilt, 0.6 * tilt, -0.6 * tilt, 0.0]
+    hold = 0.6
+    n = int(len(steps) * hold * rate)
+    cols = _columns(n)
+    for i in range(n):
+        pitch = steps[min(int(i * dt / hold), len(steps) - 1)]
+        thrust = qp["mass"] * 9.81 / math.cos(pitch)
+        _log_state(cols, i, s)
+        cols["command"][i] = (pitch, 0.0, thrust)
+        cols["target"][i] = s["x"]
+        s = veh.step(s, {"cmd_thrust": thrust, "cmd_q": tilt_to_quat(pitch, 0.0)}, dt)
+    return FlightRecord(
+        time=np.arange(n) * dt,
+        eta=np.full(n, np.nan),
+        phase=np.full(n, -1, dtype=int),
+        waypoint=np.zeros(n, dtype=int),
+        meta={"sim": "rotorpy", "vehicle": vehicle, "maneuver": "identification"},
+        **cols,
+    )
 
 
 @dataclass

@@ -32,7 +32,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ._bbmpc import Vehicle, propagate
-from .attitude import track
+from .attitude import track, track_second_order
 from .maneuvers import Maneuver
 from .record import PHASES, FlightRecord, phase_code
 
@@ -66,6 +66,11 @@ class SimConfig:
     """First-order attitude response time constant τ [s]; 0 = no lag."""
     attitude_rate_limit: float = 6.0
     """Attitude rate limit r [rad/s]; 0 = unlimited."""
+    attitude_natural_frequency: float = 0.0
+    """> 0: a second-order attitude loop with this ωn [rad/s] (and ``attitude_damping``,
+    the rate limit above) instead of the first-order lag."""
+    attitude_damping: float = 0.7
+    """ζ of the second-order attitude loop."""
     latency: float = 0.0
     """Command latency [s], rounded to physics steps."""
     position_noise: float = 0.0
@@ -96,11 +101,13 @@ class SimConfig:
                 raise ValueError(f"SimConfig.{name} must be >= 0 and finite, got {v}")
 
         pos("physics_dt", self.physics_dt)
+        pos("attitude_damping", self.attitude_damping)
         pos("control_rate", self.control_rate)
         pos("thrust_to_weight", self.thrust_to_weight)
         for n in (
             "attitude_time_constant",
             "attitude_rate_limit",
+            "attitude_natural_frequency",
             "latency",
             "position_noise",
             "velocity_noise",
@@ -157,6 +164,8 @@ class Simulator:
         gust_dir = rng.uniform(0, 2 * math.pi)
         gust_phase = rng.uniform(0, 2 * math.pi)
         tau, rate = cfg.attitude_time_constant, cfg.attitude_rate_limit
+        wn, zeta = cfg.attitude_natural_frequency, cfg.attitude_damping
+        pitch_rate = roll_rate = 0.0
         cy, sy = math.cos(yaw), math.sin(yaw)
 
         p = [float(x) for x in maneuver.start]
@@ -210,10 +219,14 @@ class Simulator:
                 else:
                     cmd_now = cmd
                 pc, rc, thrust = cmd_now
-                new_pitch = track(pitch, pc, tau, rate, h)
-                new_roll = track(roll, rc, tau, rate, h)
+                if wn > 0:
+                    new_pitch, pitch_rate = track_second_order(pitch, pitch_rate, pc, wn, zeta, rate, h)
+                    new_roll, roll_rate = track_second_order(roll, roll_rate, rc, wn, zeta, rate, h)
+                else:
+                    new_pitch = track(pitch, pc, tau, rate, h)
+                    new_roll = track(roll, rc, tau, rate, h)
                 pm_, rm_ = 0.5 * (pitch + new_pitch), 0.5 * (roll + new_roll)
-                if tau == 0 and rate == 0:
+                if tau == 0 and rate == 0 and wn == 0:
                     pm_, rm_ = new_pitch, new_roll
                 pitch, roll = new_pitch, new_roll
                 f = min(max(thrust, 0.0), t_max) / mass

@@ -6,10 +6,10 @@ from __future__ import annotations
 import os
 
 from . import _bbmpc
-from ._bbmpc import OnlineTransition, RateLimitedTransition
+from ._bbmpc import OnlineTransition, RateLimitedTransition, SecondOrderTransition
 from .transition_io import load_regression
 
-__all__ = ["OnlineTransition", "RateLimitedTransition", "RegressionTransition"]
+__all__ = ["OnlineTransition", "RateLimitedTransition", "RegressionTransition", "SecondOrderTransition"]
 
 
 class RegressionTransition(_bbmpc.RegressionTransition):

@@ -10,8 +10,9 @@
 //!
 //! measured through the velocity. `u` is the acceleration the attitude loop is expected to
 //! deliver: the commanded tilt passed through the configured attitude model (the rate-limited
-//! lag of [`crate::RateLimitedTransition`], or instantaneous), so the flip's own transient is not
-//! mistaken for a disturbance. While the expected attitude is still moving toward its command,
+//! lag of [`crate::RateLimitedTransition`], the second-order loop of
+//! [`crate::transition::SecondOrderTransition`], or instantaneous), so the flip's own transient
+//! is not mistaken for a disturbance. While the expected attitude is still moving toward its command,
 //! and for `settle_time` after, only the velocity is corrected: d and k are frozen (the lesson
 //! of the online transition fit — learn only from data that excite what is learnt). Estimates
 //! are bounded: |d| by a fraction of the full-tilt acceleration, k within a factor of four of
@@ -24,7 +25,7 @@
 //! Fixed size, no allocation, no loops beyond the fixed 5×5 algebra.
 
 use crate::error::{finite, Error, Result};
-use crate::transition::RateLimitedTransition;
+use crate::transition::AttitudeModel;
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
@@ -131,6 +132,14 @@ pub struct Estimates<T> {
 const TRANSIENT_TILT: f64 = 0.15;
 /// ... or the expected attitude is running at (nearly) the rate limit, i.e. flipping.
 const RATE_LIMITED_FRACTION: f64 = 0.9;
+/// Per-tick constants of the second-order attitude model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SecondOrderStep<T> {
+    wn2: T,
+    two_zeta_wn: T,
+    max_rate: T,
+}
+
 /// The drag rate stays within this factor of the vehicle's.
 const DRAG_FACTOR: f64 = 4.0;
 
@@ -146,8 +155,12 @@ pub struct Estimator<T> {
     /// The vertical acceleration the last command applies at the expected tilt [m/s²].
     az: T,
     started: bool,
-    /// Expected (pitch, roll) [rad] delivered by the attitude loop.
+    /// Expected (pitch, roll) [rad] delivered by the attitude loop, and their rates [rad/s]
+    /// (second-order model only).
     attitude: [T; 2],
+    attitude_rate: [T; 2],
+    /// The second-order model, if that is the attitude model.
+    second_order: Option<SecondOrderStep<T>>,
     /// Expected acceleration in the world frame over the next tick [m/s²].
     accel: [T; 2],
     /// How long the expected attitude has been settled [s].
@@ -169,10 +182,22 @@ impl<T: Real> Estimator<T> {
     pub fn new(
         vehicle: &Vehicle<T>,
         dt: T,
-        attitude: Option<RateLimitedTransition<T>>,
+        attitude: Option<AttitudeModel<T>>,
         config: EstimatorConfig<T>,
     ) -> Self {
-        let (lag, max_step) = match attitude {
+        let (first, second_order) = match attitude {
+            Some(AttitudeModel::RateLimited(m)) => (Some(m), None),
+            Some(AttitudeModel::SecondOrder(m)) => (
+                None,
+                Some(SecondOrderStep {
+                    wn2: m.natural_frequency * m.natural_frequency,
+                    two_zeta_wn: c::<T>(2.0) * m.damping * m.natural_frequency,
+                    max_rate: m.max_rate,
+                }),
+            ),
+            None => (None, None),
+        };
+        let (lag, max_step) = match first {
             Some(m) => (
                 if m.time_constant > T::zero() {
                     -(-(dt / m.time_constant)).exp_m1()
@@ -197,6 +222,8 @@ impl<T: Real> Estimator<T> {
             az: T::zero(),
             started: false,
             attitude: [T::zero(); 2],
+            attitude_rate: [T::zero(); 2],
+            second_order,
             accel: [T::zero(); 2],
             settled_for: T::zero(),
             updates: 0,
@@ -368,11 +395,31 @@ impl<T: Real> Estimator<T> {
         } else {
             big
         };
-        for (angle, cmd) in self.attitude.iter_mut().zip([pitch, roll]) {
-            let mut step = (cmd - *angle) * self.lag;
-            if self.max_step > T::zero() {
-                step = step.clamp(-self.max_step, self.max_step);
-            }
+        let cmds = [pitch, roll];
+        for ((angle, rate), cmd) in self
+            .attitude
+            .iter_mut()
+            .zip(&mut self.attitude_rate)
+            .zip(cmds)
+        {
+            let step = match self.second_order {
+                Some(m) => {
+                    // Semi-implicit Euler of θ̈ = ωn²(θc − θ) − 2ζωn·θ̇ (ωn·Δ ≪ 1).
+                    let acc = m.wn2 * (cmd - *angle) - m.two_zeta_wn * *rate;
+                    *rate += acc * dt;
+                    if m.max_rate > T::zero() {
+                        *rate = rate.clamp(-m.max_rate, m.max_rate);
+                    }
+                    *rate * dt
+                }
+                None => {
+                    let mut step = (cmd - *angle) * self.lag;
+                    if self.max_step > T::zero() {
+                        step = step.clamp(-self.max_step, self.max_step);
+                    }
+                    step
+                }
+            };
             *angle += step;
             settled &= (cmd - *angle).abs() <= big && step.abs() < fast;
         }
@@ -403,6 +450,7 @@ impl<T: Real> Estimator<T> {
 mod tests {
     use super::*;
     use crate::prediction::{propagate, AxisState};
+    use crate::transition::RateLimitedTransition;
 
     fn vehicle() -> Vehicle<f64> {
         Vehicle::new(0.42, 0.56, 30f64.to_radians(), 9.80665).unwrap()
@@ -427,8 +475,9 @@ mod tests {
             max_rate: 6.0,
             time_constant: 0.04,
         };
-        let mut est = Estimator::new(&veh, dt, Some(m), EstimatorConfig::default());
-        let mut plant = Estimator::new(&veh, dt, Some(m), EstimatorConfig::default());
+        let model = Some(AttitudeModel::RateLimited(m));
+        let mut est = Estimator::new(&veh, dt, model, EstimatorConfig::default());
+        let mut plant = Estimator::new(&veh, dt, model, EstimatorConfig::default());
         let mut v = [0.0f64; 2];
         let n = (secs / dt) as usize;
         for i in 0..n {

@@ -14,6 +14,7 @@ fn _bbmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("BbmpcError", m.py().get_type::<errors::BbmpcError>())?;
     m.add_class::<vehicle::Vehicle>()?;
     m.add_class::<transition::RateLimitedTransition>()?;
+    m.add_class::<transition::SecondOrderTransition>()?;
     m.add_class::<transition::RegressionTransition>()?;
     m.add_class::<transition::OnlineTransition>()?;
     m.add_class::<functions::AxisPlan>()?;

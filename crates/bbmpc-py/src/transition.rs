@@ -48,6 +48,60 @@ impl RateLimitedTransition {
     }
 }
 
+/// Compensation from a second-order inner loop: natural frequency [rad/s], damping ratio,
+/// rate limit [rad/s] (0 = none) and pure delay [s].
+#[pyclass(module = "bbmpc._bbmpc", frozen, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct SecondOrderTransition {
+    inner: core_::transition::SecondOrderTransition<f64>,
+}
+
+#[pymethods]
+impl SecondOrderTransition {
+    #[new]
+    #[pyo3(signature = (natural_frequency, damping, max_rate=0.0, delay=0.0))]
+    fn new(natural_frequency: f64, damping: f64, max_rate: f64, delay: f64) -> PyResult<Self> {
+        let inner = core_::transition::SecondOrderTransition {
+            natural_frequency,
+            damping,
+            max_rate,
+            delay,
+        };
+        core(inner.validate())?;
+        Ok(SecondOrderTransition { inner })
+    }
+    #[getter]
+    fn natural_frequency(&self) -> f64 {
+        self.inner.natural_frequency
+    }
+    #[getter]
+    fn damping(&self) -> f64 {
+        self.inner.damping
+    }
+    #[getter]
+    fn max_rate(&self) -> f64 {
+        self.inner.max_rate
+    }
+    #[getter]
+    fn delay(&self) -> f64 {
+        self.inner.delay
+    }
+    /// Losses (dt [s], dx [m], dv [m/s]) of a flip from +tilt to −tilt at switch speed `speed`.
+    #[pyo3(signature = (tilt, speed, vehicle))]
+    fn losses(&self, tilt: f64, speed: f64, vehicle: &Vehicle) -> (f64, f64, f64) {
+        let v = &vehicle.inner;
+        let l = self.inner.loss(tilt, tilt, v.g, v.drag_rate()).at(speed);
+        (l.dt, l.dx, l.dv)
+    }
+    fn __repr__(&self) -> String {
+        let m = &self.inner;
+        format!(
+            "SecondOrderTransition(natural_frequency={}, damping={}, max_rate={}, delay={})",
+            m.natural_frequency, m.damping, m.max_rate, m.delay
+        )
+    }
+}
+
 /// Losses learnt in flight by recursive least squares (the paper's future work): braking is
 /// forced for `duration` [s] after each switch, and the distance and speed change over it
 /// are fitted as linear in the switch speed, per axis and direction.
@@ -200,13 +254,15 @@ pub fn from_py(transition: Option<&Bound<'_, PyAny>>) -> PyResult<core_::Transit
     };
     if let Ok(r) = t.extract::<RateLimitedTransition>() {
         Ok(core_::Transition::RateLimited(r.inner))
+    } else if let Ok(r) = t.extract::<SecondOrderTransition>() {
+        Ok(core_::Transition::SecondOrder(r.inner))
     } else if let Ok(r) = t.extract::<RegressionTransition>() {
         Ok(r.to_core())
     } else if let Ok(o) = t.extract::<OnlineTransition>() {
         Ok(o.to_core())
     } else {
         Err(err(
-            "transition: expected None, RateLimitedTransition, RegressionTransition or OnlineTransition",
+            "transition: expected None, RateLimitedTransition, SecondOrderTransition, RegressionTransition or OnlineTransition",
         ))
     }
 }

@@ -18,7 +18,7 @@ use crate::error::{bounded, finite, Error, Result};
 use crate::estimator::{Estimates, Estimator};
 use crate::plan::{AxisModel, PlanStatus};
 use crate::prediction::{propagate, AxisState};
-use crate::transition::{AxisLosses, Compensation, Transition};
+use crate::transition::{AxisLosses, Compensation};
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
 use axes::{hand_over, select_critical_axis, Tick, TickPlan};
@@ -96,10 +96,7 @@ impl<T: Real> Controller<T> {
     }
 
     fn fresh_estimator(vehicle: &Vehicle<T>, config: &ControllerConfig<T>) -> Estimator<T> {
-        let attitude = match config.transition {
-            Transition::RateLimited(m) => Some(m),
-            _ => None,
-        };
+        let attitude = config.transition.attitude_model();
         Estimator::new(vehicle, config.dt, attitude, config.estimator)
     }
 

@@ -21,10 +21,12 @@
 mod online;
 mod rate_limited;
 mod regression;
+mod second_order;
 
 pub use online::{OnlineEstimator, Rls2, SwitchSnapshot, TransitionMeasurement};
 pub use rate_limited::RateLimitedTransition;
 pub use regression::RegressionSet;
+pub use second_order::SecondOrderTransition;
 
 use crate::axis::{AxisId, PerAxis};
 use crate::error::{finite, Error, Result};
@@ -95,6 +97,9 @@ pub enum Transition<T> {
     },
     /// Losses derived from the inner loop's rate limit and time constant.
     RateLimited(RateLimitedTransition<T>),
+    /// Losses derived from a second-order inner loop (natural frequency, damping, rate
+    /// limit, delay): RotorPy's and the Crazyflie's attitude loops.
+    SecondOrder(SecondOrderTransition<T>),
     /// Losses learnt in flight (the paper's future work): after each accelerate → brake
     /// switch the controller measures the distance and speed change over `duration` and
     /// updates a recursive-least-squares fit of `Δx = c0 + cv·v_i`, `Δv = c0 + cv·v_i`
@@ -133,6 +138,7 @@ impl<T: Real> Transition<T> {
                 sideways.validate()
             }
             Transition::RateLimited(m) => m.validate(),
+            Transition::SecondOrder(m) => m.validate(),
             Transition::Online {
                 duration,
                 forgetting,
@@ -209,13 +215,22 @@ impl<T: Real> Transition<T> {
                     full_flip.map(|s| m.duration(s)),
                 )
             }
+            Transition::SecondOrder(m) => {
+                let k = vehicle.drag_rate();
+                let l = tilt.map(|t| m.loss(t, t, vehicle.g, k));
+                (
+                    l.map(|l| AxisLosses::new(l, l)),
+                    full_flip.map(|s| m.duration(s)),
+                )
+            }
         };
         Compensation {
             losses,
             transition_time,
             full_flip,
             attitude: match *self {
-                Transition::RateLimited(m) => Some(m),
+                Transition::RateLimited(m) => Some(AttitudeModel::RateLimited(m)),
+                Transition::SecondOrder(m) => Some(AttitudeModel::SecondOrder(m)),
                 _ => None,
             },
             online: match *self {
@@ -302,6 +317,26 @@ impl<T: Real> AxisLosses<T> {
     }
 }
 
+/// A model of the inner attitude loop's response, where the transition mode has one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AttitudeModel<T> {
+    /// Rate limit and first-order lag.
+    RateLimited(RateLimitedTransition<T>),
+    /// Second order with rate limit and delay.
+    SecondOrder(SecondOrderTransition<T>),
+}
+
+impl<T: Real> Transition<T> {
+    /// The attitude model this mode carries, if any (the estimator predicts with it).
+    pub fn attitude_model(&self) -> Option<AttitudeModel<T>> {
+        match *self {
+            Transition::RateLimited(m) => Some(AttitudeModel::RateLimited(m)),
+            Transition::SecondOrder(m) => Some(AttitudeModel::SecondOrder(m)),
+            _ => None,
+        }
+    }
+}
+
 /// A [`Transition`] compiled for one vehicle (see [`Transition::compile`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Compensation<T> {
@@ -311,7 +346,7 @@ pub struct Compensation<T> {
     /// Size of a full flip, ±θmax, per axis [rad].
     full_flip: PerAxis<T>,
     /// The attitude model, where one is known.
-    attitude: Option<RateLimitedTransition<T>>,
+    attitude: Option<AttitudeModel<T>>,
     online: Option<OnlineEstimator<T>>,
 }
 
@@ -342,7 +377,7 @@ impl<T: Real> Compensation<T> {
     /// this step (none without compensation).
     pub fn flip_delay(&self, step: T, axis: AxisId) -> T {
         match self.attitude {
-            Some(m) => {
+            Some(AttitudeModel::RateLimited(m)) => {
                 let ramp = if m.max_rate > T::zero() {
                     step / (m.max_rate * c(2.0))
                 } else {
@@ -350,6 +385,7 @@ impl<T: Real> Compensation<T> {
                 };
                 ramp + m.time_constant
             }
+            Some(AttitudeModel::SecondOrder(m)) => m.effective_delay(step),
             None => {
                 self.transition_time[axis] * c(0.5) * (step / self.full_flip[axis]).min(T::one())
             }

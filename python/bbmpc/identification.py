@@ -1,0 +1,181 @@
+"""Identification of the controller's model from any flight record with commanded and
+measured attitude: RotorPy, Crazyflow, this package's simulator or a real log.
+
+From a :class:`bbmpc.record.FlightRecord` (z up; attitude = measured roll, pitch, yaw;
+command = commanded pitch, roll, thrust):
+
+* **drag rate and disturbance**: the horizontal accelerations (finite differences of the
+  velocity, in the heading frame) against Eq. 3/5 with the climb, ``a = (g + a_z)·tanθ − k·v
+  + d``: linear least squares for k and a constant d per axis;
+* **mass** (hover thrust): the vertical balance ``a_z = T·cosθ·cosφ/m − g − k·v_z``, linear
+  least squares for 1/m;
+* **attitude response**: per axis, the second-order loop of
+  :class:`bbmpc.SecondOrderTransition` — ``θ̈ = ωn²·(G·θ_cmd(t − delay) − θ) − 2ζωn·θ̇``, the
+  rate bounded — simulated along the recorded commands and fitted to the measured attitude by
+  ``scipy.optimize.least_squares`` (trust-region reflective, bounded, several starts). The
+  static gain G is reported; the compensation models G = 1 (a tilt-gain bias shows up as a
+  disturbance instead).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ._bbmpc import SecondOrderTransition, Vehicle
+from .record import FlightRecord
+
+G = 9.80665
+
+
+@dataclass
+class AttitudeFit:
+    natural_frequency: float
+    """ωn [rad/s]"""
+    damping: float
+    """ζ"""
+    max_rate: float
+    """[rad/s]; 0 if the fit found no binding limit"""
+    delay: float
+    """[s]"""
+    static_gain: float
+    """G: a held command θ settles at G·θ"""
+    rms: float
+    """[rad]"""
+
+
+@dataclass
+class Identified:
+    mass: float
+    """[kg]"""
+    drag_rate: float
+    """k = Cd/m [1/s]"""
+    disturbance: tuple[float, float]
+    """Constant horizontal acceleration in the heading frame [m/s²] (wind·k, biases)."""
+    attitude: AttitudeFit
+    fit_rms: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def drag_coefficient(self) -> float:
+        """Cd [N·s/m]"""
+        return self.drag_rate * self.mass
+
+    def vehicle(self, max_tilt: float, g: float = G) -> Vehicle:
+        return Vehicle(self.mass, self.drag_coefficient, max_tilt, g)
+
+    def transition(self) -> SecondOrderTransition:
+        a = self.attitude
+        return SecondOrderTransition(a.natural_frequency, a.damping, a.max_rate, a.delay)
+
+
+def _heading(rec: FlightRecord, x: np.ndarray) -> np.ndarray:
+    """World (N, 2) vectors in the heading frame of each sample."""
+    yaw = rec.attitude[:, 2]
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.column_stack([c * x[:, 0] + s * x[:, 1], -s * x[:, 0] + c * x[:, 1]])
+
+
+def _translation(rec: FlightRecord, g: float) -> tuple[float, float, tuple[float, float], dict[str, float]]:
+    t, v = rec.time, rec.velocity
+    a = np.gradient(v, t, axis=0)
+    roll, pitch = rec.attitude[:, 0], rec.attitude[:, 1]
+    lift = g + a[:, 2]
+    vh, ah = _heading(rec, v[:, :2]), _heading(rec, a[:, :2])
+    ux = lift * np.tan(pitch)
+    uy = lift * np.tan(roll) / np.cos(pitch)
+    # [k, dx, dy] from a − u = −k·v + d on both axes.
+    n = len(t)
+    A = np.zeros((2 * n, 3))
+    A[:n, 0], A[n:, 0] = -vh[:, 0], -vh[:, 1]
+    A[:n, 1], A[n:, 2] = 1.0, 1.0
+    b = np.concatenate([ah[:, 0] - ux, ah[:, 1] - uy])
+    (k, dx, dy), *_ = np.linalg.lstsq(A, b, rcond=None)
+    horiz_rms = float(np.sqrt(np.mean((A @ np.array([k, dx, dy]) - b) ** 2)))
+    # 1/m from a_z + g + k·v_z = T·cosθ·cosφ·(1/m).
+    f = rec.command[:, 2] * np.cos(pitch) * np.cos(roll)
+    y = a[:, 2] + g + k * v[:, 2]
+    inv_m = float(f @ y / (f @ f))
+    vert_rms = float(np.sqrt(np.mean((f * inv_m - y) ** 2)))
+    return 1.0 / inv_m, float(k), (float(dx), float(dy)), {"horizontal": horiz_rms, "vertical": vert_rms}
+
+
+def simulate_attitude(
+    t: np.ndarray,
+    command: np.ndarray,
+    start: float,
+    natural_frequency: float,
+    damping: float,
+    max_rate: float,
+    delay: float,
+    gain: float = 1.0,
+) -> np.ndarray:
+    """The second-order loop's angle at each sample time of `t`, driven by `command` delayed
+    by `delay` (semi-implicit Euler with 4 sub-steps per sample)."""
+    delayed = np.interp(t - delay, t, command, left=command[0])
+    out = np.empty_like(t)
+    theta, rate = float(start), 0.0
+    wn2, c = natural_frequency**2, 2.0 * damping * natural_frequency
+    out[0] = theta
+    for i in range(1, len(t)):
+        h = (t[i] - t[i - 1]) / 4.0
+        cmd = gain * delayed[i - 1]
+        for _ in range(4):
+            rate += h * (wn2 * (cmd - theta) - c * rate)
+            if max_rate > 0:
+                rate = max(-max_rate, min(max_rate, rate))
+            theta += h * rate
+        out[i] = theta
+    return out
+
+
+def fit_attitude(t: np.ndarray, command: np.ndarray, measured: np.ndarray) -> AttitudeFit:
+    """Least-squares fit of the second-order loop (see the module docs) to one axis."""
+    from scipy.optimize import least_squares
+
+    def residual(p: np.ndarray) -> np.ndarray:
+        wn, zeta, rate, delay, gain = p
+        return simulate_attitude(t, command, measured[0], wn, zeta, rate, delay, gain) - measured
+
+    lo = np.array([1.0, 0.1, 0.5, 0.0, 0.5])
+    hi = np.array([120.0, 3.0, 60.0, 0.2, 1.5])
+    best: Any = None
+    for start in ([10.0, 0.7, 6.0, 0.01, 1.0], [25.0, 1.0, 20.0, 0.0, 1.0], [5.0, 0.5, 3.0, 0.05, 1.0]):
+        r = least_squares(residual, np.array(start), bounds=(lo, hi), x_scale=[10, 0.5, 5, 0.02, 0.1])
+        if best is None or r.cost < best.cost:
+            best = r
+    wn, zeta, rate, delay, gain = (float(x) for x in best.x)
+    # A limit the flight never reached is not identified: report "none".
+    peak = float(np.max(np.abs(np.gradient(measured, t))))
+    if rate > 1.5 * peak:
+        rate = 0.0
+    rms = float(np.sqrt(np.mean(best.fun**2)))
+    return AttitudeFit(wn, zeta, rate, delay, gain, rms)
+
+
+def identify(rec: FlightRecord, g: float = G) -> Identified:
+    """The controller's model of the vehicle that flew `rec` (see the module docs). The record
+    needs tilt steps (flips) for the attitude fit and some horizontal speed for the drag."""
+    n = len(rec.time)
+    if n < 50:
+        raise ValueError(f"identify: the record is too short ({n} samples, need >= 50)")
+    for name in ("position", "velocity", "attitude", "command"):
+        arr = getattr(rec, name)
+        if arr.shape != (n, 3) or not np.all(np.isfinite(arr)):
+            raise ValueError(f"identify: record.{name} must be ({n}, 3) and finite")
+    if not (np.all(np.diff(rec.time) > 0) and math.isfinite(float(rec.time[-1]))):
+        raise ValueError("identify: record.time must increase")
+    mass, k, d, rms = _translation(rec, g)
+    if not (mass > 0 and k > 0):
+        raise ValueError(
+            f"identify: the record does not determine mass and drag (got {mass:.3g} kg, k={k:.3g})"
+        )
+    # Fit the axis whose command moved most (the flips); pitch is command[:, 0], roll [:, 1].
+    spans = [np.ptp(rec.command[:, 0]), np.ptp(rec.command[:, 1])]
+    axis = int(np.argmax(spans))
+    measured = rec.attitude[:, 1] if axis == 0 else rec.attitude[:, 0]
+    att = fit_attitude(rec.time, rec.command[:, axis], measured)
+    rms["attitude"] = att.rms
+    return Identified(mass, k, d, att, rms)
