@@ -122,9 +122,10 @@ impl<T: Real> SecondOrderTransition<T> {
     /// use bbmpc_core::transition::SecondOrderTransition;
     /// let m = SecondOrderTransition { natural_frequency: 12.5_f64, damping: 0.65, max_rate: 0.0, delay: 0.0 };
     /// let loss = m.loss(0.5, 0.5, 9.81, 1e-9).at(3.0);
-    /// // Under-damped: it settles within a few 1/(ζωn) and the speed barely changes overall.
+    /// // Under-damped: it settles within a few 1/(ζωn); most of that time it already brakes,
+    /// // so the vehicle slows down and covers less than 3 m/s × dt.
     /// assert!(loss.dt > 0.2 && loss.dt < 0.8);
-    /// assert!(loss.dx > 3.0 * loss.dt * 0.9);
+    /// assert!(loss.dv < 0.0 && loss.dx < 3.0 * loss.dt);
     /// ```
     pub fn loss(&self, from_tilt: T, to_tilt: T, accel_scale: T, k: T) -> LinearLoss<T> {
         let step = from_tilt + to_tilt;
