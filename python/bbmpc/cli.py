@@ -159,10 +159,11 @@ def cmd_compare_rotorpy(a: argparse.Namespace) -> int:
     from .experiments import rotorpy as rc
 
     t0 = time.perf_counter()
+    wind = (float(a.wind[0]), float(a.wind[1]), 0.0)
     rows, recs, idn = rc.fly_set(
-        a.vehicle, a.tilt_deg, rate=a.rotorpy_rate, progress=lambda j: _progress(j, not a.quiet)
+        a.vehicle, a.tilt_deg, rate=a.rotorpy_rate, progress=lambda j: _progress(j, not a.quiet), wind=wind
     )
-    circle = rc.fly_circle(a.vehicle, a.tilt_deg, rate=a.rotorpy_rate) if a.circle else []
+    circle = rc.fly_circle(a.vehicle, a.tilt_deg, rate=a.rotorpy_rate, wind=wind) if a.circle else []
     earlier = rc.summary(rows)
     if a.json:
         print(

@@ -18,7 +18,18 @@ from ..presets import PAPER_SET
 from ..record import FlightRecord
 from .common import Row, fly_rows, relative_to
 
-CONTROLLERS = ("pid", "bangbang", "bangbang-comp", "bangbang-online", "se3-minsnap")
+CONTROLLERS = (
+    "pid",
+    "bangbang",
+    "bangbang-comp",
+    "bangbang-online",
+    "bangbang-2nd",
+    "bangbang-adaptive",
+    "se3-minsnap",
+)
+"""``bangbang-comp``: the first-order model with the 0.15 m hand margin; ``bangbang-2nd``:
+the second-order loop ``bbmpc.identify`` fits to an open-loop RotorPy record, at the default
+margin; ``bangbang-adaptive``: the same with online estimation of wind, drag and hover thrust."""
 
 # Found by `bbmpc tune-pid --sim rotorpy` (Hummingbird, 30°): the fastest gains of the sweep
 # with overshoot <= 5 cm and velocity error <= 0.2 m/s on forward and sideways. The Crazyflie
@@ -40,6 +51,21 @@ def setup(vehicle: str, tilt_deg: float) -> tuple[Vehicle, rs.Identified]:
 ARRIVAL_MARGIN = 0.15
 
 
+_GENERIC: dict[tuple[str, float], Any] = {}
+
+
+def generic_model(vehicle: str, tilt_deg: float) -> tuple[Vehicle, Any]:
+    """The vehicle and second-order transition that :func:`bbmpc.identify` fits to an
+    open-loop RotorPy record (cached per vehicle and tilt)."""
+    from ..identification import identify
+
+    key = (vehicle, tilt_deg)
+    if key not in _GENERIC:
+        idn = identify(rs.identification_record(vehicle, math.radians(tilt_deg)))
+        _GENERIC[key] = (idn.vehicle(math.radians(tilt_deg), g=9.81), idn.transition())
+    return _GENERIC[key]
+
+
 def controller(
     kind: str,
     veh: Vehicle,
@@ -49,6 +75,9 @@ def controller(
     arrival_margin: float = ARRIVAL_MARGIN,
 ) -> Any:
     dt = 1.0 / rate
+    if kind in ("bangbang-2nd", "bangbang-adaptive"):
+        gveh, tr = generic_model(vehicle, math.degrees(veh.max_pitch))
+        return Controller(gveh, transition=tr, dt=dt, estimation=kind == "bangbang-adaptive")
     if kind == "pid":
         return PidController(veh, PID_GAINS.get(vehicle, PidGains()), dt=dt)
     if kind == "bangbang":
@@ -75,8 +104,10 @@ def fly_set(
     rate: float = 250.0,
     duration: float = 5.0,
     progress: Callable[[Iterable[Any]], Iterable[Any]] = lambda x: x,
+    wind: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> tuple[list[Row], dict[tuple[str, str], FlightRecord], rs.Identified]:
-    """Table 3 in RotorPy. The online controller first flies one warm-up round of the set."""
+    """Table 3 in RotorPy, in a constant `wind` [m/s]. The online controller first flies one
+    warm-up round of the set."""
     veh, idn = setup(vehicle, tilt_deg)
     names = list(names)
     controllers = list(controllers)
@@ -85,7 +116,7 @@ def fly_set(
         if c == "bangbang-online":
             online = controller(c, veh, idn, rate, vehicle)
             for n in names:
-                rs.fly(online, mv.get(n), vehicle=vehicle, rate=rate, duration=duration)
+                rs.fly(online, mv.get(n), vehicle=vehicle, rate=rate, duration=duration, wind=wind)
 
     def fly(m: Maneuver, c: str, seed: int) -> FlightRecord:
         if c == "se3-minsnap":
@@ -94,7 +125,7 @@ def fly_set(
             )
             return rec
         ctrl = online if c == "bangbang-online" else controller(c, veh, idn, rate, vehicle)
-        return rs.fly(ctrl, m, vehicle=vehicle, rate=rate, duration=duration)
+        return rs.fly(ctrl, m, vehicle=vehicle, rate=rate, duration=duration, wind=wind)
 
     rows, recs = fly_rows(names, controllers, fly, 1, progress)
     return rows, recs, idn
@@ -104,13 +135,15 @@ def fly_circle(
     vehicle: str = "hummingbird",
     tilt_deg: float = 30.0,
     rate: float = 250.0,
-    controllers: Iterable[str] = ("pid", "bangbang-comp"),
+    controllers: Iterable[str] = ("pid", "bangbang-comp", "bangbang-2nd"),
+    wind: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> list[dict[str, Any]]:
     veh, idn = setup(vehicle, tilt_deg)
     m = mv.circle()
     out = []
     for c in controllers:
-        rec = rs.fly(controller(c, veh, idn, rate, vehicle), m, vehicle=vehicle, rate=rate)
+        ctrl = controller(c, veh, idn, rate, vehicle)
+        rec = rs.fly(ctrl, m, vehicle=vehicle, rate=rate, wind=wind)
         lm = lap_metrics(rec, [w.position for w in m.waypoints], m.lap_length)
         out.append(
             {
