@@ -311,9 +311,10 @@ def cmd_plan(a: argparse.Namespace) -> int:
 
 
 def cmd_tune_pid(a: argparse.Namespace) -> int:
-    """Grid over (kp_pos, kp_vel): the fastest mean arrival with PID-level accuracy on every
-    maneuver flown. In this package's simulator the six paper maneuvers; in RotorPy forward
-    and sideways."""
+    """The fastest mean arrival with PID-level accuracy on every maneuver flown (overshoot
+    ≤ 5 cm, velocity error ≤ 0.2 m/s): in this package's simulator a coarse grid over the
+    six paper maneuvers and a refinement around its optimum; in RotorPy a small grid over
+    forward and sideways (each flight costs seconds there)."""
     from .experiments import tuning
     from .pid import PidController, PidGains
 
@@ -322,41 +323,34 @@ def cmd_tune_pid(a: argparse.Namespace) -> int:
         from .experiments import rotorpy as rc
 
         veh, _ = rc.setup(a.vehicle, a.tilt_deg)
-        names: tuple[str, ...] = ("forward", "sideways")
-        grid = tuning.ROTORPY_GRID
 
-        def fly_one(gains: PidGains, m: mv.Maneuver) -> Any:
+        def fly_rotorpy(gains: PidGains, m: mv.Maneuver) -> Any:
             ctrl = PidController(veh, gains, dt=1 / a.rotorpy_rate)
             return rs.fly(ctrl, m, vehicle=a.vehicle, rate=a.rotorpy_rate, duration=5.0)
+
+        grid = _progress(tuning.ROTORPY_GRID, not a.quiet, desc="gain pairs")
+        points = tuning.sweep(grid, ("forward", "sideways"), fly_rotorpy)
+        best = tuning.best(points)
     else:
         veh = default_vehicle(a.tilt_deg)
         sim = _sim_config(a)
-        names = PAPER_SET
-        grid = tuning.OWN_GRID
 
-        def fly_one(gains: PidGains, m: mv.Maneuver) -> Any:
+        def fly_own(gains: PidGains, m: mv.Maneuver) -> Any:
             return Simulator(veh, sim).fly(PidController(veh, gains, dt=1 / sim.control_rate), m)
 
-    points = tuning.sweep(_progress(grid, not a.quiet, desc="gain pairs"), names, fly_one)
-    best = tuning.best(points)
+        best, points = tuning.tune(PAPER_SET, fly_own)
     if a.json:
-        print(
-            to_json(
-                {
-                    "grid": [vars(p) | {"accepted": p.accepted} for p in points],
-                    "best": vars(best) if best else None,
-                }
-            )
-        )
+        grid_json = [vars(p) | {"accepted": p.accepted} for p in points]
+        print(to_json({"grid": grid_json, "best": vars(best) if best else None}))
         return 0
     for p in points:
         print(
-            f"kp_pos={p.kp_pos:<4} kp_vel={p.kp_vel:<5} mean arrival {p.mean_arrival:.3f} s, "
+            f"kp_pos={p.kp_pos:<6g} kp_vel={p.kp_vel:<6g} mean arrival {p.mean_arrival:.3f} s, "
             f"worst overshoot {p.worst_overshoot:.3f} m, "
             f"worst velocity error {p.worst_velocity_error:.3f} m/s{'' if p.accepted else '  (rejected)'}"
         )
     if best:
-        print(f"best: kp_pos={best.kp_pos} kp_vel={best.kp_vel} (mean arrival {best.mean_arrival:.3f} s)")
+        print(f"best: kp_pos={best.kp_pos:g} kp_vel={best.kp_vel:g} (mean arrival {best.mean_arrival:.3f} s)")
     return 0
 
 
@@ -606,7 +600,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tilt-deg", type=float, default=30.0, help="tilt limit [deg] (default 30)")
     p.set_defaults(func=cmd_plan)
 
-    t = sub.add_parser("tune-pid", parents=[sim, out, rotorpy], help="sweep the PID gains over the paper set")
+    t = sub.add_parser(
+        "tune-pid", parents=[sim, out, rotorpy], help="tune the PID: coarse grid and refinement"
+    )
     t.set_defaults(func=cmd_tune_pid)
 
     mc = sub.add_parser("campaign", parents=[out], help="Monte Carlo campaign under faults (parallel)")

@@ -5,10 +5,12 @@ Per horizontal axis of the heading frame: the position error sets a desired spee
 ``kp_vel``, ``ki_vel``), converted to tilt by the same Eq. 3/5 and clamped to the same tilt
 limits as the bang-bang controller. One gain set for every maneuver.
 
-Defaults: chosen by the sweep ``bbmpc tune-pid`` in this repository's default simulator as
-the fastest mean arrival over the six paper maneuvers with PID-level accuracy on every one
-(overshoot ≤ 5 cm, velocity error ≤ 0.2 m/s): kp_pos = 3.5, kp_vel = 10 (the grid's edge;
-the paper's PID was likewise "high-gain" and "slightly overdamped", §6.3.1).
+Defaults: ``bbmpc tune-pid`` in this repository's default simulator — a coarse grid, then a
+refinement around its optimum that re-centres until the optimum is inside its grid — as the
+fastest mean arrival over the six paper maneuvers with PID-level accuracy on every one
+(overshoot ≤ 5 cm, velocity error ≤ 0.2 m/s): kp_pos = 3.5, kp_vel = 13.75 (mean arrival
+1.924 s; the earlier grid-edge optimum 3.5 / 10 took 1.969 s). The paper's PID was likewise
+"high-gain" and "slightly overdamped" (§6.3.1).
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ class PidCommand:
 class PidGains:
     kp_pos: float = 3.5
     """Desired speed per metre of error [1/s]."""
-    kp_vel: float = 10.0
+    kp_vel: float = 13.75
     """Acceleration per m/s of speed error [1/s]."""
     ki_vel: float = 0.5
     """Integral gain on the speed error [1/s²]."""
