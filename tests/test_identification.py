@@ -87,3 +87,14 @@ def test_second_order_compensation_in_a_second_order_plant():
     assert off.overshoot > 0.2
     with pytest.raises(bbmpc.BbmpcError, match="damping"):
         bbmpc.SecondOrderTransition(12.5, 0.0)
+
+
+def test_cli_identify(tmp_path, capsys):
+    from bbmpc.cli import main
+
+    path = tmp_path / "steps.npz"
+    record(SimConfig(attitude_natural_frequency=12.5, attitude_damping=0.65)).save(path)
+    assert main(["identify", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "natural frequency 12.50 rad/s" in out and "SecondOrderTransition(" in out
+    assert main(["identify", str(tmp_path / "missing.npz")]) != 0

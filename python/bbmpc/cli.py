@@ -10,6 +10,7 @@ bbmpc compensation          Table 3 for each transition-compensation mode
 bbmpc sweep-compensation    Fig. 8: velocity error against the amount of compensation
 bbmpc campaign              Monte Carlo campaign under faults (parallel; --replay SEED)
 bbmpc offmodel              off-model suite: wind, drag/mass/attitude/latency mismatch, noise
+bbmpc identify REC.npz      fit mass, drag, disturbance and a second-order attitude loop
 
 The studies live in ``bbmpc.experiments``; this module only parses, calls and prints.
 """
@@ -458,7 +459,7 @@ def cmd_campaign(a: argparse.Namespace) -> int:
     from .experiments import campaign
 
     if a.replay is not None:
-        r = campaign.fly(a.replay)
+        r = campaign.fly(a.replay, a.estimation)
         print(to_json(r | {"spec": vars(campaign.draw(a.replay))}))
         return 0 if r["success"] else 1
     t0 = time.perf_counter()
@@ -466,6 +467,7 @@ def cmd_campaign(a: argparse.Namespace) -> int:
         a.n,
         base_seed=a.seed,
         progress=lambda it, total: _progress(it, not a.quiet, total=total, desc="flights"),
+        estimation=a.estimation,
     )
     el = time.perf_counter() - t0
     summary: dict[str, Any] = {
@@ -546,6 +548,32 @@ def cmd_offmodel(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_identify(a: argparse.Namespace) -> int:
+    from dataclasses import asdict
+
+    from .identification import identify
+    from .record import FlightRecord
+
+    idn = identify(FlightRecord.load(a.record))
+    d = asdict(idn) | {"drag_coefficient": idn.drag_coefficient}
+    if a.json:
+        print(to_json(d))
+        return 0
+    att = idn.attitude
+    print(f"mass {idn.mass:.4f} kg, drag rate {idn.drag_rate:.4f} 1/s (Cd {idn.drag_coefficient:.4f} N s/m)")
+    print(f"disturbance (heading frame) {idn.disturbance[0]:+.3f}, {idn.disturbance[1]:+.3f} m/s^2")
+    print(
+        f"attitude: natural frequency {att.natural_frequency:.2f} rad/s, damping {att.damping:.3f}, "
+        f"rate limit {att.max_rate:.2f} rad/s (0 = not reached), delay {1000 * att.delay:.1f} ms, "
+        f"static gain {att.static_gain:.3f}, rms {att.rms:.4f} rad"
+    )
+    print(
+        "use: bbmpc.SecondOrderTransition("
+        f"{att.natural_frequency:.3f}, {att.damping:.3f}, {att.max_rate:.3f}, {att.delay:.4f})"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="bbmpc",
@@ -611,6 +639,9 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--replay", type=int, help="fly one seed and print its spec and result")
     mc.add_argument("--plot", help="distributions figure (.png)")
     mc.add_argument("--csv", help="per-flight results (.csv)")
+    mc.add_argument(
+        "--estimation", action="store_true", help="estimate wind, drag and hover thrust (default off)"
+    )
     mc.set_defaults(func=cmd_campaign)
 
     om = sub.add_parser("offmodel", parents=[out], help="off-model suite: the adaptive controller vs the PID")
@@ -624,6 +655,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="PID gains (default: tuned by grid and refinement first, ~1 min)",
     )
     om.set_defaults(func=cmd_offmodel)
+
+    idp = sub.add_parser("identify", parents=[out], help="identify the model from a saved flight record")
+    idp.add_argument(
+        "record", help="a record saved by `bbmpc fly --save` (.npz or .csv), or any log in that layout"
+    )
+    idp.set_defaults(func=cmd_identify)
 
     t1 = sub.add_parser("table1", parents=[sim, out], help="Table 1 against minimum snap and minimum time")
     t1.add_argument("--intervals", type=int, default=60, help="shooting intervals per leg (default 60)")
@@ -673,7 +710,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ImportError as e:
         print(f"bbmpc: error: {e}", file=sys.stderr)
         return 3
-    except (BbmpcError, ValueError) as e:
+    except (BbmpcError, ValueError, OSError) as e:
         print(f"bbmpc: error: {e}", file=sys.stderr)
         return 2
 

@@ -23,6 +23,7 @@ import os
 from collections.abc import Iterable
 from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import asdict, dataclass
+from functools import partial
 from typing import Any, Callable
 
 import numpy as np
@@ -85,8 +86,9 @@ def optimum_time(spec: FlightSpec, veh: Vehicle) -> float:
     return float(plan.eta)
 
 
-def fly(seed: int) -> dict[str, Any]:
-    """Fly one drawn flight with the compensated bang-bang controller; a result dict."""
+def fly(seed: int, estimation: bool = False) -> dict[str, Any]:
+    """Fly one drawn flight with the compensated bang-bang controller (with online estimation
+    of wind, drag and hover thrust if `estimation`); a result dict."""
     spec = draw(seed)
     veh = default_vehicle()
     sim = SimConfig(
@@ -105,7 +107,9 @@ def fly(seed: int) -> dict[str, Any]:
     wps = [mv.Waypoint(spec.target, spec.target_speed)] if spec.target_speed > 0 else []
     m = mv.Maneuver("campaign", spec.start, wps + [mv.Waypoint(spec.target, 0.0)], duration=8.0 + dist / 2.5)
     ctrl = Controller(
-        veh, transition=RateLimitedTransition(sim.attitude_rate_limit, sim.attitude_time_constant)
+        veh,
+        transition=RateLimitedTransition(sim.attitude_rate_limit, sim.attitude_time_constant),
+        estimation=estimation,
     )
     out: dict[str, Any] = {
         "seed": seed,
@@ -173,6 +177,7 @@ def run(
     base_seed: int = 0,
     chunksize: int = 16,
     progress: Callable[[Iterable[Any], int], Iterable[Any]] | None = None,
+    estimation: bool = False,
 ) -> CampaignResult:
     """Fly seeds base_seed … base_seed+n−1 on `executor` (default: a process pool over all
     cores). Pass a Dask or Ray ``concurrent.futures``-compatible executor to scale out."""
@@ -182,7 +187,7 @@ def run(
     own = executor is None
     ex = executor or ProcessPoolExecutor(max_workers=os.cpu_count() or 1)
     try:
-        it: Iterable[dict[str, Any]] = ex.map(fly, seeds, chunksize=chunksize)
+        it: Iterable[dict[str, Any]] = ex.map(partial(fly, estimation=estimation), seeds, chunksize=chunksize)
         if progress is not None:
             it = progress(it, n)
         flights = list(it)
