@@ -154,3 +154,21 @@ def test_offmodel_suite_smoke(capsys):
     assert offmodel.draw(7) == offmodel.draw(7)
     assert main(["offmodel", "-n", "2", "--pid-gains", "3.5", "13.75", "--quiet"]) == 0
     assert "bangbang-adaptive" in capsys.readouterr().out
+
+
+def test_overspeed_brake_stops_a_fast_crossing():
+    """The uncompensated controller crosses the forward target at ~2 m/s; with
+    `overspeed_brake` it keeps braking at full tilt instead of handing over to the low-gain
+    hold (measured overshoot 0.449 → 0.346 m); at 0 (default) the paper's hand-over is kept."""
+    m = mv.get("forward")
+    plain = record_arrival_metrics(
+        Simulator(VEH, SIM).fly(bbmpc.Controller(VEH), m), m.start, m.target.position
+    )
+    braked = record_arrival_metrics(
+        Simulator(VEH, SIM).fly(bbmpc.Controller(VEH, overspeed_brake=0.3), m), m.start, m.target.position
+    )
+    assert plain.overshoot > 0.4
+    assert braked.overshoot < 0.85 * plain.overshoot and braked.final_error < 0.05
+    assert bbmpc.default_config()["overspeed_brake"] == 0.0
+    with pytest.raises(bbmpc.BbmpcError, match="overspeed_brake"):
+        bbmpc.Controller(VEH, overspeed_brake=-1.0)

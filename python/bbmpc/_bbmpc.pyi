@@ -152,6 +152,7 @@ class Controller:
         estimation: bool | None = None,
         velocity_noise: float | None = None,
         estimate_drag: bool | None = None,
+        overspeed_brake: float | None = None,
     ) -> Self: ...
     def update(
         self, position: _Vec3, velocity: _Vec3, target: _Vec3, target_speed: float = 0.0, yaw: float = 0.0

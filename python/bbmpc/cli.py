@@ -509,9 +509,11 @@ def cmd_offmodel(a: argparse.Namespace) -> int:
     from .experiments import offmodel, tuning
     from .pid import PidController, PidGains
 
+    origin = "given"
     if a.pid_gains:
         gains = PidGains(kp_pos=a.pid_gains[0], kp_vel=a.pid_gains[1])
     else:
+        origin = "refined-tuned in the nominal simulator"
         # The PID at its accuracy limit in the nominal simulator: coarse grid, then refined.
         veh, sim = default_vehicle(), offmodel.NOMINAL
 
@@ -531,7 +533,7 @@ def cmd_offmodel(a: argparse.Namespace) -> int:
         return 0
     print(
         f"{a.n} off-model flights per controller in {time.perf_counter() - t0:.0f} s "
-        f"(PID kp_pos={gains.kp_pos:g}, kp_vel={gains.kp_vel:g}, refined-tuned in the nominal simulator)"
+        f"(PID kp_pos={gains.kp_pos:g}, kp_vel={gains.kp_vel:g}, {origin})"
     )
     emit(
         [{"controller": k, **v} for k, v in summary.items()],

@@ -81,7 +81,7 @@ impl Controller {
     #[pyo3(signature = (vehicle, *, transition=None, dt=None, tolerance=None, max_iterations=None,
         axis_hysteresis=None, capture_radius=None, arrival_margin=None, hold_gains=None,
         altitude_gains=None, altitude_ki=None, max_thrust=None, root_finder=None, latency=None,
-        estimation=None, velocity_noise=None, estimate_drag=None))]
+        estimation=None, velocity_noise=None, estimate_drag=None, overspeed_brake=None))]
     #[allow(clippy::too_many_arguments)] // one keyword per setting, as Python users expect
     fn new(
         vehicle: &Vehicle,
@@ -101,6 +101,7 @@ impl Controller {
         estimation: Option<bool>,
         velocity_noise: Option<f64>,
         estimate_drag: Option<bool>,
+        overspeed_brake: Option<f64>,
     ) -> PyResult<Self> {
         let d = core_::ControllerConfig::<f64>::default();
         let hold = hold_gains.map_or(d.hold, |(kp, kd, ki)| core_::HoldGains {
@@ -119,6 +120,7 @@ impl Controller {
             },
             axis_hysteresis: axis_hysteresis.unwrap_or(d.axis_hysteresis),
             capture_radius: capture_radius.unwrap_or(d.capture_radius),
+            overspeed_brake: overspeed_brake.unwrap_or(d.overspeed_brake),
             arrival_margin: arrival_margin.unwrap_or(d.arrival_margin),
             hold,
             altitude_kp,
@@ -250,6 +252,7 @@ pub fn default_config<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     out.set_item("max_iterations", d.solver.max_iterations)?;
     out.set_item("axis_hysteresis", d.axis_hysteresis)?;
     out.set_item("capture_radius", d.capture_radius)?;
+    out.set_item("overspeed_brake", d.overspeed_brake)?;
     out.set_item("arrival_margin", d.arrival_margin)?;
     out.set_item("hold_gains", (d.hold.kp, d.hold.kd, d.hold.ki))?;
     out.set_item("altitude_gains", (d.altitude_kp, d.altitude_kd))?;

@@ -27,6 +27,12 @@ Transition = Union[RateLimitedTransition, RegressionTransition, OnlineTransition
 
 TRANSITION_SPECS = "none, model, bebop, rate:MAX_RATE:TAU, online[:DURATION] or a TOML/JSON file"
 
+ADAPTIVE: dict[str, Any] = {"estimation": True, "overspeed_brake": 0.3}
+"""The adaptive configuration of a bang-bang controller: online estimation of wind, drag and
+hover thrust, and full braking through a target crossed more than 0.3 m/s too fast (measured
+on `bbmpc offmodel -n 50`: overshoot max 0.36 → 0.22 m, median 0.026 → 0.010 m; arrivals
+unchanged; no nominal flight crosses that fast)."""
+
 ONLINE_DURATION = 0.335
 """Forced braking of the online mode [s] when ``online`` is given without a duration: the
 rate-limited model's full-flip duration in the default simulator."""
@@ -78,8 +84,7 @@ def make_controller(
     """A controller by name (see ``CONTROLLERS``) for `sim`'s control rate. `transition`, a
     spec for :func:`parse_transition`, sets the compensation of either bang-bang controller;
     without it ``bangbang`` flies uncompensated and ``bangbang-comp`` with ``model``.
-    `estimation` turns on the bang-bang controllers' online estimation of wind, drag and
-    hover thrust."""
+    `estimation` flies the bang-bang controllers in the ``ADAPTIVE`` configuration."""
     dt = 1.0 / sim.control_rate
     if kind == "pid":
         return Named("pid", PidController(vehicle, dt=dt))
@@ -87,7 +92,8 @@ def make_controller(
     if kind not in defaults:
         raise ValueError(f"unknown controller {kind!r}; known: {', '.join(CONTROLLERS)}")
     tr = parse_transition(transition or defaults[kind], sim)
-    return Named(kind, Controller(vehicle, transition=tr, dt=dt, estimation=estimation))
+    adaptive: dict[str, Any] = ADAPTIVE if estimation else {}
+    return Named(kind, Controller(vehicle, transition=tr, dt=dt, **adaptive))
 
 
 @dataclass

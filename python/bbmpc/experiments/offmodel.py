@@ -32,6 +32,7 @@ from ..metrics import arrival_metrics
 from ..pid import PidController, PidGains
 from ..presets import default_vehicle
 from ..sim import SimConfig, Simulator
+from .common import ADAPTIVE
 
 DURATION = 8.0
 """[s]"""
@@ -97,7 +98,7 @@ def controller(kind: str, veh: Vehicle, pid_gains: PidGains | None = None) -> An
     dt = 1.0 / NOMINAL.control_rate
     model = RateLimitedTransition(NOMINAL.attitude_rate_limit, NOMINAL.attitude_time_constant)
     if kind == "bangbang-adaptive":
-        return Controller(veh, transition=model, dt=dt, estimation=True)
+        return Controller(veh, transition=model, dt=dt, **ADAPTIVE)
     if kind == "bangbang-comp":
         return Controller(veh, transition=model, dt=dt, estimation=False)
     if kind == "pid":

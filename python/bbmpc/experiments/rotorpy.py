@@ -16,7 +16,7 @@ from ..metrics import lap_metrics
 from ..pid import PidController, PidGains
 from ..presets import PAPER_SET
 from ..record import FlightRecord
-from .common import Row, fly_rows, relative_to
+from .common import ADAPTIVE, Row, fly_rows, relative_to
 
 CONTROLLERS = (
     "pid",
@@ -77,7 +77,8 @@ def controller(
     dt = 1.0 / rate
     if kind in ("bangbang-2nd", "bangbang-adaptive"):
         gveh, tr = generic_model(vehicle, math.degrees(veh.max_pitch))
-        return Controller(gveh, transition=tr, dt=dt, estimation=kind == "bangbang-adaptive")
+        adaptive: dict[str, Any] = ADAPTIVE if kind == "bangbang-adaptive" else {}
+        return Controller(gveh, transition=tr, dt=dt, **adaptive)
     if kind == "pid":
         return PidController(veh, PID_GAINS.get(vehicle, PidGains()), dt=dt)
     if kind == "bangbang":

@@ -2,6 +2,7 @@
 //! and the acceleration each axis flies (the bang-bang plan or its braking re-optimisation on
 //! the critical axis, the minimum-effort profile on the other).
 
+use super::config::ControllerConfig;
 use super::state::{Phase, State};
 use super::Controller;
 use crate::axis::{AxisId, PerAxis};
@@ -95,12 +96,22 @@ pub(crate) fn hand_over<T: Real>(
     e: &PerAxis<T>,
     v: &PerAxis<T>,
     vd: T,
-    capture_radius: T,
+    cfg: &ControllerConfig<T>,
 ) {
+    let capture_radius = cfg.capture_radius;
     if st.phase == Phase::Hold {
         return;
     }
     let crossed = e[crit] * st.direction <= T::zero();
+    // Crossed too fast while braking: keep braking at full tilt (see `overspeed_brake`).
+    let overspeed = cfg.overspeed_brake > T::zero()
+        && st.phase == Phase::Brake
+        && crossed
+        && v[crit] * st.direction > vd + cfg.overspeed_brake;
+    st.overspeed = overspeed;
+    if overspeed {
+        return;
+    }
     let slowed = st.phase == Phase::Brake && v[crit] * st.direction <= vd + c(SLOWED_SLACK);
     if crossed || (slowed && e[crit].abs() <= capture_radius) {
         st.phase = Phase::Hold;
@@ -171,7 +182,7 @@ impl<T: Real> Controller<T> {
             }
             return Ok(full_brake);
         }
-        if st.brake_elapsed < self.compensation.transition_time(crit) {
+        if st.overspeed || st.brake_elapsed < self.compensation.transition_time(crit) {
             // Rotating into the brake: hold full braking until the rotation is done (the
             // paper's forced braking period, Fig. 8).
             out.status = PlanStatus::BrakeNow;

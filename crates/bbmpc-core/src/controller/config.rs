@@ -36,6 +36,11 @@ pub struct ControllerConfig<T> {
     /// If the speed drops to the desired speed within this distance of the target [m],
     /// the hold PID takes over; farther out the controller plans a new move.
     pub capture_radius: T,
+    /// If the critical axis crosses the target while braking and still faster than the
+    /// desired speed by more than this [m/s], it keeps braking at full tilt until it is not,
+    /// instead of handing over to the low-gain hold (which lets a fast crossing run on).
+    /// 0 disables (the paper's hand-over on crossing).
+    pub overspeed_brake: T,
     /// For stop targets (target speed 0) the bang-bang plan aims this far short of the
     /// target [m] and the hold PID flies the rest. Full-tilt braking turns any residual
     /// prediction error δ into a crossing speed of √(2·a·δ) — 0.5 m/s for 2 cm — so a small
@@ -71,6 +76,7 @@ impl<T: Real> Default for ControllerConfig<T> {
             solver: Solver::default(),
             axis_hysteresis: c(0.2),
             capture_radius: c(0.2),
+            overspeed_brake: T::zero(),
             arrival_margin: c(0.03),
             hold: HoldGains {
                 kp: c(2.0),
@@ -107,6 +113,7 @@ impl<T: Real> ControllerConfig<T> {
         for (field, v) in [
             ("axis_hysteresis", self.axis_hysteresis),
             ("capture_radius", self.capture_radius),
+            ("overspeed_brake", self.overspeed_brake),
             ("arrival_margin", self.arrival_margin),
             ("hold.kp", self.hold.kp),
             ("hold.kd", self.hold.kd),

@@ -238,7 +238,7 @@ impl<T: Real> Controller<T> {
         let terminal = (m.accel_max - m.disturbance.abs()) / m.drag_rate;
         let vd = target_speed.min(terminal * c(TERMINAL_SPEED_FRACTION));
         self.observe_transition(st, &e, &vh);
-        hand_over(st, crit, &e, &vh, vd, self.config.capture_radius);
+        hand_over(st, crit, &e, &vh, vd, &self.config);
         let mut out = TickPlan::hold();
         let accel = if st.phase == Phase::Hold {
             let a_max = veh.pitch_accel(veh.max_pitch);

@@ -32,6 +32,8 @@ pub(crate) struct State<T> {
     pub brake_eta: T,
     /// The non-critical axis has flipped into its braking segment.
     pub nc_braking: bool,
+    /// The critical axis crossed the target too fast and brakes at full tilt.
+    pub overspeed: bool,
     /// Last tick's switching times per axis [s]: warm starts for the MPC.
     pub warm_switch: PerAxis<Option<T>>,
     /// Last tick's braking decelerations per axis [m/s²]: warm starts.
@@ -60,6 +62,7 @@ impl<T: Real> State<T> {
             brake_elapsed: T::zero(),
             brake_eta: T::zero(),
             nc_braking: false,
+            overspeed: false,
             warm_switch: PerAxis::splat(None),
             warm_brake: PerAxis::splat(None),
             switch_snapshot: None,
