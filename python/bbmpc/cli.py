@@ -124,7 +124,8 @@ def _sim_parent() -> argparse.ArgumentParser:
     g.add_argument(
         "--estimation",
         action="store_true",
-        help="bang-bang controllers estimate wind, drag and hover thrust in flight (default off)",
+        help="bang-bang controllers fly adaptive: estimate wind, drag and hover thrust in flight "
+        "and brake through a target crossed too fast (experiments.common.ADAPTIVE; default off)",
     )
     g.add_argument(
         "--wind",
