@@ -314,9 +314,9 @@ def cmd_plan(a: argparse.Namespace) -> int:
 
 def cmd_tune_pid(a: argparse.Namespace) -> int:
     """The fastest mean arrival with PID-level accuracy on every maneuver flown (overshoot
-    ≤ 5 cm, velocity error ≤ 0.2 m/s): in this package's simulator a coarse grid over the
-    six paper maneuvers and a refinement around its optimum; in RotorPy a small grid over
-    forward and sideways (each flight costs seconds there)."""
+    ≤ 5 cm, velocity error ≤ 0.2 m/s): a coarse grid and a refinement around its optimum, over
+    the six paper maneuvers in this package's simulator, over forward and sideways in RotorPy
+    (each flight costs about a second there)."""
     from .experiments import tuning
     from .pid import PidController, PidGains
 
@@ -330,9 +330,7 @@ def cmd_tune_pid(a: argparse.Namespace) -> int:
             ctrl = PidController(veh, gains, dt=1 / a.rotorpy_rate)
             return rs.fly(ctrl, m, vehicle=a.vehicle, rate=a.rotorpy_rate, duration=5.0)
 
-        grid = _progress(tuning.ROTORPY_GRID, not a.quiet, desc="gain pairs")
-        points = tuning.sweep(grid, ("forward", "sideways"), fly_rotorpy)
-        best = tuning.best(points)
+        best, points = tuning.tune(("forward", "sideways"), fly_rotorpy, tuning.ROTORPY_GRID)
     else:
         veh = default_vehicle(a.tilt_deg)
         sim = _sim_config(a)

@@ -27,8 +27,8 @@ OWN_GRID = [
 COARSE_GRID = [(kp, kv) for kp in (1.0, 2.0, 3.0, 4.0, 5.0, 6.0) for kv in (4.0, 7.0, 10.0, 14.0, 20.0)]
 """The coarse (kp_pos, kp_vel) grid the refinement starts from: wide enough that the
 optimum is inside it, not at its edge."""
-ROTORPY_GRID = [(1.4, 3.5), (1.8, 5.0), (2.0, 5.0), (2.0, 6.0), (2.2, 6.0), (2.5, 8.0)]
-"""(kp_pos, kp_vel) grid in RotorPy (each flight costs seconds there)."""
+ROTORPY_GRID = [(kp, kv) for kp in (1.0, 1.5, 2.0, 2.5, 3.0) for kv in (3.0, 5.0, 7.0, 10.0)]
+"""The coarse (kp_pos, kp_vel) grid in RotorPy (each flight costs about a second there)."""
 
 
 @dataclass
