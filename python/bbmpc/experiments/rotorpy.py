@@ -31,10 +31,11 @@ CONTROLLERS = (
 the second-order loop ``bbmpc.identify`` fits to an open-loop RotorPy record, at the default
 margin; ``bangbang-adaptive``: the same with online estimation of wind, drag and hover thrust."""
 
-# Found by `bbmpc tune-pid --sim rotorpy` (Hummingbird, 30°): the fastest gains of the sweep
-# with overshoot <= 5 cm and velocity error <= 0.2 m/s on forward and sideways. The Crazyflie
-# entry is untuned (its attitude loop is too slow for this comparison).
-PID_GAINS = {"hummingbird": PidGains(kp_pos=2.0, kp_vel=5.0), "crazyflie": PidGains(kp_pos=1.1, kp_vel=3.5)}
+# Found by `bbmpc tune-pid --sim rotorpy` (Hummingbird, 30°; coarse grid and refinement, ~4 min):
+# the fastest gains with overshoot <= 5 cm and velocity error <= 0.2 m/s on forward and
+# sideways, mean arrival 1.870 s (the earlier small-grid choice 2.0 / 5.0: 1.978 s). The
+# Crazyflie entry is untuned (its attitude loop is too slow for this comparison).
+PID_GAINS = {"hummingbird": PidGains(kp_pos=2.125, kp_vel=5.5), "crazyflie": PidGains(kp_pos=1.1, kp_vel=3.5)}
 
 
 def setup(vehicle: str, tilt_deg: float) -> tuple[Vehicle, rs.Identified]:
