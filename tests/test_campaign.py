@@ -31,3 +31,12 @@ def test_campaign_on_a_process_pool():
     assert again["final_error"] == pytest.approx(res.flights[3]["final_error"])
     with pytest.raises(ValueError, match="n must be"):
         campaign.run(0)
+
+
+def test_estimation_fixes_a_gust_and_light_plant_failure():
+    """Seed 151 (a ≥ 0.9 m/s gust on a plant 20–30 % lighter than the model) fails without
+    estimation; with it the flight succeeds. Both report the stop's rest-target overshoot."""
+    plain, adaptive = campaign.fly(151), campaign.fly(151, estimation=True)
+    assert not plain["success"] and adaptive["success"]
+    for f in (plain, adaptive):
+        assert 0.0 <= f["rest_overshoot"] < 1.0

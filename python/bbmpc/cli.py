@@ -475,6 +475,7 @@ def cmd_campaign(a: argparse.Namespace) -> int:
         "crashes_or_nonfinite": res.crashes,
         "arrival_ratio_p5_p50_p95": res.percentiles("arrival_ratio"),
         "overshoot_p5_p50_p95": res.percentiles("overshoot"),
+        "rest_overshoot_p5_p50_p95": res.percentiles("rest_overshoot"),
         "failing_seeds": res.failing_seeds,
         "wall_time_s": el,
     }
@@ -488,6 +489,8 @@ def cmd_campaign(a: argparse.Namespace) -> int:
         ar, ov = summary["arrival_ratio_p5_p50_p95"], summary["overshoot_p5_p50_p95"]
         print(f"arrival / analytic optimum: p5 {ar[0]:.2f}, median {ar[1]:.2f}, p95 {ar[2]:.2f}")
         print(f"overshoot [m]: p5 {ov[0]:.3f}, median {ov[1]:.3f}, p95 {ov[2]:.3f}")
+        ro = summary["rest_overshoot_p5_p50_p95"]
+        print(f"rest-target overshoot [m]: p5 {ro[0]:.3f}, median {ro[1]:.3f}, p95 {ro[2]:.3f}")
         fs = res.failing_seeds
         print(f"failing seeds ({len(fs)}): {fs[:50]}{' ...' if len(fs) > 50 else ''}")
         if fs:

@@ -10,6 +10,9 @@ Each flight is drawn from its seed alone (so any failure replays with ``bbmpc ca
   position noise σ ≤ 1 cm and velocity noise σ ≤ 5 cm/s, a gust of up to 1 m/s, and a
   thrust-to-weight ratio of 1.3–2.5 (1.15 is the least that holds altitude at 30°).
 
+The rest-target overshoot is how far the vehicle runs past the target, along the direction it
+came from, once the rest waypoint is active (the stop after the fly-through).
+
 Success: within 0.15 m of the target at the end and over the whole last second, never a
 tilt command beyond the limit, never a non-finite command or a controller error. The arrival
 ratio compares the first arrival within 0.15 m with the analytic optimum: the bang-bang plan
@@ -125,6 +128,7 @@ def fly(seed: int, estimation: bool = False) -> dict[str, Any]:
             "error": str(e),
             "arrival_ratio": float("nan"),
             "overshoot": float("nan"),
+            "rest_overshoot": float("nan"),
             "max_tilt": float("nan"),
         }
     d = np.linalg.norm(rec.position - np.asarray(spec.target), axis=1)
@@ -135,12 +139,24 @@ def fly(seed: int, estimation: bool = False) -> dict[str, Any]:
     along, length, _ = along_track(rec.position, spec.start, spec.target)
     overshoot = max(0.0, float(along.max() - length))
     ok = bool(d[last].max() <= SUCCESS_RADIUS and tilt <= veh.max_pitch + 1e-9 and finite)
+    # The stop: once the rest waypoint is active, how far the vehicle runs past the target
+    # along the direction it approached it from.
+    rest = np.flatnonzero(rec.waypoint == len(m.waypoints) - 1)
+    rest_overshoot = float("nan")
+    if rest.size:
+        i0 = int(rest[0])
+        approach = np.asarray(spec.target) - rec.position[i0]
+        if float(np.linalg.norm(approach)) > 1e-9:
+            u = approach / np.linalg.norm(approach)
+            past = (rec.position[i0:] - np.asarray(spec.target)) @ u
+            rest_overshoot = max(0.0, float(past.max()))
     return out | {
         "success": ok,
         "crash": not finite,
         "error": "",
         "arrival_ratio": arrival / optimum_time(spec, veh),
         "overshoot": overshoot,
+        "rest_overshoot": rest_overshoot,
         "max_tilt": tilt,
         "final_error": float(d[-1]),
     }
