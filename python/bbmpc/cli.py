@@ -585,6 +585,9 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog=__doc__.split("\n\n")[1] if __doc__ else None,
     )
+    from . import __version__
+
+    ap.add_argument("--version", action="version", version=f"bbmpc {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     sim, out = _sim_parent(), _output_parent()
     rotorpy = argparse.ArgumentParser(add_help=False)
