@@ -13,6 +13,30 @@ pub struct RateLimitedTransition {
     inner: core_::RateLimitedTransition<f64>,
 }
 
+/// A flip's losses from +tilt to −tilt at `speed` as Python's (dt, dx, dv).
+fn flip_losses(
+    m: core_::transition::AttitudeModel<f64>,
+    tilt: f64,
+    speed: f64,
+    vehicle: &Vehicle,
+) -> (f64, f64, f64) {
+    let v = &vehicle.inner;
+    let l = m.loss(tilt, tilt, v.g, v.drag_rate()).at(speed);
+    (l.dt, l.dx, l.dv)
+}
+
+impl RateLimitedTransition {
+    fn model(&self) -> core_::transition::AttitudeModel<f64> {
+        core_::transition::AttitudeModel::RateLimited(self.inner)
+    }
+}
+
+impl SecondOrderTransition {
+    fn model(&self) -> core_::transition::AttitudeModel<f64> {
+        core_::transition::AttitudeModel::SecondOrder(self.inner)
+    }
+}
+
 #[pymethods]
 impl RateLimitedTransition {
     #[new]
@@ -36,9 +60,7 @@ impl RateLimitedTransition {
     /// Losses (dt [s], dx [m], dv [m/s]) of a flip from +tilt to −tilt at switch speed `speed`.
     #[pyo3(signature = (tilt, speed, vehicle))]
     fn losses(&self, tilt: f64, speed: f64, vehicle: &Vehicle) -> (f64, f64, f64) {
-        let v = &vehicle.inner;
-        let l = self.inner.loss(tilt, tilt, v.g, v.drag_rate()).at(speed);
-        (l.dt, l.dx, l.dv)
+        flip_losses(self.model(), tilt, speed, vehicle)
     }
     fn __repr__(&self) -> String {
         format!(
@@ -89,9 +111,7 @@ impl SecondOrderTransition {
     /// Losses (dt [s], dx [m], dv [m/s]) of a flip from +tilt to −tilt at switch speed `speed`.
     #[pyo3(signature = (tilt, speed, vehicle))]
     fn losses(&self, tilt: f64, speed: f64, vehicle: &Vehicle) -> (f64, f64, f64) {
-        let v = &vehicle.inner;
-        let l = self.inner.loss(tilt, tilt, v.g, v.drag_rate()).at(speed);
-        (l.dt, l.dx, l.dv)
+        flip_losses(self.model(), tilt, speed, vehicle)
     }
     fn __repr__(&self) -> String {
         let m = &self.inner;

@@ -56,6 +56,9 @@ pub struct Controller<T> {
     state: State<T>,
     /// What the vehicle flies (updated each tick with the state; reset with it).
     estimator: Estimator<T>,
+    /// g·tan of the pitch and roll limits [m/s²]: the full-tilt accelerations at level pitch,
+    /// constant for the vehicle (the tick divides the roll one by cos θ, Eq. 5).
+    full_tilt: PerAxis<T>,
 }
 
 /// What a tick believes of the vehicle, in the heading frame.
@@ -92,6 +95,10 @@ impl<T: Real> Controller<T> {
             compensation: config.transition.compile(&vehicle),
             state: State::new(),
             estimator: Self::fresh_estimator(&vehicle, &config),
+            full_tilt: PerAxis::new(
+                vehicle.g * vehicle.max_pitch.tan(),
+                vehicle.g * vehicle.max_roll.tan(),
+            ),
         })
     }
 
@@ -209,13 +216,12 @@ impl<T: Real> Controller<T> {
     /// The axis models of this tick: full tilt (roll at the last pitch, Eq. 5) under the
     /// believed drag and disturbance.
     fn axis_model(&self, axis: AxisId, pitch: T, belief: &Belief<T>) -> AxisModel<T> {
-        let veh = &self.vehicle;
-        let m = match axis {
-            AxisId::X => AxisModel::pitch(veh),
-            AxisId::Y => AxisModel::roll(veh, pitch),
+        let accel_max = match axis {
+            AxisId::X => self.full_tilt.x,
+            AxisId::Y => self.full_tilt.y / pitch.cos(),
         };
-        let bound = m.accel_max * c(MAX_DISTURBANCE_FRACTION);
-        m.with_drag_rate(belief.drag_rate)
+        let bound = accel_max * c(MAX_DISTURBANCE_FRACTION);
+        AxisModel::new(accel_max, belief.drag_rate)
             .with_disturbance(belief.disturbance[axis].clamp(-bound, bound))
     }
 
@@ -241,8 +247,14 @@ impl<T: Real> Controller<T> {
         hand_over(st, crit, &e, &vh, vd, &self.config);
         let mut out = TickPlan::hold();
         let accel = if st.phase == Phase::Hold {
-            let a_max = veh.pitch_accel(veh.max_pitch);
-            hold::hold_accel(&self.config, st, &e, &vh, &belief.disturbance, a_max)
+            hold::hold_accel(
+                &self.config,
+                st,
+                &e,
+                &vh,
+                &belief.disturbance,
+                self.full_tilt.x,
+            )
         } else {
             let tick = Tick {
                 e,

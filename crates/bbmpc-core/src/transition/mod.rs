@@ -178,6 +178,15 @@ impl<T: Real> Transition<T> {
         let tilt = PerAxis::new(vehicle.max_pitch, vehicle.max_roll);
         let two: T = c(2.0);
         let full_flip = tilt.map(|t| t * two);
+        // Modelled loops: the losses of a full flip and its duration, from the loop's response.
+        let from_model = |m: AttitudeModel<T>| {
+            let k = vehicle.drag_rate();
+            let l = tilt.map(|t| m.loss(t, t, vehicle.g, k));
+            (
+                l.map(|l| AxisLosses::new(l, l)),
+                full_flip.map(|s| m.duration(s)),
+            )
+        };
         let (losses, transition_time) = match *self {
             Transition::None => (
                 PerAxis::splat(AxisLosses::none()),
@@ -207,32 +216,14 @@ impl<T: Real> Transition<T> {
                     PerAxis::splat(duration),
                 )
             }
-            Transition::RateLimited(m) => {
-                let k = vehicle.drag_rate();
-                let l = tilt.map(|t| m.loss(t, t, vehicle.g, k));
-                (
-                    l.map(|l| AxisLosses::new(l, l)),
-                    full_flip.map(|s| m.duration(s)),
-                )
-            }
-            Transition::SecondOrder(m) => {
-                let k = vehicle.drag_rate();
-                let l = tilt.map(|t| m.loss(t, t, vehicle.g, k));
-                (
-                    l.map(|l| AxisLosses::new(l, l)),
-                    full_flip.map(|s| m.duration(s)),
-                )
-            }
+            Transition::RateLimited(m) => from_model(AttitudeModel::RateLimited(m)),
+            Transition::SecondOrder(m) => from_model(AttitudeModel::SecondOrder(m)),
         };
         Compensation {
             losses,
             transition_time,
             full_flip,
-            attitude: match *self {
-                Transition::RateLimited(m) => Some(AttitudeModel::RateLimited(m)),
-                Transition::SecondOrder(m) => Some(AttitudeModel::SecondOrder(m)),
-                _ => None,
-            },
+            attitude: self.attitude_model(),
             online: match *self {
                 Transition::Online {
                     duration,
@@ -326,6 +317,39 @@ pub enum AttitudeModel<T> {
     SecondOrder(SecondOrderTransition<T>),
 }
 
+impl<T: Real> AttitudeModel<T> {
+    /// Losses of a flip from `+from_tilt` to `−to_tilt` (see [`RateLimitedTransition::loss`]).
+    pub fn loss(&self, from_tilt: T, to_tilt: T, accel_scale: T, k: T) -> LinearLoss<T> {
+        match self {
+            AttitudeModel::RateLimited(m) => m.loss(from_tilt, to_tilt, accel_scale, k),
+            AttitudeModel::SecondOrder(m) => m.loss(from_tilt, to_tilt, accel_scale, k),
+        }
+    }
+
+    /// Modelled duration of a transition of size `step` [rad].
+    pub fn duration(&self, step: T) -> T {
+        match self {
+            AttitudeModel::RateLimited(m) => m.duration(step),
+            AttitudeModel::SecondOrder(m) => m.duration(step),
+        }
+    }
+
+    /// Effective delay [s] of the response to a tilt step of `step` [rad].
+    pub fn effective_delay(&self, step: T) -> T {
+        match self {
+            AttitudeModel::RateLimited(m) => {
+                let ramp = if m.max_rate > T::zero() {
+                    step / (m.max_rate * c(2.0))
+                } else {
+                    T::zero()
+                };
+                ramp + m.time_constant
+            }
+            AttitudeModel::SecondOrder(m) => m.effective_delay(step),
+        }
+    }
+}
+
 impl<T: Real> Transition<T> {
     /// The attitude model this mode carries, if any (the estimator predicts with it).
     pub fn attitude_model(&self) -> Option<AttitudeModel<T>> {
@@ -377,15 +401,7 @@ impl<T: Real> Compensation<T> {
     /// this step (none without compensation).
     pub fn flip_delay(&self, step: T, axis: AxisId) -> T {
         match self.attitude {
-            Some(AttitudeModel::RateLimited(m)) => {
-                let ramp = if m.max_rate > T::zero() {
-                    step / (m.max_rate * c(2.0))
-                } else {
-                    T::zero()
-                };
-                ramp + m.time_constant
-            }
-            Some(AttitudeModel::SecondOrder(m)) => m.effective_delay(step),
+            Some(m) => m.effective_delay(step),
             None => {
                 self.transition_time[axis] * c(0.5) * (step / self.full_flip[axis]).min(T::one())
             }
