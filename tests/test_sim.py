@@ -96,6 +96,10 @@ def test_bad_config_is_rejected():
         Simulator(VEH, SimConfig(physics_dt=1 / 3000))
     with pytest.raises(ValueError, match="latency"):
         Simulator(VEH, SimConfig(latency=-1))
+    with pytest.raises(ValueError, match="wind"):
+        Simulator(VEH, SimConfig(wind=(float("inf"), 0.0, 0.0)))
+    with pytest.raises(ValueError, match="wind"):
+        Simulator(VEH, SimConfig(wind=(1.0, 2.0)))  # type: ignore[arg-type]
 
 
 def test_noise_is_seeded():

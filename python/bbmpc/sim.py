@@ -115,6 +115,8 @@ class SimConfig:
             "gust_frequency",
         ):
             nonneg(n, getattr(self, n))
+        if len(self.wind) != 3 or not all(math.isfinite(w) for w in self.wind):
+            raise ValueError(f"SimConfig.wind must be 3 finite speeds [m/s], got {self.wind!r}")
         if self.plant_mass is not None:
             pos("plant_mass", self.plant_mass)
         if self.plant_drag is not None:
