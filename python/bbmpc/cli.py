@@ -547,6 +547,7 @@ def cmd_offmodel(a: argparse.Namespace) -> int:
             ("overshoot_max", "max[m]", ">7.3f"),
             ("no_later_than_pid", "no later than PID", ">17.2f"),
             ("arrival_ratio_median", "arrival/PID p50", ">15.3f"),
+            ("arrival_over_optimum_median", "arrival/optimum p50", ">19.3f"),
         ],
     )
     return 0

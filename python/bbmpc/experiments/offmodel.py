@@ -27,7 +27,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .. import maneuvers as mv
-from .._bbmpc import Controller, RateLimitedTransition, Vehicle
+from .._bbmpc import Controller, RateLimitedTransition, Vehicle, plan_axis
 from ..metrics import arrival_metrics
 from ..pid import PidController, PidGains
 from ..presets import default_vehicle
@@ -106,6 +106,14 @@ def controller(kind: str, veh: Vehicle, pid_gains: PidGains | None = None) -> An
     raise ValueError(f"unknown controller {kind!r}; known: {', '.join(CONTROLLERS)}")
 
 
+def optimum_time(spec: OffModelSpec, veh: Vehicle) -> float:
+    """The analytic optimum of the move: the bang-bang plan of its critical heading-frame axis
+    on the nominal model (instantaneous attitude, no wind) [s] — the yardstick beside the PID."""
+    rel = spec.direction - spec.yaw
+    critical = max(abs(math.cos(rel)), abs(math.sin(rel))) * spec.distance
+    return float(plan_axis(0.0, 0.0, critical, 0.0, veh, tolerance=1e-6).eta)
+
+
 def fly(seed: int, kind: str, pid_gains: PidGains | None = None) -> dict[str, Any]:
     """One drawn flight with one controller: its spec and metrics."""
     spec = draw(seed)
@@ -117,6 +125,7 @@ def fly(seed: int, kind: str, pid_gains: PidGains | None = None) -> dict[str, An
         "seed": seed,
         "controller": kind,
         "arrival_time": met.arrival_time,
+        "arrival_over_optimum": met.arrival_time / optimum_time(spec, veh),
         "overshoot": met.overshoot,
         "final_error": met.final_error,
         **{k: v for k, v in asdict(spec).items() if k != "seed"},
@@ -131,8 +140,9 @@ class Suite:
         return [f for f in self.flights if f["controller"] == kind]
 
     def summary(self, reference: str = "pid") -> dict[str, dict[str, float]]:
-        """Per controller: final-error max, overshoot median and max, and the share of flights
-        arriving no later than `reference` (and the median arrival ratio to it)."""
+        """Per controller: final-error max, overshoot median and max, the share of flights
+        arriving no later than `reference`, the median arrival ratio to it, and the median ratio
+        to the analytic optimum (:func:`optimum_time`)."""
         ref = {f["seed"]: f["arrival_time"] for f in self.of(reference)}
         out = {}
         for kind in dict.fromkeys(f["controller"] for f in self.flights):
@@ -151,6 +161,11 @@ class Suite:
                 "never_arrived": float(np.sum(~np.isfinite(arr))),
                 "no_later_than_" + reference: float(np.mean(ok)),
                 "arrival_ratio_median": float(np.median(ratio)) if ratio.size else float("nan"),
+                "arrival_over_optimum_median": float(
+                    np.nanmedian([f["arrival_over_optimum"] for f in fs])
+                    if any(np.isfinite(f["arrival_over_optimum"]) for f in fs)
+                    else float("nan")
+                ),
             }
         return out
 
