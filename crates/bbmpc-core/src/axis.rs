@@ -71,11 +71,6 @@ impl<V> PerAxis<V> {
             y: f(AxisId::Y),
         }
     }
-
-    /// As an `[x, y]` array.
-    pub fn to_array(self) -> [V; 2] {
-        [self.x, self.y]
-    }
 }
 
 impl<V> Index<AxisId> for PerAxis<V> {
