@@ -25,6 +25,7 @@
 //! Fixed size, no allocation, no loops beyond the fixed 5×5 algebra.
 
 use crate::error::{finite, Error, Result};
+use crate::tilt::{Heading, Tilt};
 use crate::transition::AttitudeModel;
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
@@ -263,6 +264,9 @@ impl<T: Real> Estimator<T> {
 
     /// One tick: predicts across `dt` [s] with the expected acceleration, then corrects with
     /// the measured world-frame velocity `v` [m/s] (z up).
+    // Kept out of line: its 5×5 temporaries would otherwise enlarge the caller's stack frame
+    // (the controller's update) by ~800 B whether or not estimation is on.
+    #[inline(never)]
     pub fn observe(&mut self, v: [T; 3], dt: T) {
         let cfg = self.config;
         let r = cfg.velocity_noise * cfg.velocity_noise;
@@ -381,13 +385,19 @@ impl<T: Real> Estimator<T> {
         self.z[1] = self.z[1].clamp(-half_g, half_g);
     }
 
-    /// Records the command of this tick — `tilt` (pitch, roll) [rad] in the heading frame at
-    /// `yaw`, with the altitude hold's vertical acceleration `az` [m/s²] — advances the expected
+    /// Records the command of this tick — `tilt` in the frame `heading`, with the altitude hold's vertical acceleration `az` [m/s²] — advances the expected
     /// attitude one tick through the attitude model, and derives the acceleration the next
     /// [`Estimator::observe`] predicts with. The thrust yields `g + az + d_z` vertically, so
     /// the horizontal acceleration is `(g + az + d_z)·tanθ` (Eq. 3 with the climb).
-    pub fn command(&mut self, vehicle: &Vehicle<T>, tilt: (T, T), az: T, yaw: T, dt: T) {
-        let (pitch, roll) = tilt;
+    #[inline(never)]
+    pub fn command(
+        &mut self,
+        vehicle: &Vehicle<T>,
+        tilt: &Tilt<T>,
+        az: T,
+        heading: &Heading<T>,
+        dt: T,
+    ) {
         let mut settled = true;
         let big: T = c(TRANSIENT_TILT);
         let fast = if self.max_step > T::zero() {
@@ -395,7 +405,7 @@ impl<T: Real> Estimator<T> {
         } else {
             big
         };
-        let cmds = [pitch, roll];
+        let cmds = [tilt.pitch, tilt.roll];
         for ((angle, rate), cmd) in self
             .attitude
             .iter_mut()
@@ -428,21 +438,16 @@ impl<T: Real> Estimator<T> {
         } else {
             T::zero()
         };
-        let [th, ph] = self.attitude;
+        let expected = Tilt::from_angles(self.attitude[0], self.attitude[1]);
         let g = vehicle.g;
         // The thrust is sized for the commanded tilt; at the expected tilt its vertical part
         // differs (a flip from level briefly climbs): the applied vertical acceleration.
-        let tilt_ratio = (th.cos() * ph.cos()) / (pitch.cos() * roll.cos());
+        let tilt_ratio = tilt.thrust_factor() / expected.thrust_factor();
         self.az = (g + az) * tilt_ratio - g;
         // What the thrust really does vertically (the hover error included), per g.
         let lift = (g + self.az + self.z[1]) / g;
-        let ah = [
-            vehicle.pitch_accel(th) * lift,
-            vehicle.roll_accel(ph, th) * lift,
-        ];
-        let (s, co) = yaw.sin_cos();
-        // Heading → world frame (rotate by +yaw).
-        self.accel = [co * ah[0] - s * ah[1], s * ah[0] + co * ah[1]];
+        let [ax, ay] = expected.accel(g);
+        self.accel = heading.to_world([ax * lift, ay * lift]);
     }
 }
 
@@ -495,8 +500,9 @@ mod tests {
             } else {
                 -0.3
             };
-            est.command(&veh, (pitch, 0.1), 0.0, 0.0, dt);
-            plant.command(&veh, (pitch, 0.1), 0.0, 0.0, dt);
+            let (tilt, heading) = (Tilt::from_angles(pitch, 0.1), Heading::new(0.0));
+            est.command(&veh, &tilt, 0.0, &heading, dt);
+            plant.command(&veh, &tilt, 0.0, &heading, dt);
             for j in 0..2 {
                 v[j] = propagate(AxisState::new(0.0, v[j]), plant.accel[j] + d[j], k, dt).velocity;
             }
@@ -542,7 +548,13 @@ mod tests {
             // Velocities jumping by ±1000 m/s, alternating, with a steady command.
             let v = if i % 2 == 0 { 1.0e3 } else { -1.0e3 };
             est.observe([v, -v, v], dt);
-            est.command(&veh, (0.1, -0.1), 0.0, 0.3, dt);
+            est.command(
+                &veh,
+                &Tilt::from_angles(0.1, -0.1),
+                0.0,
+                &Heading::new(0.3),
+                dt,
+            );
             let e = est.estimates();
             assert!(e
                 .disturbance

@@ -47,7 +47,9 @@ pub mod min_effort;
 pub mod plan;
 pub mod prediction;
 pub mod solver;
+pub mod tilt;
 pub mod transition;
+mod trig;
 pub mod vehicle;
 
 pub use axis::{AxisId, PerAxis};
@@ -59,15 +61,79 @@ pub use min_effort::{min_effort_accel, min_effort_profile, EffortProfile};
 pub use plan::{plan_axis, AxisModel, AxisPlan, AxisProblem, PlanStatus};
 pub use prediction::{braking_distance, predict, propagate, time_to_speed, AxisState};
 pub use solver::{Bracket, Method, Root, Solver};
+pub use tilt::{Heading, Tilt, TiltMap};
 pub use transition::{
     AxisLosses, Compensation, Direction, LinearLoss, RateLimitedTransition, RegressionSet,
     Transition, TransitionLoss,
 };
 pub use vehicle::Vehicle;
 
-/// The scalar type of the core: `f32` or `f64` (anything nalgebra calls a real field).
-pub trait Real: nalgebra::RealField + Copy {}
-impl<T: nalgebra::RealField + Copy> Real for T {}
+/// The scalar type of the core: `f32` or `f64`.
+///
+/// The trigonometry of the control path goes through the `*_native` methods, computed in the
+/// type's own precision: for `f64` they are libm's (the host's numbers), for `f32` single-
+/// precision kernels ([`trig`](crate::trig)), because libm's `f32` functions compute in
+/// double precision, which a single-precision FPU (Cortex-M4F) does in software.
+pub trait Real: nalgebra::RealField + Copy {
+    /// (sin x, cos x).
+    fn sin_cos_native(self) -> (Self, Self);
+    /// cos x.
+    fn cos_native(self) -> Self;
+    /// tan x.
+    fn tan_native(self) -> Self;
+}
+
+impl Real for f64 {
+    #[inline]
+    fn sin_cos_native(self) -> (f64, f64) {
+        nalgebra::ComplexField::sin_cos(self)
+    }
+    #[inline]
+    fn cos_native(self) -> f64 {
+        nalgebra::ComplexField::cos(self)
+    }
+    #[inline]
+    fn tan_native(self) -> f64 {
+        nalgebra::ComplexField::tan(self)
+    }
+}
+
+impl Real for f32 {
+    #[inline]
+    fn sin_cos_native(self) -> (f32, f32) {
+        trig::sin_cos(self)
+    }
+    #[inline]
+    fn cos_native(self) -> f32 {
+        trig::sin_cos(self).1
+    }
+    #[inline]
+    fn tan_native(self) -> f32 {
+        trig::tan(self)
+    }
+}
+
+/// The larger of `a` and `b` by a comparison. `RealField::max` lowers to a call of libm's
+/// `fmaxf` (~18 instructions) where the FPU has no maxnum instruction (Cortex-M4); for
+/// finite operands both agree bit for bit (signed zeros included). A NaN `a` propagates.
+#[inline(always)]
+pub(crate) fn max<T: Real>(a: T, b: T) -> T {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
+/// The smaller of `a` and `b` by a comparison (see [`max`]).
+#[inline(always)]
+pub(crate) fn min<T: Real>(a: T, b: T) -> T {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
 
 /// Converts an `f64` literal into `T` (exact for f64, rounded for f32).
 #[inline(always)]

@@ -9,7 +9,7 @@ use crate::error::{finite, Result};
 use crate::plan::{check, AxisModel, AxisProblem};
 use crate::prediction::{phi1, phi2, propagate, AxisState};
 use crate::solver::{Bracket, Root, Solver};
-use crate::{c, Real};
+use crate::{c, max, min, Real};
 
 /// The constant acceleration command [m/s²] (clamped to ±`accel_max`) that covers
 /// `problem.error` [m] in exactly `eta` [s] from `problem.velocity` [m/s] under the model's
@@ -38,7 +38,7 @@ pub fn min_effort_accel<T: Real>(
 /// An ETA of (almost) zero would demand infinite acceleration; a millisecond floor keeps
 /// the division finite and the result saturates anyway.
 fn eta_floor<T: Real>(eta: T) -> Result<T> {
-    Ok(finite("eta", eta)?.max(c(1e-3)))
+    Ok(max(finite("eta", eta)?, c(1e-3)))
 }
 
 /// A minimum-effort two-segment profile for the non-critical axis (see [`min_effort_profile`]).
@@ -138,8 +138,8 @@ fn warm_switch<T: Real, F: FnMut(T) -> T>(
     let Some(h) = hint.filter(|h| h.is_finite() && *h > T::zero() && *h < t) else {
         return Ok(None);
     };
-    let w = (solver.tolerance * c(4.0)).max(c(1e-3));
-    let (a0, b0) = ((h - w).max(T::zero()), (h + w).min(t));
+    let w = max(solver.tolerance * c(4.0), c(1e-3));
+    let (a0, b0) = (max(h - w, T::zero()), min(h + w, t));
     let (fa, fb) = (g(a0), g(b0));
     if (fa > T::zero()) != (fb > T::zero()) || fa == T::zero() || fb == T::zero() {
         let r = tol.solve(g, Bracket::new(a0, fa, b0, fb)?)?;

@@ -14,7 +14,7 @@ use crate::prediction::{braking_distance, phi1, phi2, propagate, time_to_speed, 
 use crate::solver::{Bracket, Solver};
 use crate::transition::{AxisLosses, LinearLoss, TransitionLoss};
 use crate::vehicle::Vehicle;
-use crate::{c, Real};
+use crate::{c, max, min, Real};
 
 /// Where one axis is relative to its target: the input of every per-axis search.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -225,6 +225,18 @@ pub fn plan_axis<T: Real>(
     solver: &Solver<T>,
 ) -> Result<AxisPlan<T>> {
     losses.validate()?;
+    plan_with_valid_losses(problem, model, losses, solver)
+}
+
+/// [`plan_axis`] for losses known to be finite (the controller's compiled compensation,
+/// validated when built and learnt): it skips their check, ~160 instructions a tick on a
+/// Cortex-M4. Non-finite losses would still surface, as a non-finite plan error.
+pub(crate) fn plan_with_valid_losses<T: Real>(
+    problem: &AxisProblem<T>,
+    model: &AxisModel<T>,
+    losses: &AxisLosses<T>,
+    solver: &Solver<T>,
+) -> Result<AxisPlan<T>> {
     let p = plan_checked(check(problem, model)?, problem.hint, losses, solver)?;
     // Extreme inputs (found by fuzzing: 1e101 m/s with 1e178 s losses) can overflow even
     // when every input is finite; the caller gets an error, never an infinite plan.
@@ -332,7 +344,7 @@ impl<T: Real> Move<T> {
         // A rotation slows the vehicle but cannot reverse it: clamp bad loss models there.
         let (xt, vt) = (
             s1.position + l.dx,
-            (s1.velocity + l.dv).max(s1.velocity.min(T::zero())),
+            max(s1.velocity + l.dv, min(s1.velocity, T::zero())),
         );
         match braking_distance(vt, self.vd, self.decel, self.k) {
             Some(dist) => xt + dist - self.d,
@@ -415,8 +427,8 @@ impl<T: Real> Move<T> {
         let Some(h) = hint.filter(|h| h.is_finite()) else {
             return Ok(None);
         };
-        let w = (solver.tolerance * c(4.0)).max(c(1e-3));
-        let (a0, b0) = ((h - w).max(t_lo), (h + w).max(t_lo + w));
+        let w = max(solver.tolerance * c(4.0), c(1e-3));
+        let (a0, b0) = (max(h - w, t_lo), max(h + w, t_lo + w));
         let (fa, fb) = if a0 == t_lo {
             (f_lo, self.stop_error(b0))
         } else {

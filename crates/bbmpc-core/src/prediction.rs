@@ -95,7 +95,12 @@ pub fn phi2<T: Real>(k: T, t: T) -> T {
 /// ```
 #[inline]
 pub fn propagate<T: Real>(state: AxisState<T>, accel: T, k: T, duration: T) -> AxisState<T> {
-    let t = duration.max(T::zero());
+    // A plain comparison (NaN → 0 like `max`): `max` costs ~18 instructions on a Cortex-M4.
+    let t = if duration > T::zero() {
+        duration
+    } else {
+        T::zero()
+    };
     let z = k * t;
     // One transcendental call serves φ1, φ2 and the decay: e^{−z} = 1 + expm1(−z).
     let em = (-z).exp_m1();

@@ -7,7 +7,7 @@
 //! stays inside the bracket and every loop stops after `max_iterations` evaluations.
 
 use crate::error::{Error, Result};
-use crate::{c, Real};
+use crate::{c, max, min, Real};
 
 /// Root-finder settings: stop when the bracket is narrower than `tolerance`, or after
 /// `max_iterations` evaluations, whichever comes first (a firmware-friendly worst case).
@@ -264,7 +264,7 @@ impl<T: Real> Solver<T> {
             } else {
                 // Nudge away from an end by a fraction of the tolerance, so the far end moves too.
                 let nudge = self.tolerance * c(0.25);
-                x = x.max(a + nudge).min(b - nudge);
+                x = min(max(x, a + nudge), b - nudge);
             }
             let fx = f(x);
             iterations += 1;

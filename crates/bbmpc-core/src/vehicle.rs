@@ -113,13 +113,13 @@ impl<T: Real> Vehicle<T> {
     /// Longitudinal acceleration from pitch θ, Eq. 3: g·tanθ [m/s²].
     #[inline]
     pub fn pitch_accel(&self, pitch: T) -> T {
-        self.g * pitch.tan()
+        self.g * pitch.tan_native()
     }
 
     /// Lateral acceleration from roll φ at pitch θ, Eq. 5: g·tanφ / cosθ [m/s²].
     #[inline]
     pub fn roll_accel(&self, roll: T, pitch: T) -> T {
-        self.g * roll.tan() / pitch.cos()
+        self.g * roll.tan_native() / pitch.cos_native()
     }
 
     /// Pitch that produces longitudinal acceleration `accel` (inverse of Eq. 3) [rad].
@@ -131,6 +131,6 @@ impl<T: Real> Vehicle<T> {
     /// Roll that produces lateral acceleration `accel` at pitch θ (inverse of Eq. 5) [rad].
     #[inline]
     pub fn roll_for_accel(&self, accel: T, pitch: T) -> T {
-        (accel * pitch.cos() / self.g).atan()
+        (accel * pitch.cos_native() / self.g).atan()
     }
 }

@@ -9,9 +9,9 @@ use crate::axis::{AxisId, PerAxis};
 use crate::brake::brake_accel;
 use crate::error::Result;
 use crate::min_effort::{min_effort_accel, min_effort_profile};
-use crate::plan::{plan_axis, AxisModel, AxisProblem, PlanStatus};
+use crate::plan::{plan_with_valid_losses, AxisModel, AxisProblem, PlanStatus};
 use crate::transition::SwitchSnapshot;
-use crate::{c, Real};
+use crate::{c, max, Real};
 
 /// The critical axis changes only if the other error is larger by the hysteresis ratio plus
 /// this much [m], so near-diagonal moves do not chatter.
@@ -128,8 +128,10 @@ impl<T: Real> Controller<T> {
         if target_speed != T::zero() {
             return err;
         }
-        let short =
-            (err.abs() - self.config.arrival_margin).max(err.abs() * c(MAX_AIM_SHORT_FRACTION));
+        let short = max(
+            err.abs() - self.config.arrival_margin,
+            err.abs() * c(MAX_AIM_SHORT_FRACTION),
+        );
         if err >= T::zero() {
             short
         } else {
@@ -155,7 +157,8 @@ impl<T: Real> Controller<T> {
         if st.phase == Phase::Accelerate {
             let hint = st.warm_switch[crit].map(|t| t - cfg.dt);
             let losses = self.compensation.for_axis(crit);
-            let plan = plan_axis(&problem.with_hint(hint), model, losses, &cfg.solver)?;
+            let plan =
+                plan_with_valid_losses(&problem.with_hint(hint), model, losses, &cfg.solver)?;
             st.warm_switch[crit] = (plan.status == PlanStatus::Nominal).then_some(plan.switch_time);
             *out = TickPlan {
                 eta: plan.eta,

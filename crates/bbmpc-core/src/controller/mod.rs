@@ -18,6 +18,7 @@ use crate::error::{bounded, finite, Error, Result};
 use crate::estimator::{Estimates, Estimator};
 use crate::plan::{AxisModel, PlanStatus};
 use crate::prediction::{propagate, AxisState};
+use crate::tilt::{Heading, Tilt, TiltMap};
 use crate::transition::{AxisLosses, Compensation};
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
@@ -56,9 +57,9 @@ pub struct Controller<T> {
     state: State<T>,
     /// What the vehicle flies (updated each tick with the state; reset with it).
     estimator: Estimator<T>,
-    /// g·tan of the pitch and roll limits [m/s²]: the full-tilt accelerations at level pitch,
-    /// constant for the vehicle (the tick divides the roll one by cos θ, Eq. 5).
-    full_tilt: PerAxis<T>,
+    /// The tilt limits with their tangents: constant for the vehicle, so a tick needs no
+    /// tan/cos of them (the full-tilt roll acceleration is divided by cos θ, Eq. 5).
+    tilts: TiltMap<T>,
 }
 
 /// What a tick believes of the vehicle, in the heading frame.
@@ -95,10 +96,7 @@ impl<T: Real> Controller<T> {
             compensation: config.transition.compile(&vehicle),
             state: State::new(),
             estimator: Self::fresh_estimator(&vehicle, &config),
-            full_tilt: PerAxis::new(
-                vehicle.g * vehicle.max_pitch.tan(),
-                vehicle.g * vehicle.max_roll.tan(),
-            ),
+            tilts: TiltMap::new(&vehicle),
         })
     }
 
@@ -168,26 +166,25 @@ impl<T: Real> Controller<T> {
         } else {
             self.state
         };
-        let mut estimator = self.estimator;
+        st.heading = st.heading.at(yaw);
+        // The plan uses the estimates up to the last tick; this tick's measurement enters
+        // once the tick has succeeded (an error leaves the estimator as it was, with no
+        // copy of it: 260 B of stack and ~650 instructions a tick on a Cortex-M4).
         let estimating = self.config.estimator.enabled;
-        if estimating {
-            estimator.observe(velocity, self.config.dt);
-        }
-        let belief = self.belief(&estimator, yaw);
-        let cmd = self.step(&mut st, &belief, position, velocity, target_speed, yaw)?;
+        let belief = self.belief(estimating.then_some(&self.estimator), &st.heading);
+        let (cmd, tilt) = self.step(&mut st, &belief, position, velocity, target_speed)?;
         for v in [cmd.pitch, cmd.roll, cmd.thrust, cmd.eta] {
             finite("command", v)?;
         }
         if estimating {
-            let tilt = (cmd.pitch, cmd.roll);
-            estimator.command(&self.vehicle, tilt, cmd.vertical_accel, yaw, self.config.dt);
+            let dt = self.config.dt;
+            self.estimator.observe(velocity, dt);
+            self.estimator
+                .command(&self.vehicle, &tilt, cmd.vertical_accel, &st.heading, dt);
         }
-        self.estimator = estimator;
-        st.last_pitch = cmd.pitch;
-        st.last_accel = PerAxis::new(
-            self.vehicle.pitch_accel(cmd.pitch),
-            self.vehicle.roll_accel(cmd.roll, cmd.pitch),
-        );
+        st.last_sec_pitch = tilt.sec_pitch;
+        let [ax, ay] = tilt.accel(self.vehicle.g);
+        st.last_accel = PerAxis::new(ax, ay);
         if let Some(m) = st.measured.take() {
             self.compensation.learn(&m);
         }
@@ -196,29 +193,27 @@ impl<T: Real> Controller<T> {
     }
 
     /// The estimates in the heading frame, or the vehicle's model without estimation.
-    fn belief(&self, estimator: &Estimator<T>, yaw: T) -> Belief<T> {
-        if !self.config.estimator.enabled {
+    fn belief(&self, estimator: Option<&Estimator<T>>, heading: &Heading<T>) -> Belief<T> {
+        let Some(estimator) = estimator else {
             return Belief {
                 disturbance: PerAxis::splat(T::zero()),
                 drag_rate: self.vehicle.drag_rate(),
             };
-        }
+        };
         let est = estimator.estimates();
-        let [dx, dy] = est.disturbance;
-        let (s, co) = yaw.sin_cos();
+        let [dx, dy] = heading.to_heading(est.disturbance);
         Belief {
-            // World → heading frame (rotate by −yaw).
-            disturbance: PerAxis::new(co * dx + s * dy, -s * dx + co * dy),
+            disturbance: PerAxis::new(dx, dy),
             drag_rate: est.drag_rate,
         }
     }
 
-    /// The axis models of this tick: full tilt (roll at the last pitch, Eq. 5) under the
-    /// believed drag and disturbance.
-    fn axis_model(&self, axis: AxisId, pitch: T, belief: &Belief<T>) -> AxisModel<T> {
+    /// The axis models of this tick: full tilt (roll at a pitch of secant `sec_pitch`, Eq. 5)
+    /// under the believed drag and disturbance.
+    fn axis_model(&self, axis: AxisId, sec_pitch: T, belief: &Belief<T>) -> AxisModel<T> {
         let accel_max = match axis {
-            AxisId::X => self.full_tilt.x,
-            AxisId::Y => self.full_tilt.y / pitch.cos(),
+            AxisId::X => self.tilts.full_accel(AxisId::X),
+            AxisId::Y => self.tilts.full_accel(AxisId::Y) * sec_pitch,
         };
         let bound = accel_max * c(MAX_DISTURBANCE_FRACTION);
         AxisModel::new(accel_max, belief.drag_rate)
@@ -233,12 +228,11 @@ impl<T: Real> Controller<T> {
         p: [T; 3],
         v: [T; 3],
         target_speed: T,
-        yaw: T,
-    ) -> Result<Command<T>> {
+    ) -> Result<(Command<T>, Tilt<T>)> {
         let veh = &self.vehicle;
         let az = hold::altitude_accel(&self.config, st, veh.g, st.target[2] - p[2], v[2]);
-        let (e, vh) = self.heading_frame_state(st, belief, p, v, yaw);
-        let model = PerAxis::from_fn(|axis| self.axis_model(axis, st.last_pitch, belief));
+        let (e, vh) = self.heading_frame_state(st, belief, p, v);
+        let model = PerAxis::from_fn(|axis| self.axis_model(axis, st.last_sec_pitch, belief));
         let crit = select_critical_axis(st, &e, self.config.axis_hysteresis);
         let m = &model[crit];
         let terminal = (m.accel_max - m.disturbance.abs()) / m.drag_rate;
@@ -253,7 +247,7 @@ impl<T: Real> Controller<T> {
                 &e,
                 &vh,
                 &belief.disturbance,
-                self.full_tilt.x,
+                self.tilts.full_accel(AxisId::X),
             )
         } else {
             let tick = Tick {
@@ -266,22 +260,23 @@ impl<T: Real> Controller<T> {
             acc[crit] = self.critical_accel(st, crit, &tick, &model[crit], &mut out)?;
             let nc = crit.other();
             // The non-critical roll axis is planned at zero pitch.
-            let nc_model = self.axis_model(nc, T::zero(), belief);
+            let nc_model = self.axis_model(nc, T::one(), belief);
             acc[nc] = self.non_critical_accel(st, nc, &tick, &nc_model, &mut out)?;
             acc
         };
-        let (pitch, roll) = self.tilt_for(&accel);
-        Ok(Command {
-            pitch,
-            roll,
-            thrust: self.thrust(pitch, roll, az),
+        let tilt = self.tilts.tilt_for([accel.x, accel.y]);
+        let cmd = Command {
+            pitch: tilt.pitch,
+            roll: tilt.roll,
+            thrust: self.thrust(&tilt, az),
             vertical_accel: az,
             eta: out.eta,
             phase: st.phase,
             critical: crit,
             status: out.status,
             iterations: out.iterations,
-        })
+        };
+        Ok((cmd, tilt))
     }
 
     /// Heading-frame error and velocity, predicted across the configured latency with the
@@ -293,13 +288,12 @@ impl<T: Real> Controller<T> {
         belief: &Belief<T>,
         p: [T; 3],
         v: [T; 3],
-        yaw: T,
     ) -> (PerAxis<T>, PerAxis<T>) {
-        let (s, co) = yaw.sin_cos();
-        let ew = [st.target[0] - p[0], st.target[1] - p[1]];
-        // World → heading frame (rotate by −yaw).
-        let e = PerAxis::new(co * ew[0] + s * ew[1], -s * ew[0] + co * ew[1]);
-        let vh = PerAxis::new(co * v[0] + s * v[1], -s * v[0] + co * v[1]);
+        let [ex, ey] = st
+            .heading
+            .to_heading([st.target[0] - p[0], st.target[1] - p[1]]);
+        let [vx, vy] = st.heading.to_heading([v[0], v[1]]);
+        let (e, vh) = (PerAxis::new(ex, ey), PerAxis::new(vx, vy));
         let latency = self.config.latency;
         if latency <= T::zero() {
             return (e, vh);
@@ -331,24 +325,12 @@ impl<T: Real> Controller<T> {
         }
     }
 
-    /// Pitch and roll [rad] for a heading-frame acceleration, within the tilt limits.
-    fn tilt_for(&self, accel: &PerAxis<T>) -> (T, T) {
-        let veh = &self.vehicle;
-        let pitch = veh
-            .pitch_for_accel(accel.x)
-            .clamp(-veh.max_pitch, veh.max_pitch);
-        let roll = veh
-            .roll_for_accel(accel.y, pitch)
-            .clamp(-veh.max_roll, veh.max_roll);
-        (pitch, roll)
-    }
-
     /// Collective thrust: W/(cosθ cosφ) plus the altitude-hold term, bounded by the limit.
     /// The plan assumes constant altitude (paper §2): horizontal acceleration g·tanθ. Using
     /// (g + a_z)·tanθ with the altitude hold's a_z was tried and measured slightly slower.
-    fn thrust(&self, pitch: T, roll: T, az: T) -> T {
+    fn thrust(&self, tilt: &Tilt<T>, az: T) -> T {
         let veh = &self.vehicle;
-        let thrust = veh.mass * (veh.g + az) / (pitch.cos() * roll.cos());
+        let thrust = veh.mass * (veh.g + az) * tilt.thrust_factor();
         if self.config.max_thrust > T::zero() {
             thrust.min(self.config.max_thrust)
         } else {

@@ -1,6 +1,7 @@
 //! The maneuver memory kept between ticks.
 
 use crate::axis::{AxisId, PerAxis};
+use crate::tilt::Heading;
 use crate::transition::{SwitchSnapshot, TransitionMeasurement};
 use crate::Real;
 
@@ -46,7 +47,10 @@ pub(crate) struct State<T> {
     pub integral: PerAxis<T>,
     /// ∫e_z dt of the altitude hold [m·s].
     pub z_integral: T,
-    pub last_pitch: T,
+    /// 1/cos of the last commanded pitch (Eq. 5's roll authority at that pitch).
+    pub last_sec_pitch: T,
+    /// The heading frame of the last tick (its trigonometry reused while the yaw holds).
+    pub heading: Heading<T>,
     /// Horizontal acceleration of the last command in the heading frame [m/s²].
     pub last_accel: PerAxis<T>,
 }
@@ -69,7 +73,8 @@ impl<T: Real> State<T> {
             measured: None,
             integral: PerAxis::splat(T::zero()),
             z_integral: T::zero(),
-            last_pitch: T::zero(),
+            last_sec_pitch: T::one(),
+            heading: Heading::new(T::zero()),
             last_accel: PerAxis::splat(T::zero()),
         }
     }
@@ -80,7 +85,8 @@ impl<T: Real> State<T> {
         State {
             target,
             has_target: true,
-            last_pitch: self.last_pitch,
+            last_sec_pitch: self.last_sec_pitch,
+            heading: self.heading,
             z_integral: self.z_integral,
             last_accel: self.last_accel,
             ..State::new()

@@ -31,7 +31,7 @@ pub use second_order::SecondOrderTransition;
 use crate::axis::{AxisId, PerAxis};
 use crate::error::{finite, Error, Result};
 use crate::vehicle::Vehicle;
-use crate::{c, Real};
+use crate::{c, max, Real};
 
 /// Losses of one transition at a given switch speed (along the direction of motion).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -74,7 +74,7 @@ impl<T: Real> LinearLoss<T> {
     #[inline]
     pub fn at(&self, v_i: T) -> TransitionLoss<T> {
         TransitionLoss {
-            dt: (self.dt[0] + self.dt[1] * v_i).max(T::zero()),
+            dt: max(self.dt[0] + self.dt[1] * v_i, T::zero()),
             dx: self.dx[0] + self.dx[1] * v_i,
             dv: self.dv[0] + self.dv[1] * v_i,
         }

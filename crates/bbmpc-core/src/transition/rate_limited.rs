@@ -101,7 +101,7 @@ impl<T: Real> RateLimitedTransition<T> {
         }
         let (t1, _) = self.ramp(step);
         let total = self.duration(step);
-        let accel = |s: T| accel_scale * (self.error_at(step, s) - to_tilt).tan();
+        let accel = |s: T| accel_scale * (self.error_at(step, s) - to_tilt).tan_native();
         // V = ∫ e^{−k(T−s)} a(s) ds, X = ∫ φ1(T−s) a(s) ds over [0, T], piecewise.
         let mut v_a = T::zero();
         let mut x_a = T::zero();
@@ -147,7 +147,7 @@ mod tests {
         let h = total / n as f64;
         let (mut theta, mut x, mut v) = (th, 0.0, v0);
         for _ in 0..n {
-            let a = g * theta.tan() - k * v;
+            let a = g * theta.tan_native() - k * v;
             x += h * v;
             v += h * a;
             let e = -th - theta;

@@ -137,7 +137,7 @@ impl<T: Real> SecondOrderTransition<T> {
         let h = moving / c(STEPS as f64);
         let tilt = |e: T| e - to_tilt;
         // During the delay the old tilt holds; then the error decays from `step`.
-        let a_hold = accel_scale * from_tilt.tan();
+        let a_hold = accel_scale * from_tilt.tan_native();
         let (mut v_a, mut x_a) = (T::zero(), T::zero());
         if self.delay > T::zero() {
             // Over [0, delay] the acceleration is constant: ∫ e^{−k(T−s)} ds = φ1(T) − φ1(T−D)
@@ -146,11 +146,11 @@ impl<T: Real> SecondOrderTransition<T> {
             x_a += a_hold * (phi2(k, total) - phi2(k, moving));
         }
         let (mut e, mut w) = (step, T::zero());
-        let mut a_prev = accel_scale * tilt(e).tan();
+        let mut a_prev = accel_scale * tilt(e).tan_native();
         let mut s = self.delay;
         for _ in 0..STEPS {
             (e, w) = self.step(e, w, h);
-            let a = accel_scale * tilt(e).tan();
+            let a = accel_scale * tilt(e).tan_native();
             // Midpoint weights of the step [s, s + h] (trapezoid in a).
             let mid = total - (s + h * c(0.5));
             let a_mid = (a + a_prev) * c(0.5);
@@ -197,7 +197,7 @@ mod tests {
         let h = total / n as f64;
         let (mut theta, mut w, mut x, mut v) = (th, 0.0, 0.0, v0);
         for i in 0..n {
-            let a = g * theta.tan() - k * v;
+            let a = g * theta.tan_native() - k * v;
             x += h * v;
             v += h * a;
             if (i as f64 + 0.5) * h >= m.delay {
