@@ -56,10 +56,63 @@ pub struct Controller<T> {
     compensation: Compensation<T>,
     state: State<T>,
     /// What the vehicle flies (updated each tick with the state; reset with it).
-    estimator: Estimator<T>,
+    estimator: Estimators<T>,
     /// The tilt limits with their tangents: constant for the vehicle, so a tick needs no
     /// tan/cos of them (the full-tilt roll acceleration is divided by cos θ, Eq. 5).
     tilts: TiltMap<T>,
+}
+
+/// The estimator, double-buffered: a tick observes into the spare and promotes it only when
+/// the tick succeeds, so a failed update changes nothing and no 260 B copy sits on the stack
+/// (firmware: ~1 KB of stack in all).
+#[derive(Debug, Clone, PartialEq)]
+struct Estimators<T> {
+    first: Estimator<T>,
+    second: Estimator<T>,
+    second_active: bool,
+}
+
+impl<T: Real> Estimators<T> {
+    fn new(e: Estimator<T>) -> Self {
+        Estimators {
+            first: e,
+            second: e,
+            second_active: false,
+        }
+    }
+
+    fn active(&self) -> &Estimator<T> {
+        if self.second_active {
+            &self.second
+        } else {
+            &self.first
+        }
+    }
+
+    /// Copies the active estimator into the spare, feeds it `velocity` and returns what it
+    /// then believes. Out of line: the filter's temporaries stay out of the caller's frame.
+    #[inline(never)]
+    fn observe_into_spare(&mut self, velocity: [T; 3], dt: T) -> Estimates<T> {
+        let spare = if self.second_active {
+            self.first = self.second;
+            &mut self.first
+        } else {
+            self.second = self.first;
+            &mut self.second
+        };
+        spare.observe(velocity, dt);
+        spare.estimates()
+    }
+
+    /// Makes the spare the active estimator and returns it.
+    fn promote_spare(&mut self) -> &mut Estimator<T> {
+        self.second_active = !self.second_active;
+        if self.second_active {
+            &mut self.second
+        } else {
+            &mut self.first
+        }
+    }
 }
 
 /// What a tick believes of the vehicle, in the heading frame.
@@ -95,7 +148,7 @@ impl<T: Real> Controller<T> {
             config,
             compensation: config.transition.compile(&vehicle),
             state: State::new(),
-            estimator: Self::fresh_estimator(&vehicle, &config),
+            estimator: Estimators::new(Self::fresh_estimator(&vehicle, &config)),
             tilts: TiltMap::new(&vehicle),
         })
     }
@@ -136,13 +189,13 @@ impl<T: Real> Controller<T> {
         self.config
             .estimator
             .enabled
-            .then(|| self.estimator.estimates())
+            .then(|| self.estimator.active().estimates())
     }
 
     /// Forgets the current maneuver and the estimates (the next update starts a new flight).
     pub fn reset(&mut self) {
         self.state = State::new();
-        self.estimator = Self::fresh_estimator(&self.vehicle, &self.config);
+        self.estimator = Estimators::new(Self::fresh_estimator(&self.vehicle, &self.config));
     }
 
     /// One control tick.
@@ -167,20 +220,31 @@ impl<T: Real> Controller<T> {
             self.state
         };
         st.heading = st.heading.at(yaw);
-        // The plan uses the estimates up to the last tick; this tick's measurement enters
-        // once the tick has succeeded (an error leaves the estimator as it was, with no
-        // copy of it: 260 B of stack and ~650 instructions a tick on a Cortex-M4).
         let estimating = self.config.estimator.enabled;
-        let belief = self.belief(estimating.then_some(&self.estimator), &st.heading);
+        // This tick's measurement first, into the spare estimator: an error below leaves the
+        // active one (and the state) as they were, without a copy on the stack.
+        let spare = estimating.then(|| self.estimator.observe_into_spare(velocity, self.config.dt));
+        let belief = self.belief(spare, &st.heading);
         let (cmd, tilt) = self.step(&mut st, &belief, position, velocity, target_speed)?;
-        for v in [cmd.pitch, cmd.roll, cmd.thrust, cmd.eta] {
-            finite("command", v)?;
-        }
+        let cmd = self.commit(st, cmd, &tilt)?;
         if estimating {
             let dt = self.config.dt;
-            self.estimator.observe(velocity, dt);
-            self.estimator
-                .command(&self.vehicle, &tilt, cmd.vertical_accel, &st.heading, dt);
+            let e = self.estimator.promote_spare();
+            e.command(
+                &self.vehicle,
+                &tilt,
+                cmd.vertical_accel,
+                &self.state.heading,
+                dt,
+            );
+        }
+        Ok(cmd)
+    }
+
+    /// Checks the command and, if it is finite, makes the tick's state the controller's.
+    fn commit(&mut self, mut st: State<T>, cmd: Command<T>, tilt: &Tilt<T>) -> Result<Command<T>> {
+        for v in [cmd.pitch, cmd.roll, cmd.thrust, cmd.eta] {
+            finite("command", v)?;
         }
         st.last_sec_pitch = tilt.sec_pitch;
         let [ax, ay] = tilt.accel(self.vehicle.g);
@@ -193,14 +257,13 @@ impl<T: Real> Controller<T> {
     }
 
     /// The estimates in the heading frame, or the vehicle's model without estimation.
-    fn belief(&self, estimator: Option<&Estimator<T>>, heading: &Heading<T>) -> Belief<T> {
-        let Some(estimator) = estimator else {
+    fn belief(&self, estimates: Option<Estimates<T>>, heading: &Heading<T>) -> Belief<T> {
+        let Some(est) = estimates else {
             return Belief {
                 disturbance: PerAxis::splat(T::zero()),
                 drag_rate: self.vehicle.drag_rate(),
             };
         };
-        let est = estimator.estimates();
         let [dx, dy] = heading.to_heading(est.disturbance);
         Belief {
             disturbance: PerAxis::new(dx, dy),
