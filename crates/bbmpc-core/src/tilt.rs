@@ -177,6 +177,15 @@ impl<T: Real> Heading<T> {
         Heading { yaw, sin, cos }
     }
 
+    /// The frame at yaw 0 (no trigonometry: a new maneuver builds one every time).
+    pub fn north() -> Self {
+        Heading {
+            yaw: T::zero(),
+            sin: T::zero(),
+            cos: T::one(),
+        }
+    }
+
     /// This frame if it is the one at `yaw` (bit for bit), else the frame at `yaw`: a
     /// constant yaw costs no trigonometry after the first tick.
     pub fn at(self, yaw: T) -> Self {

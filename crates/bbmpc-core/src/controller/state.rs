@@ -74,7 +74,7 @@ impl<T: Real> State<T> {
             integral: PerAxis::splat(T::zero()),
             z_integral: T::zero(),
             last_sec_pitch: T::one(),
-            heading: Heading::new(T::zero()),
+            heading: Heading::north(),
             last_accel: PerAxis::splat(T::zero()),
         }
     }
