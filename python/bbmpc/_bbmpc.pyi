@@ -213,3 +213,39 @@ def _bench_update(
     target_speed: float = 0.0,
     repeat: int = 5,
 ) -> npt.NDArray[np.float64]: ...
+
+@final
+class Pid:
+    def __new__(
+        cls,
+        vehicle: Vehicle,
+        *,
+        kp_pos: float,
+        kp_vel: float,
+        ki_vel: float,
+        max_speed: float,
+        kp_z: float,
+        kd_z: float,
+        ki_z: float,
+        dt: float,
+    ) -> Self: ...
+    def update(
+        self, position: _Vec3, velocity: _Vec3, target: _Vec3, target_speed: float = 0.0, yaw: float = 0.0
+    ) -> tuple[float, float, float]: ...
+    def reset(self) -> None: ...
+    @property
+    def dt(self) -> float: ...
+
+def _fly(
+    plant: dict[str, Any],
+    start: _Vec3,
+    waypoints: Sequence[tuple[float, float, float, float]],
+    threshold: float,
+    controller: Any,
+    ticks: int,
+    control_rate: float,
+    yaw: float,
+    initial_velocity: _Vec3,
+    noise_std: tuple[float, float],
+    normals: npt.NDArray[np.float64],
+) -> dict[str, Any]: ...

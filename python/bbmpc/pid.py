@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
-from ._bbmpc import Vehicle
+from ._bbmpc import Pid, Vehicle
 
 
 @dataclass
@@ -48,7 +48,9 @@ class PidGains:
 
 
 class PidController:
-    """Cascaded PID with the controller interface of the simulator."""
+    """Cascaded PID with the controller interface of the simulator. The arithmetic is native
+    (``bbmpc._bbmpc.Pid``, the same numbers as the former Python implementation, kept in
+    ``tests/oracle.py``), so the simulator flies it with no Python per tick."""
 
     name = "pid"
 
@@ -58,11 +60,11 @@ class PidController:
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be positive, got {dt}")
         self.dt = dt
-        self.reset()
+        self.native = Pid(vehicle, dt=dt, **asdict(self.gains))
+        """The native PID the simulator flies (its integrators are this controller's)."""
 
     def reset(self) -> None:
-        self._integral = [0.0, 0.0]
-        self._z_integral = 0.0
+        self.native.reset()
 
     def update(
         self,
@@ -72,27 +74,5 @@ class PidController:
         target_speed: float = 0.0,
         yaw: float = 0.0,
     ) -> PidCommand:
-        g = self.gains
-        veh = self.vehicle
-        vals = list(position) + list(velocity) + list(target) + [target_speed, yaw]
-        if len(vals) != 11 or not all(math.isfinite(x) for x in vals):
-            raise ValueError("position, velocity, target must be 3 finite numbers; target_speed, yaw finite")
-        c, s = math.cos(yaw), math.sin(yaw)
-        ex, ey = target[0] - position[0], target[1] - position[1]
-        e = (c * ex + s * ey, -s * ex + c * ey)
-        v = (c * velocity[0] + s * velocity[1], -s * velocity[0] + c * velocity[1])
-        acc = [0.0, 0.0]
-        for i in range(2):
-            vd = max(-g.max_speed, min(g.max_speed, g.kp_pos * e[i]))
-            err = vd - v[i]
-            self._integral[i] = max(-1.0, min(1.0, self._integral[i] + err * self.dt))
-            acc[i] = g.kp_vel * err + g.ki_vel * self._integral[i]
-        pitch = max(-veh.max_pitch, min(veh.max_pitch, math.atan(acc[0] / veh.g)))
-        roll = max(-veh.max_roll, min(veh.max_roll, math.atan(acc[1] * math.cos(pitch) / veh.g)))
-        ez = target[2] - position[2]
-        if abs(ez) <= 1.0 and abs(velocity[2]) <= 0.25:  # conditional, as in the bang-bang controller
-            self._z_integral = max(-1.0, min(1.0, self._z_integral + ez * self.dt))
-        az = g.kp_z * ez - g.kd_z * velocity[2] + g.ki_z * self._z_integral
-        az = max(-0.8 * veh.g, min(veh.g, az))
-        thrust = veh.mass * (veh.g + az) / (math.cos(pitch) * math.cos(roll))
+        pitch, roll, thrust = self.native.update(position, velocity, target, target_speed, yaw)
         return PidCommand(pitch, roll, thrust)

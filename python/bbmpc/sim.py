@@ -11,32 +11,38 @@ Plant (world frame, z up):
   instantaneous-attitude model of the controller exactly.
 
 Between attitude updates the acceleration is constant, so each physics step propagates the
-translation in closed form (exact for linear drag) with the core's own prediction
-(``bbmpc._bbmpc.propagate``: one implementation for the plant and the controller); the
-attitude is advanced by :func:`bbmpc.attitude.track` (exact for the first-order lag, then the
-rate limit), and the step uses the mid-step attitude.
+translation in closed form (exact for linear drag) with the core's own prediction (one
+implementation for the plant and the controller); the attitude is advanced by the laws of
+:mod:`bbmpc.attitude` (exact for the first-order lag, then the rate limit), and the step uses
+the mid-step attitude.
 
-Any object with ``update(position, velocity, target, target_speed, yaw)`` returning something
-with ``pitch``, ``roll``, ``thrust`` (and optionally ``eta``, ``phase``) can be flown, plus
-``reset()``.
+The flight loop and the plant are native (the ``bbmpc-sim`` crate): a :class:`bbmpc.Controller`
+or :class:`bbmpc.pid.PidController` (or any object whose ``native`` attribute is one) flies
+with no Python per tick and the GIL released, ~1–2 ms for a 6 s flight. Any other object with
+``update(position, velocity, target, target_speed, yaw)`` returning something with ``pitch``,
+``roll``, ``thrust`` (and optionally ``eta``, ``phase``), plus ``reset()``, is called back every
+tick (slower: the Python call costs more than the physics). Noise comes from numpy's generator
+seeded by ``SimConfig.seed``, so the numbers equal the former pure-Python loop
+(``tests/oracle.py``) bit for bit.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any, Protocol
 
 import numpy as np
 
-from ._bbmpc import Vehicle, propagate
-from .attitude import track, track_second_order
+from ._bbmpc import Controller, Pid, Vehicle, _fly
 from .maneuvers import Maneuver
-from .record import PHASES, FlightRecord, phase_code
+from .record import PHASES, FlightRecord
 
-__all__ = ["PHASES", "FlightRecord", "PositionController", "SimConfig", "Simulator"]
+__all__ = ["MAX_DURATION", "PHASES", "FlightRecord", "PositionController", "SimConfig", "Simulator"]
+
+MAX_DURATION = 3600.0
+"""Longest flight [s] (an hour at 512 Hz is ~1.8 M ticks, ~200 MB of record)."""
 
 
 class PositionController(Protocol):
@@ -149,108 +155,69 @@ class Simulator:
         cfg = self.config
         veh = self.vehicle
         duration = maneuver.duration if duration is None else duration
-        if not (math.isfinite(duration) and duration > 0):
-            raise ValueError(f"duration must be positive, got {duration}")
+        if not (math.isfinite(duration) and 0 < duration <= MAX_DURATION):
+            raise ValueError(f"duration must be in (0, {MAX_DURATION:g}] s, got {duration}")
         if not math.isfinite(yaw):
             raise ValueError(f"yaw must be finite, got {yaw}")
-        mass = cfg.plant_mass if cfg.plant_mass is not None else veh.mass
-        cd = cfg.plant_drag if cfg.plant_drag is not None else veh.drag_coefficient
-        k = cd / mass
-        g = veh.g
-        t_max = cfg.thrust_to_weight * mass * g
-        h = cfg.physics_dt
-        sub = round(1.0 / (cfg.control_rate * h))
-        n_ticks = int(math.ceil(duration * cfg.control_rate - 1e-9))
-        delay = round(cfg.latency / h)
-        rng = np.random.default_rng(cfg.seed)
-        gust_dir = rng.uniform(0, 2 * math.pi)
-        gust_phase = rng.uniform(0, 2 * math.pi)
-        tau, rate = cfg.attitude_time_constant, cfg.attitude_rate_limit
-        wn, zeta = cfg.attitude_natural_frequency, cfg.attitude_damping
-        pitch_rate = roll_rate = 0.0
-        cy, sy = math.cos(yaw), math.sin(yaw)
-
-        p = [float(x) for x in maneuver.start]
-        v = [float(x) for x in initial_velocity]
-        if len(v) != 3 or not all(math.isfinite(x) for x in v):
+        v0 = [float(x) for x in initial_velocity]
+        if len(v0) != 3 or not all(math.isfinite(x) for x in v0):
             raise ValueError(f"initial_velocity must be 3 finite numbers, got {initial_velocity!r}")
-        roll = pitch = 0.0
-        hover = mass * g
-        queue: deque[tuple[float, float, float]] = deque([(0.0, 0.0, hover)] * delay)
-        controller.reset()
-        wp = 0
-        lap_switches: list[float] = []
-
-        rec = {c: np.empty((n_ticks, 3)) for c in ("position", "velocity", "attitude", "command", "target")}
-        eta = np.full(n_ticks, np.nan)
-        phase = np.full(n_ticks, -1, dtype=int)
-        wps = np.empty(n_ticks, dtype=int)
-        times = np.arange(n_ticks) / cfg.control_rate
-        cmd_now = (0.0, 0.0, hover)
+        mass = cfg.plant_mass if cfg.plant_mass is not None else veh.mass
+        h = cfg.physics_dt
+        n_ticks = int(math.ceil(duration * cfg.control_rate - 1e-9))
+        # One generator for the flight, drawn in the order the per-tick loop used to draw:
+        # the gust's direction and phase, then 3 position and 3 velocity normals a tick.
+        rng = np.random.default_rng(cfg.seed)
+        gust_direction = float(rng.uniform(0, 2 * math.pi))
+        gust_phase = float(rng.uniform(0, 2 * math.pi))
         noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
-        for i in range(n_ticks):
-            t = times[i]
-            # Waypoint logic: switch within the threshold (fly-through waypoints only).
-            wp, switched = maneuver.advance(wp, p)
-            if switched:
-                lap_switches.append(t)
-            target = maneuver.waypoints[wp]
-            if noisy:
-                pm = [p[j] + rng.normal(0, cfg.position_noise) for j in range(3)]
-                vm = [v[j] + rng.normal(0, cfg.velocity_noise) for j in range(3)]
-            else:
-                pm, vm = p, v
-            out = controller.update(pm, vm, target.position, target.speed, yaw)
-            cmd = (float(out.pitch), float(out.roll), float(out.thrust))
-            if not all(math.isfinite(c) for c in cmd):
-                raise ValueError(f"controller returned a non-finite command {cmd} at t={t:.4f}s")
-            rec["position"][i] = p
-            rec["velocity"][i] = v
-            rec["attitude"][i] = (roll, pitch, yaw)
-            rec["command"][i] = cmd
-            rec["target"][i] = target.position
-            wps[i] = wp
-            e = getattr(out, "eta", None)
-            if e is not None:
-                eta[i] = e
-            phase[i] = phase_code(getattr(out, "phase", None))
-            for s in range(sub):
-                if delay:
-                    queue.append(cmd)
-                    cmd_now = queue.popleft()
-                else:
-                    cmd_now = cmd
-                pc, rc, thrust = cmd_now
-                if wn > 0:
-                    new_pitch, pitch_rate = track_second_order(pitch, pitch_rate, pc, wn, zeta, rate, h)
-                    new_roll, roll_rate = track_second_order(roll, roll_rate, rc, wn, zeta, rate, h)
-                else:
-                    new_pitch = track(pitch, pc, tau, rate, h)
-                    new_roll = track(roll, rc, tau, rate, h)
-                pm_, rm_ = 0.5 * (pitch + new_pitch), 0.5 * (roll + new_roll)
-                if tau == 0 and rate == 0 and wn == 0:
-                    pm_, rm_ = new_pitch, new_roll
-                pitch, roll = new_pitch, new_roll
-                f = min(max(thrust, 0.0), t_max) / mass
-                cr = math.cos(rm_)
-                bx, by, bz = cr * math.sin(pm_), math.sin(rm_), cr * math.cos(pm_)
-                wind = list(cfg.wind)
-                if cfg.gust_amplitude > 0:
-                    ts = t + s * h
-                    gust = cfg.gust_amplitude * math.sin(2 * math.pi * cfg.gust_frequency * ts + gust_phase)
-                    wind[0] += gust * math.cos(gust_dir)
-                    wind[1] += gust * math.sin(gust_dir)
-                acc = (
-                    f * (cy * bx - sy * by) + k * wind[0],
-                    f * (sy * bx + cy * by) + k * wind[1],
-                    f * bz - g + k * wind[2],
-                )
-                for j in range(3):
-                    p[j], v[j] = propagate(p[j], v[j], acc[j], k, h)
+        normals = rng.standard_normal(6 * n_ticks) if noisy else np.empty(0)
+        plant = {
+            "physics_dt": h,
+            "substeps": round(1.0 / (cfg.control_rate * h)),
+            "mass": mass,
+            "drag": cfg.plant_drag if cfg.plant_drag is not None else veh.drag_coefficient,
+            "g": veh.g,
+            "max_thrust": cfg.thrust_to_weight * mass * veh.g,
+            "attitude_time_constant": cfg.attitude_time_constant,
+            "attitude_rate_limit": cfg.attitude_rate_limit,
+            "attitude_natural_frequency": cfg.attitude_natural_frequency,
+            "attitude_damping": cfg.attitude_damping,
+            "latency_steps": round(cfg.latency / h),
+            "wind": tuple(float(w) for w in cfg.wind),
+            "gust_amplitude": cfg.gust_amplitude,
+            "gust_frequency": cfg.gust_frequency,
+            "gust_direction": gust_direction,
+            "gust_phase": gust_phase,
+        }
+        out = _fly(
+            plant,
+            maneuver.start,
+            [(*w.position, w.speed) for w in maneuver.waypoints],
+            maneuver.threshold,
+            native_controller(controller) or controller,
+            n_ticks,
+            cfg.control_rate,
+            yaw,
+            v0,
+            (cfg.position_noise, cfg.velocity_noise),
+            normals,
+        )
         meta = {
             "maneuver": maneuver.name,
             "controller": getattr(controller, "name", type(controller).__name__),
             "sim": asdict(cfg),
-            "lap_switches": lap_switches,
+            "lap_switches": out.pop("lap_switches"),
         }
-        return FlightRecord(time=times, eta=eta, phase=phase, waypoint=wps, meta=meta, **rec)
+        times = np.arange(n_ticks) / cfg.control_rate
+        return FlightRecord(time=times, meta=meta, **out)
+
+
+def native_controller(controller: Any) -> Controller | Pid | None:
+    """The native controller to fly for `controller`: itself if it is a ``Controller`` or
+    ``Pid``, else its ``native`` attribute if that is one (wrappers such as
+    :class:`bbmpc.pid.PidController`), else None (flown by a per-tick Python call)."""
+    if isinstance(controller, (Controller, Pid)):
+        return controller
+    inner = getattr(controller, "native", None)
+    return inner if isinstance(inner, (Controller, Pid)) else None

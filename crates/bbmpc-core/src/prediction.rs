@@ -95,24 +95,58 @@ pub fn phi2<T: Real>(k: T, t: T) -> T {
 /// ```
 #[inline]
 pub fn propagate<T: Real>(state: AxisState<T>, accel: T, k: T, duration: T) -> AxisState<T> {
-    // A plain comparison (NaN → 0 like `max`): `max` costs ~18 instructions on a Cortex-M4.
-    let t = if duration > T::zero() {
-        duration
-    } else {
-        T::zero()
-    };
-    let z = k * t;
-    // One transcendental call serves φ1, φ2 and the decay: e^{−z} = 1 + expm1(−z).
-    let em = (-z).exp_m1();
-    let p1 = if z == T::zero() { t } else { -em / k };
-    let p2 = if z < c(0.5) {
-        t * t * e2(z)
-    } else {
-        (z + em) / (k * k)
-    };
-    AxisState {
-        position: state.position + state.velocity * p1 + accel * p2,
-        velocity: state.velocity * (T::one() + em) + accel * p1,
+    Propagator::new(k, duration).apply(state, accel)
+}
+
+/// [`propagate`] over a fixed step: φ1, φ2 and the decay of one drag rate and duration,
+/// computed once, applied to any state and acceleration with the same arithmetic (a
+/// simulator's physics step calls it millions of times with one `k` and one `h`).
+///
+/// ```
+/// use bbmpc_core::{propagate, AxisState, Propagator};
+/// let step = Propagator::new(1.3_f64, 1.0 / 2048.0);
+/// let s = AxisState::new(0.5, -2.0);
+/// assert_eq!(step.apply(s, 4.0), propagate(s, 4.0, 1.3, 1.0 / 2048.0));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Propagator<T> {
+    /// φ1 [s].
+    p1: T,
+    /// φ2 [s²].
+    p2: T,
+    /// e^{−kt} − 1.
+    em: T,
+}
+
+impl<T: Real> Propagator<T> {
+    /// The step of `duration` [s] (clamped to ≥ 0) under drag rate `k` [1/s].
+    #[inline]
+    pub fn new(k: T, duration: T) -> Self {
+        // A plain comparison (NaN → 0 like `max`): `max` costs ~18 instructions on a Cortex-M4.
+        let t = if duration > T::zero() {
+            duration
+        } else {
+            T::zero()
+        };
+        let z = k * t;
+        // One transcendental call serves φ1, φ2 and the decay: e^{−z} = 1 + expm1(−z).
+        let em = (-z).exp_m1();
+        let p1 = if z == T::zero() { t } else { -em / k };
+        let p2 = if z < c(0.5) {
+            t * t * e2(z)
+        } else {
+            (z + em) / (k * k)
+        };
+        Propagator { p1, p2, em }
+    }
+
+    /// The state after the step from `state` under constant `accel` [m/s²].
+    #[inline]
+    pub fn apply(&self, state: AxisState<T>, accel: T) -> AxisState<T> {
+        AxisState {
+            position: state.position + state.velocity * self.p1 + accel * self.p2,
+            velocity: state.velocity * (T::one() + self.em) + accel * self.p1,
+        }
     }
 }
 

@@ -4,6 +4,7 @@
 mod controller;
 mod errors;
 mod functions;
+mod sim;
 mod transition;
 mod vehicle;
 
@@ -20,11 +21,13 @@ fn _bbmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<functions::AxisPlan>()?;
     m.add_class::<controller::Command>()?;
     m.add_class::<controller::Controller>()?;
+    m.add_class::<sim::Pid>()?;
     m.add_function(wrap_pyfunction!(controller::default_config, m)?)?;
     m.add_function(wrap_pyfunction!(functions::predict, m)?)?;
     m.add_function(wrap_pyfunction!(functions::plan_axis, m)?)?;
     m.add_function(wrap_pyfunction!(functions::min_effort_tilt, m)?)?;
     m.add_function(wrap_pyfunction!(functions::propagate, m)?)?;
     m.add_function(wrap_pyfunction!(functions::_bench_update, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::_fly, m)?)?;
     Ok(())
 }

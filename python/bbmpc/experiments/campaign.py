@@ -23,10 +23,10 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Iterable
-from concurrent.futures import Executor, ProcessPoolExecutor
+from collections.abc import Iterable, Iterator
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from contextlib import ExitStack, contextmanager
 from dataclasses import asdict, dataclass
-from functools import partial
 from typing import Any, Callable
 
 import numpy as np
@@ -187,27 +187,117 @@ class CampaignResult:
         return [float(np.percentile(vals, p)) for p in q] if vals.size else [float("nan")] * len(list(q))
 
 
+EXECUTORS = ("process", "thread", "dask", "ray")
+"""Where ``run`` flies: a local process pool (default), threads (the native flights release
+the GIL), a Dask cluster (``--scheduler tcp://HOST:8786``, or a LocalCluster) or a Ray cluster
+(``--scheduler ray://HOST:10001`` / ``auto``, or a local Ray)."""
+
+MAX_CHUNK = 8
+"""Flights per task at most: small enough that a campaign of a few hundred flights keeps every
+worker busy to the end, large enough that a task is a few tens of ms."""
+
+
+def chunk_size(n: int, workers: int) -> int:
+    """Flights per task for `n` flights on `workers`: about 32 tasks per worker, ≤ MAX_CHUNK."""
+    return max(1, min(MAX_CHUNK, math.ceil(n / (32 * max(1, workers)))))
+
+
+def fly_chunk(seeds: list[int], estimation: bool = False) -> list[dict[str, Any]]:
+    """Fly several seeds in one task."""
+    return [fly(s, estimation) for s in seeds]
+
+
+class RayExecutor(Executor):
+    """A ``concurrent.futures.Executor`` on a Ray cluster (Ray ships none): each ``submit``
+    is a Ray task whose ``ObjectRef.future()`` is the returned future. ``address`` is given to
+    ``ray.init`` (None: a local Ray; "auto": the running cluster; "ray://HOST:10001")."""
+
+    def __init__(self, address: str | None = None, workers: int | None = None) -> None:
+        import ray
+
+        self._ray = ray
+        if not ray.is_initialized():
+            ray.init(address=address, num_cpus=workers if address is None else None, log_to_driver=False)
+        self._remote = ray.remote(_call)
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
+        return self._remote.remote(fn, args, kwargs).future()
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._ray.shutdown()
+
+
+def _call(fn: Callable[..., Any], args: tuple[Any, ...], kwargs: dict[str, Any]) -> Any:
+    return fn(*args, **kwargs)
+
+
+@contextmanager
+def make_executor(
+    kind: str = "process", workers: int | None = None, scheduler: str | None = None
+) -> Iterator[Executor]:
+    """An executor of `kind` (see ``EXECUTORS``) with `workers` (default: the cores here),
+    connected to `scheduler` for dask and ray; shut down on exit."""
+    if kind not in EXECUTORS:
+        raise ValueError(f"executor: expected one of {', '.join(EXECUTORS)}, got {kind!r}")
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    if scheduler is not None and kind not in ("dask", "ray"):
+        raise ValueError(f"--scheduler is for the dask and ray executors, not {kind!r}")
+    n = workers or os.cpu_count() or 1
+    if kind == "process":
+        with ProcessPoolExecutor(max_workers=n) as ex:
+            yield ex
+    elif kind == "thread":
+        with ThreadPoolExecutor(max_workers=n) as ex:
+            yield ex
+    elif kind == "dask":
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as e:
+            raise ValueError("the dask executor needs dask.distributed: pip install 'bbmpc[dask]'") from e
+        if scheduler is None:
+            with LocalCluster(
+                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+            ) as lc:
+                with Client(lc) as client:
+                    yield client.get_executor()
+        else:
+            with Client(scheduler) as client:
+                yield client.get_executor()
+    else:
+        try:
+            ex = RayExecutor(scheduler, workers)
+        except ImportError as e:
+            raise ValueError("the ray executor needs ray: pip install 'bbmpc[ray]'") from e
+        try:
+            yield ex
+        finally:
+            ex.shutdown()
+
+
 def run(
     n: int,
     executor: Executor | None = None,
     base_seed: int = 0,
-    chunksize: int = 16,
+    chunksize: int | None = None,
     progress: Callable[[Iterable[Any], int], Iterable[Any]] | None = None,
     estimation: bool = False,
+    workers: int | None = None,
 ) -> CampaignResult:
-    """Fly seeds base_seed … base_seed+n−1 on `executor` (default: a process pool over all
-    cores). Pass a Dask or Ray ``concurrent.futures``-compatible executor to scale out."""
+    """Fly seeds base_seed … base_seed+n−1 on `executor` (default: a process pool over
+    `workers`, default all cores) in chunks of `chunksize` flights (default
+    :func:`chunk_size`); rows come back in seed order whatever the executor. `progress`
+    wraps an iterable of flights that moves as each chunk finishes."""
     if n < 1:
         raise ValueError(f"n must be >= 1, got {n}")
-    seeds = range(base_seed, base_seed + n)
-    own = executor is None
-    ex = executor or ProcessPoolExecutor(max_workers=os.cpu_count() or 1)
-    try:
-        it: Iterable[dict[str, Any]] = ex.map(partial(fly, estimation=estimation), seeds, chunksize=chunksize)
+    seeds = list(range(base_seed, base_seed + n))
+    size = chunksize or chunk_size(n, workers or os.cpu_count() or 1)
+    chunks = [seeds[i : i + size] for i in range(0, n, size)]
+    with ExitStack() as stack:
+        ex = executor or stack.enter_context(make_executor("process", workers))
+        futures = [ex.submit(fly_chunk, c, estimation) for c in chunks]
+        flights: Iterable[dict[str, Any]] = (f for fut in as_completed(futures) for f in fut.result())
         if progress is not None:
-            it = progress(it, n)
-        flights = list(it)
-    finally:
-        if own:
-            ex.shutdown()
-    return CampaignResult(flights)
+            flights = progress(flights, n)
+        rows = sorted(flights, key=lambda f: int(f["seed"]))
+    return CampaignResult(rows)

@@ -45,6 +45,11 @@ class Named:
         self.name = name
         self.inner = inner
 
+    @property
+    def native(self) -> Any:
+        """What the simulator flies natively (see :func:`bbmpc.sim.native_controller`)."""
+        return getattr(self.inner, "native", self.inner)
+
     def update(self, *a: Any, **k: Any) -> Any:
         return self.inner.update(*a, **k)
 

@@ -1,0 +1,276 @@
+//! The native simulator: `Pid` (the PID baseline) and `_fly`, the flight loop behind
+//! `bbmpc.sim.Simulator.fly`. A `Controller` or `Pid` flies with no Python per tick and the
+//! GIL released; any other object with `update`/`reset` is called back every tick.
+
+use crate::controller::Controller;
+use crate::errors::{err, vec3};
+use crate::vehicle::Vehicle;
+use bbmpc_sim as sim;
+use numpy::ndarray::{Array1, Array2};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+/// The cascaded PID baseline, native (see `bbmpc.pid.PidController`, which wraps it).
+#[pyclass(module = "bbmpc._bbmpc")]
+pub struct Pid {
+    pub inner: sim::Pid,
+}
+
+#[pymethods]
+impl Pid {
+    #[new]
+    #[pyo3(signature = (vehicle, *, kp_pos, kp_vel, ki_vel, max_speed, kp_z, kd_z, ki_z, dt))]
+    #[allow(clippy::too_many_arguments)] // one keyword per gain, as in PidGains
+    fn new(
+        vehicle: &Vehicle,
+        kp_pos: f64,
+        kp_vel: f64,
+        ki_vel: f64,
+        max_speed: f64,
+        kp_z: f64,
+        kd_z: f64,
+        ki_z: f64,
+        dt: f64,
+    ) -> PyResult<Self> {
+        let gains = sim::PidGains {
+            kp_pos,
+            kp_vel,
+            ki_vel,
+            max_speed,
+            kp_z,
+            kd_z,
+            ki_z,
+        };
+        let inner = sim::Pid::new(vehicle.inner, gains, dt).map_err(|e| err(e.to_string()))?;
+        Ok(Pid { inner })
+    }
+
+    /// One tick: (pitch, roll, thrust) [rad, rad, N].
+    #[pyo3(signature = (position, velocity, target, target_speed=0.0, yaw=0.0))]
+    fn update(
+        &mut self,
+        position: &Bound<'_, PyAny>,
+        velocity: &Bound<'_, PyAny>,
+        target: &Bound<'_, PyAny>,
+        target_speed: f64,
+        yaw: f64,
+    ) -> PyResult<(f64, f64, f64)> {
+        let (p, v, t) = (
+            vec3("position", position)?,
+            vec3("velocity", velocity)?,
+            vec3("target", target)?,
+        );
+        let c = self
+            .inner
+            .update(p, v, t, target_speed, yaw)
+            .map_err(|e| err(e.to_string()))?;
+        Ok((c.pitch, c.roll, c.thrust))
+    }
+
+    /// Forget the integrators.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.dt()
+    }
+}
+
+/// A Python controller, called back every tick; its first exception is kept to re-raise.
+struct PyController<'a, 'py> {
+    obj: &'a Bound<'py, PyAny>,
+    error: Option<PyErr>,
+}
+
+impl PyController<'_, '_> {
+    fn call(
+        &self,
+        p: [f64; 3],
+        v: [f64; 3],
+        t: [f64; 3],
+        s: f64,
+        yaw: f64,
+    ) -> PyResult<sim::Output> {
+        let py = self.obj.py();
+        let out = self.obj.call_method1(
+            "update",
+            (
+                PyList::new(py, p)?,
+                PyList::new(py, v)?,
+                (t[0], t[1], t[2]),
+                s,
+                yaw,
+            ),
+        )?;
+        let f = |name: &str| -> PyResult<f64> { out.getattr(name)?.extract::<f64>() };
+        let eta = match out.getattr_opt("eta")? {
+            Some(e) if !e.is_none() => e.extract::<f64>()?,
+            _ => f64::NAN,
+        };
+        let phase = match out.getattr_opt("phase")? {
+            Some(p) => match p.extract::<String>().as_deref() {
+                Ok("accelerate") => 0,
+                Ok("brake") => 1,
+                Ok("hold") => 2,
+                _ => -1,
+            },
+            None => -1,
+        };
+        Ok(sim::Output {
+            pitch: f("pitch")?,
+            roll: f("roll")?,
+            thrust: f("thrust")?,
+            eta,
+            phase,
+        })
+    }
+}
+
+impl sim::PositionController for PyController<'_, '_> {
+    fn update(
+        &mut self,
+        p: [f64; 3],
+        v: [f64; 3],
+        t: [f64; 3],
+        s: f64,
+        yaw: f64,
+    ) -> Result<sim::Output, sim::SimError> {
+        self.call(p, v, t, s, yaw).map_err(|e| {
+            let msg = e.to_string();
+            self.error.get_or_insert(e);
+            sim::SimError::External(msg)
+        })
+    }
+
+    fn reset(&mut self) {
+        if let Err(e) = self.obj.call_method0("reset") {
+            self.error.get_or_insert(e);
+        }
+    }
+}
+
+fn field(d: &Bound<'_, PyDict>, key: &str) -> PyResult<f64> {
+    d.get_item(key)?
+        .ok_or_else(|| err(format!("plant: missing {key}")))?
+        .extract::<f64>()
+        .map_err(|_| err(format!("plant: {key} must be a float")))
+}
+
+fn count(d: &Bound<'_, PyDict>, key: &str) -> PyResult<usize> {
+    d.get_item(key)?
+        .ok_or_else(|| err(format!("plant: missing {key}")))?
+        .extract::<usize>()
+        .map_err(|_| err(format!("plant: {key} must be a count")))
+}
+
+fn plant_config(d: &Bound<'_, PyDict>) -> PyResult<sim::PlantConfig> {
+    let wind = d
+        .get_item("wind")?
+        .ok_or_else(|| err("plant: missing wind"))?;
+    Ok(sim::PlantConfig {
+        physics_dt: field(d, "physics_dt")?,
+        substeps: count(d, "substeps")?,
+        mass: field(d, "mass")?,
+        drag: field(d, "drag")?,
+        g: field(d, "g")?,
+        max_thrust: field(d, "max_thrust")?,
+        attitude_time_constant: field(d, "attitude_time_constant")?,
+        attitude_rate_limit: field(d, "attitude_rate_limit")?,
+        attitude_natural_frequency: field(d, "attitude_natural_frequency")?,
+        attitude_damping: field(d, "attitude_damping")?,
+        latency_steps: count(d, "latency_steps")?,
+        wind: vec3("wind", &wind)?,
+        gust_amplitude: field(d, "gust_amplitude")?,
+        gust_frequency: field(d, "gust_frequency")?,
+        gust_direction: field(d, "gust_direction")?,
+        gust_phase: field(d, "gust_phase")?,
+    })
+}
+
+fn rows3<'py>(py: Python<'py>, v: Vec<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let n = v.len() / 3;
+    let a = Array2::from_shape_vec((n, 3), v).map_err(|e| err(e.to_string()))?;
+    Ok(PyArray2::from_owned_array(py, a))
+}
+
+fn ints<'py, T: Into<i64> + Copy>(py: Python<'py>, v: &[T]) -> Bound<'py, PyArray1<i64>> {
+    PyArray1::from_owned_array(py, Array1::from_iter(v.iter().map(|&x| x.into())))
+}
+
+/// Flies one flight natively; returns the record's arrays as a dict. Private: called by
+/// `bbmpc.sim.Simulator.fly`, which validates and resolves its `SimConfig` into `plant`.
+#[pyfunction]
+#[pyo3(signature = (plant, start, waypoints, threshold, controller, ticks, control_rate, yaw,
+    initial_velocity, noise_std, normals))]
+#[allow(clippy::too_many_arguments)] // the flight's parts, passed once by Simulator.fly
+pub fn _fly<'py>(
+    py: Python<'py>,
+    plant: &Bound<'py, PyDict>,
+    start: &Bound<'py, PyAny>,
+    waypoints: Vec<(f64, f64, f64, f64)>,
+    threshold: f64,
+    controller: &Bound<'py, PyAny>,
+    ticks: usize,
+    control_rate: f64,
+    yaw: f64,
+    initial_velocity: &Bound<'py, PyAny>,
+    noise_std: (f64, f64),
+    normals: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = plant_config(plant)?;
+    let wps = waypoints
+        .into_iter()
+        .map(|(x, y, z, speed)| sim::Waypoint {
+            position: [x, y, z],
+            speed,
+        })
+        .collect();
+    let maneuver = sim::Maneuver::new(vec3("start", start)?, wps, threshold)
+        .map_err(|e| err(e.to_string()))?;
+    let normals = normals.as_slice().map_err(|e| err(e.to_string()))?;
+    let spec = sim::FlightSpec {
+        ticks,
+        control_rate,
+        yaw,
+        initial_velocity: vec3("initial_velocity", initial_velocity)?,
+        noise_std: [noise_std.0, noise_std.1],
+        normals,
+    };
+    let result = if let Ok(c) = controller.cast::<Controller>() {
+        // Fly a copy without the GIL, then keep its state (as a Python loop would).
+        let mut inner = c.borrow().inner.clone();
+        let r = py.detach(|| sim::fly(&cfg, &maneuver, &mut inner, &spec));
+        c.borrow_mut().inner = inner;
+        r
+    } else if let Ok(p) = controller.cast::<Pid>() {
+        let mut inner = p.borrow().inner.clone();
+        let r = py.detach(|| sim::fly(&cfg, &maneuver, &mut inner, &spec));
+        p.borrow_mut().inner = inner;
+        r
+    } else {
+        let mut pc = PyController {
+            obj: controller,
+            error: None,
+        };
+        let r = sim::fly(&cfg, &maneuver, &mut pc, &spec);
+        if let Some(e) = pc.error {
+            return Err(e);
+        }
+        r
+    };
+    let rec = result.map_err(|e| err(e.to_string()))?;
+    let d = PyDict::new(py);
+    d.set_item("position", rows3(py, rec.position)?)?;
+    d.set_item("velocity", rows3(py, rec.velocity)?)?;
+    d.set_item("attitude", rows3(py, rec.attitude)?)?;
+    d.set_item("command", rows3(py, rec.command)?)?;
+    d.set_item("target", rows3(py, rec.target)?)?;
+    d.set_item("eta", PyArray1::from_vec(py, rec.eta))?;
+    d.set_item("phase", ints(py, &rec.phase))?;
+    d.set_item("waypoint", ints(py, &rec.waypoint))?;
+    d.set_item("lap_switches", rec.switches)?;
+    Ok(d)
+}
