@@ -32,6 +32,7 @@ import numpy as np
 
 from . import maneuvers as mv
 from ._bbmpc import BbmpcError, plan_axis
+from .experiments.campaign import EXECUTORS
 from .experiments.common import CONTROLLERS, TRANSITION_SPECS, Row, make_controller, relative_to
 from .metrics import record_arrival_metrics
 from .presets import PAPER_SET, default_vehicle
@@ -462,12 +463,15 @@ def cmd_campaign(a: argparse.Namespace) -> int:
         print(to_json(r | {"spec": vars(campaign.draw(a.replay))}))
         return 0 if r["success"] else 1
     t0 = time.perf_counter()
-    res = campaign.run(
-        a.n,
-        base_seed=a.seed,
-        progress=lambda it, total: _progress(it, not a.quiet, total=total, desc="flights"),
-        estimation=a.estimation,
-    )
+    with campaign.make_executor(a.executor, a.workers, a.scheduler) as ex:
+        res = campaign.run(
+            a.n,
+            executor=ex,
+            base_seed=a.seed,
+            progress=lambda it, total: _progress(it, not a.quiet, total=total, desc="flights"),
+            estimation=a.estimation,
+            workers=a.workers,
+        )
     el = time.perf_counter() - t0
     summary: dict[str, Any] = {
         "flights": res.n,
@@ -649,6 +653,21 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--csv", help="per-flight results (.csv)")
     mc.add_argument(
         "--estimation", action="store_true", help="estimate wind, drag and hover thrust (default off)"
+    )
+    mc.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="process",
+        help="where to fly: local processes, threads, a Dask or a Ray cluster (default process)",
+    )
+    mc.add_argument(
+        "--workers", type=int, help="worker processes/threads (default: the cores here; local clusters too)"
+    )
+    mc.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="dask: scheduler address (tcp://HOST:8786); ray: cluster address (auto, ray://HOST:10001); "
+        "default: a local cluster",
     )
     mc.set_defaults(func=cmd_campaign)
 

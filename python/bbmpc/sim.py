@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 from typing import Any, Protocol
 
 import numpy as np
@@ -206,7 +206,7 @@ class Simulator:
         meta = {
             "maneuver": maneuver.name,
             "controller": getattr(controller, "name", type(controller).__name__),
-            "sim": asdict(cfg),
+            "sim": {f.name: getattr(cfg, f.name) for f in fields(cfg)},
             "lap_switches": out.pop("lap_switches"),
         }
         times = np.arange(n_ticks) / cfg.control_rate

@@ -26,14 +26,14 @@ import os
 from collections.abc import Iterable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from contextlib import ExitStack, contextmanager
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
 
 from .. import maneuvers as mv
 from .._bbmpc import Controller, RateLimitedTransition, Vehicle, plan_axis
-from ..metrics import along_track, first_within
+from ..metrics import along_track
 from ..presets import default_vehicle
 from ..sim import SimConfig, Simulator
 
@@ -117,7 +117,7 @@ def fly(seed: int, estimation: bool = False) -> dict[str, Any]:
     out: dict[str, Any] = {
         "seed": seed,
         "distance": dist,
-        **{k: v for k, v in asdict(spec).items() if k not in ("start", "target", "initial_velocity")},
+        **{k: v for k, v in vars(spec).items() if k not in ("start", "target", "initial_velocity")},
     }
     try:
         rec = Simulator(veh, sim).fly(ctrl, m, initial_velocity=spec.initial_velocity)
@@ -131,11 +131,13 @@ def fly(seed: int, estimation: bool = False) -> dict[str, Any]:
             "rest_overshoot": float("nan"),
             "max_tilt": float("nan"),
         }
-    d = np.linalg.norm(rec.position - np.asarray(spec.target), axis=1)
+    target = np.asarray(spec.target)
+    d = np.linalg.norm(rec.position - target, axis=1)
     last = rec.time >= rec.time[-1] - 1.0
     tilt = float(np.abs(rec.command[:, :2]).max())
-    finite = bool(np.all(np.isfinite(rec.command)))
-    arrival = first_within(rec.time, rec.position, spec.target, SUCCESS_RADIUS)
+    finite = bool(np.isfinite(rec.command).all())
+    within = np.flatnonzero(d <= SUCCESS_RADIUS)  # the first arrival (metrics.first_within)
+    arrival = float(rec.time[within[0]]) if within.size else float("nan")
     along, length, _ = along_track(rec.position, spec.start, spec.target)
     overshoot = max(0.0, float(along.max() - length))
     ok = bool(d[last].max() <= SUCCESS_RADIUS and tilt <= veh.max_pitch + 1e-9 and finite)
@@ -145,10 +147,10 @@ def fly(seed: int, estimation: bool = False) -> dict[str, Any]:
     rest_overshoot = float("nan")
     if rest.size:
         i0 = int(rest[0])
-        approach = np.asarray(spec.target) - rec.position[i0]
-        if float(np.linalg.norm(approach)) > 1e-9:
-            u = approach / np.linalg.norm(approach)
-            past = (rec.position[i0:] - np.asarray(spec.target)) @ u
+        approach = target - rec.position[i0]
+        norm = math.sqrt(float(approach @ approach))
+        if norm > 1e-9:
+            past = (rec.position[i0:] - target) @ (approach / norm)
             rest_overshoot = max(0.0, float(past.max()))
     return out | {
         "success": ok,
