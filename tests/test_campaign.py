@@ -40,3 +40,41 @@ def test_estimation_fixes_a_gust_and_light_plant_failure():
     assert not plain["success"] and adaptive["success"]
     for f in (plain, adaptive):
         assert 0.0 <= f["rest_overshoot"] < 1.0
+
+
+@pytest.mark.parametrize("executor", ["thread", "dask", "ray"])
+def test_every_executor_writes_the_process_pools_csv(tmp_path, executor):
+    """`bbmpc campaign --executor X` gives the same CSV as the default process pool (Dask on a
+    LocalCluster; Ray on a local Ray where it is installed)."""
+    if executor == "dask":
+        pytest.importorskip("distributed")
+    if executor == "ray":
+        pytest.importorskip("ray")
+    from bbmpc import cli
+
+    ref, got = tmp_path / "process.csv", tmp_path / f"{executor}.csv"
+    base = ["campaign", "-n", "20", "--seed", "140", "--workers", "2", "--json"]
+    assert cli.main([*base, "--csv", str(ref)]) == 0
+    assert cli.main([*base, "--executor", executor, "--csv", str(got)]) == 0
+    assert got.read_text() == ref.read_text()
+    assert len(ref.read_text().splitlines()) == 21
+
+
+def test_chunks_keep_every_worker_busy():
+    assert campaign.chunk_size(10000, 2) == campaign.MAX_CHUNK
+    assert campaign.chunk_size(200, 2) == 4
+    assert campaign.chunk_size(5, 8) == 1
+    res = campaign.run(5, chunksize=2, workers=1)
+    assert [f["seed"] for f in res.flights] == list(range(5))
+    with pytest.raises(ValueError, match="executor"):
+        with campaign.make_executor("cluster"):
+            pass
+    with pytest.raises(ValueError, match="scheduler"):
+        with campaign.make_executor("process", scheduler="tcp://localhost:8786"):
+            pass
+
+
+def test_cli_executors_match_the_campaign():
+    from bbmpc import cli
+
+    assert cli.EXECUTORS == campaign.EXECUTORS

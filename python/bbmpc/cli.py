@@ -32,7 +32,6 @@ import numpy as np
 
 from . import maneuvers as mv
 from ._bbmpc import BbmpcError, plan_axis
-from .experiments.campaign import EXECUTORS
 from .experiments.common import CONTROLLERS, TRANSITION_SPECS, Row, make_controller, relative_to
 from .metrics import record_arrival_metrics
 from .presets import PAPER_SET, default_vehicle
@@ -51,6 +50,10 @@ TABLE3_COLUMNS: list[Column] = [
     ("final_error", "final[m]", ">9.3f"),
     ("settled", "settled", ">7"),
 ]
+
+
+EXECUTORS = ("process", "thread", "dask", "ray")
+"""``bbmpc.experiments.campaign.EXECUTORS``, here so that the CLI starts without importing it."""
 
 
 def _finite_or_none(x: Any) -> Any:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from typing import Any, Callable, Union
 
@@ -144,23 +145,30 @@ def fly_rows(
     fly: FlyOne,
     seeds: int = 1,
     progress: Callable[[Iterable[Any]], Iterable[Any]] = lambda x: x,
+    workers: int = 1,
 ) -> tuple[list[Row], dict[tuple[str, str], FlightRecord]]:
     """Flies every maneuver with every controller `seeds` times and averages the arrival
-    metrics into one row each; also returns the seed-0 record of each pair."""
+    metrics into one row each; also returns the seed-0 record of each pair. With `workers`
+    > 1 the flights run on that many threads (for a `fly` that is thread-safe and releases
+    the GIL, as the native simulator does); rows are the same either way."""
     if seeds < 1:
         raise ValueError(f"seeds must be >= 1, got {seeds}")
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
     rows = []
     records: dict[tuple[str, str], FlightRecord] = {}
     jobs = [(m, c) for m in maneuvers for c in controllers]
-    for m_name, c_name in progress(jobs):
-        m = mv.get(m_name)
-        results = []
-        for seed in range(seeds):
-            rec = fly(m, c_name, seed)
-            if seed == 0:
-                records[(m_name, c_name)] = rec
-            results.append(record_arrival_metrics(rec, m.start, m.target.position, m.target.speed))
-        rows.append(Row.mean(m_name, c_name, results))
+    with ThreadPoolExecutor(max_workers=workers) as ex:
+        flights = {(m, c): [ex.submit(fly, mv.get(m), c, seed) for seed in range(seeds)] for m, c in jobs}
+        for m_name, c_name in progress(jobs):
+            m = mv.get(m_name)
+            results = []
+            for seed, future in enumerate(flights[(m_name, c_name)]):
+                rec = future.result()
+                if seed == 0:
+                    records[(m_name, c_name)] = rec
+                results.append(record_arrival_metrics(rec, m.start, m.target.position, m.target.speed))
+            rows.append(Row.mean(m_name, c_name, results))
     return rows, records
 
 

@@ -3,6 +3,7 @@ the compensated bang-bang MPC in this package's simulator (Table 3 and the lap c
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable
 from dataclasses import replace
 from typing import Any, Callable
@@ -35,7 +36,7 @@ def fly_point_to_point(
         ctrl = make_controller(c_name, vehicle, cfg, transition, estimation)
         return Simulator(vehicle, cfg).fly(ctrl, m)
 
-    return fly_rows(names, controllers, fly, seeds, progress)
+    return fly_rows(names, controllers, fly, seeds, progress, workers=os.cpu_count() or 1)
 
 
 def fly_circle(
