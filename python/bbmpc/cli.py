@@ -311,8 +311,26 @@ def cmd_fly(a: argparse.Namespace) -> int:
 def cmd_plan(a: argparse.Namespace) -> int:
     veh = default_vehicle(a.tilt_deg)
     p = plan_axis(0.0, a.speed, a.distance, a.target_speed, veh, tolerance=1e-9)
-    print(f"vehicle: {veh}")
-    print(f"move {a.distance} m from {a.speed} m/s to {a.target_speed} m/s: {p}")
+    plan = {
+        "distance_m": a.distance,
+        "speed_m_s": a.speed,
+        "target_speed_m_s": a.target_speed,
+        "tilt_limit_deg": a.tilt_deg,
+        "switch_time_s": p.switch_time,
+        "eta_s": p.eta,
+        "accel_tilt_deg": math.degrees(p.accel_tilt),
+        "brake_tilt_deg": math.degrees(p.brake_tilt),
+        "status": p.status,
+    }
+    if a.json:
+        print(to_json(plan))
+        return 0
+    print(f"vehicle: mass {veh.mass} kg, Cd {veh.drag_coefficient} N·s/m, tilt limit {a.tilt_deg:g} deg")
+    print(
+        f"move {a.distance} m from {a.speed} m/s to {a.target_speed} m/s: switch after "
+        f"{p.switch_time:.4f} s, arrival in {p.eta:.4f} s, accelerate at {plan['accel_tilt_deg']:+.2f} deg, "
+        f"brake at {plan['brake_tilt_deg']:+.2f} deg ({p.status})"
+    )
     return 0
 
 
@@ -626,7 +644,10 @@ def build_parser() -> argparse.ArgumentParser:
     f = sub.add_parser("fly", parents=[sim, out], help="fly one maneuver (a name or a .toml file)")
     f.add_argument("maneuver", help=f"a .toml file or one of: {', '.join(mv.all_maneuvers())}")
     f.add_argument(
-        "--controller", default="bangbang-comp", choices=CONTROLLERS, help="(default bangbang-comp)"
+        "--controller",
+        default="bangbang-comp",
+        choices=CONTROLLERS,
+        help="pid, bang-bang uncompensated or compensated (default bangbang-comp)",
     )
     f.add_argument("--duration", type=float, default=None, help="flight time [s] (default: the maneuver's)")
     f.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
@@ -634,7 +655,9 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--plot", help="write a figure (.png)")
     f.set_defaults(func=cmd_fly)
 
-    p = sub.add_parser("plan", help="print the bang-bang plan of one move")
+    p = sub.add_parser(
+        "plan", parents=[out], help="print the bang-bang plan of one move (degrees in and out)"
+    )
     p.add_argument("distance", type=float, help="distance to the target [m]")
     p.add_argument(
         "--speed", type=float, default=0.0, help="initial speed toward the target [m/s] (default 0)"

@@ -68,8 +68,9 @@ def comparison_figure(rows: list[Any], path: str | os.PathLike[str]) -> Path:
     for a in ax:
         a.set_xticks(np.arange(len(mans)) + 0.4 - w / 2)
         a.set_xticklabels(mans, rotation=30, ha="right", fontsize=8)
-    ax[0].legend(fontsize=8)
-    fig.tight_layout()
+    # Above the axes: inside, the legend covered the bars.
+    fig.legend(*ax[0].get_legend_handles_labels(), loc="upper center", ncol=len(ctrls), fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.92))
     return _save(fig, path)
 
 
@@ -92,12 +93,18 @@ def circle_topview(
 
 def lap_figure(results: list[dict[str, Any]], path: str | os.PathLike[str]) -> Path:
     """Lap time and minimum waypoint distance per controller (Fig. 11)."""
-    fig, ax = plt.subplots(1, 2, figsize=(9, 3.5))
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.8))
     names = [r["controller"] for r in results]
-    ax[0].bar(names, [r["mean_lap_time"] for r in results], color=[COLORS.get(n) for n in names])
+    bars = ax[0].bar(names, [r["mean_lap_time"] for r in results], color=[COLORS.get(n) for n in names])
+    # A controller that did not finish every lap in the window says so on its bar.
+    ax[0].bar_label(
+        bars, [f"{r['laps']} of {r.get('laps_flown', r['laps'])} laps" for r in results], fontsize=8
+    )
     ax[0].set_ylabel("mean lap time [s]")
+    ax[0].margins(y=0.15)
     ax[1].bar(names, [r["mean_min_distance"] for r in results], color=[COLORS.get(n) for n in names])
     ax[1].set_ylabel("mean min. waypoint distance [m]")
+    fig.suptitle("circle: lap time and closest approach to the waypoints")
     fig.tight_layout()
     return _save(fig, path)
 
@@ -111,6 +118,7 @@ def eta_figure(records: dict[str, FlightRecord], path: str | os.PathLike[str]) -
             ax.plot(rec.time[ok], rec.time[ok] + rec.eta[ok], color=COLORS.get(c), label=c)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("t + ETA [s]")
+    ax.set_title("predicted arrival t + ETA(t) (flat = the prediction holds)")
     ax.legend(fontsize=8)
     fig.tight_layout()
     return _save(fig, path)
@@ -170,10 +178,15 @@ def campaign_figure(res: Any, path: str | os.PathLike[str]) -> Path:
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
     ar = np.array([f["arrival_ratio"] for f in res.flights if np.isfinite(f["arrival_ratio"])])
     ov = np.array([f["overshoot"] for f in res.flights if np.isfinite(f["overshoot"])])
-    ax[0].hist(ar, bins=50, color="tab:green")
-    ax[0].set_xlabel("arrival time / analytic optimum")
+    # Up to the 99th percentile: a few very short moves have ratios of 40+ and would squeeze
+    # the rest into one bin.
+    top = float(np.percentile(ar, 99)) if ar.size else 1.0
+    ax[0].hist(ar[ar <= top], bins=50, color="tab:green")
+    ax[0].set_xlabel(f"arrival time / analytic optimum ({int((ar > top).sum())} flights beyond {top:.1f})")
+    ax[0].set_ylabel("flights")
     ax[1].hist(ov, bins=50, color="tab:blue")
     ax[1].set_xlabel("overshoot [m]")
+    ax[1].set_ylabel("flights")
     fig.suptitle(f"{res.n} flights, success {100 * res.success_rate:.1f} %")
     fig.tight_layout()
     return _save(fig, path)

@@ -151,6 +151,7 @@ def fly_circle(
             {
                 "controller": c,
                 "laps": len(lm.lap_times),
+                "laps_flown": m.laps,
                 "mean_lap_time": lm.mean_lap_time,
                 "mean_min_distance": lm.mean_min_distance,
             }

@@ -59,6 +59,7 @@ def fly_circle(
             {
                 "controller": c_name,
                 "laps": len(lm.lap_times),
+                "laps_flown": m.laps,
                 "lap_times": lm.lap_times,
                 "mean_lap_time": lm.mean_lap_time,
                 "mean_min_distance": lm.mean_min_distance,
