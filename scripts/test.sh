@@ -17,3 +17,4 @@ echo "== ruff";          ruff check python tests benches && ruff format --check 
 echo "== mypy";          python -m mypy python/bbmpc
 echo "== stubtest";      python -m mypy.stubtest bbmpc._bbmpc
 echo "== pytest";        python -m pytest -q
+echo "== wheel";         bash scripts/wheel.sh

@@ -21,17 +21,23 @@ case "$(basename "$whl")" in
     *) echo "FAIL: not an abi3 manylinux_2_17 wheel: $whl"; exit 1 ;;
 esac
 "$TOOLS/bin/auditwheel" show "$whl" | tee target/auditwheel.txt
-grep -q 'consistent with the following platform tag: "manylinux_2_17_x86_64"' target/auditwheel.txt \
+# auditwheel wraps its lines: join them before matching.
+tr -s ' \n' ' ' < target/auditwheel.txt \
+    | grep -q 'consistent with the following platform tag: "manylinux_2_17_x86_64"' \
     || { echo "FAIL: auditwheel does not accept manylinux_2_17_x86_64"; exit 1; }
+# Listings first: `grep -q` on a pipe would end the lister early (SIGPIPE under pipefail).
+wheel_files=$("$TOOLS/bin/python" -m zipfile -l "$whl")
+sdist_files=$(tar tzf "$sdist")
 for f in LICENSE-MIT LICENSE-APACHE; do
-    "$TOOLS/bin/python" -m zipfile -l "$whl" | grep -q "$f" || { echo "FAIL: $f not in the wheel"; exit 1; }
-    tar tzf "$sdist" | grep -q "$f" || { echo "FAIL: $f not in the sdist"; exit 1; }
+    grep -q "$f" <<<"$wheel_files" || { echo "FAIL: $f not in the wheel"; exit 1; }
+    grep -q "$f" <<<"$sdist_files" || { echo "FAIL: $f not in the sdist"; exit 1; }
 done
 FRESH=target/wheel-venv
 rm -rf "$FRESH"
 python3 -m venv "$FRESH"
 "$FRESH/bin/python" -m pip install -q "$whl"
 # Run from elsewhere so the source tree's python/ cannot be imported instead.
-(cd "$(mktemp -d)" && "$OLDPWD/$FRESH/bin/bbmpc" --version \
-    && "$OLDPWD/$FRESH/bin/bbmpc" compare --no-plots | head -12)
+ROOT=$PWD
+(cd "$(mktemp -d)" && "$ROOT/$FRESH/bin/bbmpc" --version \
+    && "$ROOT/$FRESH/bin/bbmpc" compare --no-plots --quiet > compare.txt && head -9 compare.txt)
 echo "wheel OK"

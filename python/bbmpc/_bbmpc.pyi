@@ -12,11 +12,13 @@ _Set = list[list[float]]
 
 __all__ = [
     "_bench_update",
+    "_fly",
     "AxisPlan",
     "BbmpcError",
     "Command",
     "Controller",
     "OnlineTransition",
+    "Pid",
     "RateLimitedTransition",
     "RegressionTransition",
     "SecondOrderTransition",

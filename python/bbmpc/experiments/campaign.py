@@ -247,11 +247,11 @@ def make_executor(
         raise ValueError(f"--scheduler is for the dask and ray executors, not {kind!r}")
     n = workers or os.cpu_count() or 1
     if kind == "process":
-        with ProcessPoolExecutor(max_workers=n) as ex:
-            yield ex
+        with ProcessPoolExecutor(max_workers=n) as pool:
+            yield pool
     elif kind == "thread":
-        with ThreadPoolExecutor(max_workers=n) as ex:
-            yield ex
+        with ThreadPoolExecutor(max_workers=n) as threads:
+            yield threads
     elif kind == "dask":
         try:
             from distributed import Client, LocalCluster
