@@ -11,12 +11,12 @@ from dataclasses import asdict
 
 import numpy as np
 
-from bbmpc._bbmpc import Vehicle, propagate
+from bbmpc._bbmpc import Vehicle, _normals, propagate
 from bbmpc.attitude import track, track_second_order
 from bbmpc.maneuvers import Maneuver
 from bbmpc.pid import PidCommand, PidGains
 from bbmpc.record import FlightRecord, phase_code
-from bbmpc.sim import PositionController, Simulator
+from bbmpc.sim import PositionController, Simulator, noise_seed_of
 
 
 def fly_python(
@@ -71,6 +71,9 @@ def fly_python(
     times = np.arange(n_ticks) / cfg.control_rate
     cmd_now = (0.0, 0.0, hover)
     noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
+    # The native loop's normals (the one deliberate change from the original loop, which drew
+    # numpy normals per tick): 3 position then 3 velocity a tick.
+    z = _normals(noise_seed_of(rng), 6 * n_ticks if noisy else 0).reshape(-1, 6)
     for i in range(n_ticks):
         t = times[i]
         # Waypoint logic: switch within the threshold (fly-through waypoints only).
@@ -79,8 +82,8 @@ def fly_python(
             lap_switches.append(t)
         target = maneuver.waypoints[wp]
         if noisy:
-            pm = [p[j] + rng.normal(0, cfg.position_noise) for j in range(3)]
-            vm = [v[j] + rng.normal(0, cfg.velocity_noise) for j in range(3)]
+            pm = [p[j] + cfg.position_noise * z[i, j] for j in range(3)]
+            vm = [v[j] + cfg.velocity_noise * z[i, 3 + j] for j in range(3)]
         else:
             pm, vm = p, v
         out = controller.update(pm, vm, target.position, target.speed, yaw)

@@ -13,6 +13,7 @@ _Set = list[list[float]]
 __all__ = [
     "_bench_update",
     "_fly",
+    "_normals",
     "AxisPlan",
     "BbmpcError",
     "Command",
@@ -249,5 +250,6 @@ def _fly(
     yaw: float,
     initial_velocity: _Vec3,
     noise_std: tuple[float, float],
-    normals: npt.NDArray[np.float64],
+    noise_seed: int,
 ) -> dict[str, Any]: ...
+def _normals(seed: int, n: int) -> npt.NDArray[np.float64]: ...

@@ -21,9 +21,9 @@ or :class:`bbmpc.pid.PidController` (or any object whose ``native`` attribute is
 with no Python per tick and the GIL released, ~1–2 ms for a 6 s flight. Any other object with
 ``update(position, velocity, target, target_speed, yaw)`` returning something with ``pitch``,
 ``roll``, ``thrust`` (and optionally ``eta``, ``phase``), plus ``reset()``, is called back every
-tick (slower: the Python call costs more than the physics). Noise comes from numpy's generator
-seeded by ``SimConfig.seed``, so the numbers equal the former pure-Python loop
-(``tests/oracle.py``) bit for bit.
+tick (slower: the Python call costs more than the physics). Measurement noise comes from the
+native generator (xoshiro256++, ziggurat normals) seeded from ``SimConfig.seed``; given the same
+normals the former pure-Python loop (``tests/oracle.py``) gives the same numbers bit for bit.
 """
 
 from __future__ import annotations
@@ -165,13 +165,12 @@ class Simulator:
         mass = cfg.plant_mass if cfg.plant_mass is not None else veh.mass
         h = cfg.physics_dt
         n_ticks = int(math.ceil(duration * cfg.control_rate - 1e-9))
-        # One generator for the flight, drawn in the order the per-tick loop used to draw:
-        # the gust's direction and phase, then 3 position and 3 velocity normals a tick.
+        # From the seed: the gust's direction and phase, and the seed of the native noise
+        # generator (numpy's normals would cost more than the flight's physics).
         rng = np.random.default_rng(cfg.seed)
         gust_direction = float(rng.uniform(0, 2 * math.pi))
         gust_phase = float(rng.uniform(0, 2 * math.pi))
-        noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
-        normals = rng.standard_normal(6 * n_ticks) if noisy else np.empty(0)
+        noise_seed = noise_seed_of(rng)
         plant = {
             "physics_dt": h,
             "substeps": round(1.0 / (cfg.control_rate * h)),
@@ -201,7 +200,7 @@ class Simulator:
             yaw,
             v0,
             (cfg.position_noise, cfg.velocity_noise),
-            normals,
+            noise_seed,
         )
         meta = {
             "maneuver": maneuver.name,
@@ -211,6 +210,12 @@ class Simulator:
         }
         times = np.arange(n_ticks) / cfg.control_rate
         return FlightRecord(time=times, meta=meta, **out)
+
+
+def noise_seed_of(rng: np.random.Generator) -> int:
+    """The seed of a flight's measurement noise, the third draw of its ``SimConfig.seed``
+    generator (after the gust's direction and phase)."""
+    return int(rng.integers(0, 2**63))
 
 
 def native_controller(controller: Any) -> Controller | Pid | None:

@@ -59,9 +59,7 @@ pub use error::{Error, Result};
 pub use estimator::{Estimates, Estimator, EstimatorConfig};
 pub use min_effort::{min_effort_accel, min_effort_profile, EffortProfile};
 pub use plan::{plan_axis, AxisModel, AxisPlan, AxisProblem, PlanStatus};
-pub use prediction::{
-    braking_distance, predict, propagate, time_to_speed, AxisState, Propagator,
-};
+pub use prediction::{braking_distance, predict, propagate, time_to_speed, AxisState, Propagator};
 pub use solver::{Bracket, Method, Root, Solver};
 pub use tilt::{Heading, Tilt, TiltMap};
 pub use transition::{

@@ -29,5 +29,6 @@ fn _bbmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(functions::propagate, m)?)?;
     m.add_function(wrap_pyfunction!(functions::_bench_update, m)?)?;
     m.add_function(wrap_pyfunction!(sim::_fly, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::_normals, m)?)?;
     Ok(())
 }

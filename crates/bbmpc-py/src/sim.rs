@@ -7,7 +7,7 @@ use crate::errors::{err, vec3};
 use crate::vehicle::Vehicle;
 use bbmpc_sim as sim;
 use numpy::ndarray::{Array1, Array2};
-use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
+use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -204,7 +204,7 @@ fn ints<'py, T: Into<i64> + Copy>(py: Python<'py>, v: &[T]) -> Bound<'py, PyArra
 /// `bbmpc.sim.Simulator.fly`, which validates and resolves its `SimConfig` into `plant`.
 #[pyfunction]
 #[pyo3(signature = (plant, start, waypoints, threshold, controller, ticks, control_rate, yaw,
-    initial_velocity, noise_std, normals))]
+    initial_velocity, noise_std, noise_seed))]
 #[allow(clippy::too_many_arguments)] // the flight's parts, passed once by Simulator.fly
 pub fn _fly<'py>(
     py: Python<'py>,
@@ -218,7 +218,7 @@ pub fn _fly<'py>(
     yaw: f64,
     initial_velocity: &Bound<'py, PyAny>,
     noise_std: (f64, f64),
-    normals: PyReadonlyArray1<'py, f64>,
+    noise_seed: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let cfg = plant_config(plant)?;
     let wps = waypoints
@@ -230,14 +230,13 @@ pub fn _fly<'py>(
         .collect();
     let maneuver = sim::Maneuver::new(vec3("start", start)?, wps, threshold)
         .map_err(|e| err(e.to_string()))?;
-    let normals = normals.as_slice().map_err(|e| err(e.to_string()))?;
     let spec = sim::FlightSpec {
         ticks,
         control_rate,
         yaw,
         initial_velocity: vec3("initial_velocity", initial_velocity)?,
         noise_std: [noise_std.0, noise_std.1],
-        normals,
+        noise_seed,
     };
     let result = if let Ok(c) = controller.cast::<Controller>() {
         // Fly a copy without the GIL, then keep its state (as a Python loop would).
@@ -273,4 +272,15 @@ pub fn _fly<'py>(
     d.set_item("waypoint", ints(py, &rec.waypoint))?;
     d.set_item("lap_switches", rec.switches)?;
     Ok(d)
+}
+
+/// The first `n` standard normals of the simulator's noise generator for `seed` (what a
+/// flight with that `noise_seed` draws: 3 position then 3 velocity normals a tick). Private:
+/// for the test oracle.
+#[pyfunction]
+pub fn _normals(py: Python<'_>, seed: u64, n: usize) -> PyResult<Bound<'_, PyArray1<f64>>> {
+    if n > 100_000_000 {
+        return Err(err(format!("n must be at most 1e8, got {n}")));
+    }
+    Ok(PyArray1::from_vec(py, sim::normals(seed, n)))
 }

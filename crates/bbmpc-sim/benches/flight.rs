@@ -30,28 +30,21 @@ fn flights(c: &mut Criterion) {
         }),
         ..ControllerConfig::default()
     };
-    let spec = |ticks, normals| FlightSpec {
+    let spec = |ticks| FlightSpec {
         ticks,
         control_rate: 512.0,
         yaw: 0.0,
         initial_velocity: [0.0; 3],
         noise_std: [0.005, 0.02],
-        normals,
+        noise_seed: 3,
     };
-    let normals: Vec<f64> = (0..6 * 11 * 512)
-        .map(|i| ((i * 7919) % 1000) as f64 / 500.0 - 1.0)
-        .collect();
     let mut ctrl = Controller::new(veh, config).unwrap();
     c.bench_function("fly forward 6 s, bang-bang compensated", |b| {
-        b.iter(|| {
-            fly(&plant, &m, &mut ctrl, &spec(6 * 512, &normals)).map(|r| black_box(r.eta.len()))
-        })
+        b.iter(|| fly(&plant, &m, &mut ctrl, &spec(6 * 512)).map(|r| black_box(r.eta.len())))
     });
     let mut pid = Pid::new(veh, PidGains::default(), 1.0 / 512.0).unwrap();
     c.bench_function("fly forward 6 s, PID", |b| {
-        b.iter(|| {
-            fly(&plant, &m, &mut pid, &spec(6 * 512, &normals)).map(|r| black_box(r.eta.len()))
-        })
+        b.iter(|| fly(&plant, &m, &mut pid, &spec(6 * 512)).map(|r| black_box(r.eta.len())))
     });
     let lagged = PlantConfig {
         latency_steps: 30,
@@ -59,9 +52,7 @@ fn flights(c: &mut Criterion) {
         ..plant.clone()
     };
     c.bench_function("fly 11 s noisy, latency, gust (campaign-like)", |b| {
-        b.iter(|| {
-            fly(&lagged, &m, &mut ctrl, &spec(11 * 512, &normals)).map(|r| black_box(r.eta.len()))
-        })
+        b.iter(|| fly(&lagged, &m, &mut ctrl, &spec(11 * 512)).map(|r| black_box(r.eta.len())))
     });
 }
 

@@ -5,6 +5,9 @@ use crate::maneuver::Maneuver;
 use crate::pid::Pid;
 use crate::plant::{Plant, PlantConfig};
 use crate::SimError;
+use rand::{Rng, SeedableRng};
+use rand_distr::StandardNormal;
+use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// What a controller returns each tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,7 +97,7 @@ impl PositionController for Pid {
 
 /// How to fly: duration, rate, heading, initial velocity and the measurement noise.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FlightSpec<'a> {
+pub struct FlightSpec {
     /// Control ticks to fly.
     pub ticks: usize,
     /// Control rate [Hz].
@@ -105,9 +108,21 @@ pub struct FlightSpec<'a> {
     pub initial_velocity: [f64; 3],
     /// Position and velocity noise σ [m, m/s].
     pub noise_std: [f64; 2],
-    /// Standard normal draws, 6 a tick (3 position then 3 velocity), when any σ > 0: the
-    /// caller's generator, so the numbers match the Python reference (numpy's).
-    pub normals: &'a [f64],
+    /// Seed of the measurement noise ([`normals`]: 3 position then 3 velocity draws a tick).
+    pub noise_seed: u64,
+}
+
+/// The noise generator of a flight: xoshiro256++ seeded by SplitMix64 from `seed`, standard
+/// normals by the ziggurat method (`rand_distr`).
+pub fn noise_generator(seed: u64) -> impl FnMut() -> f64 {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    move || rng.sample(StandardNormal)
+}
+
+/// The first `n` standard normals of the generator of `seed` (what a flight draws).
+pub fn normals(seed: u64, n: usize) -> Vec<f64> {
+    let mut draw = noise_generator(seed);
+    (0..n).map(|_| draw()).collect()
 }
 
 /// Every control tick of a flight, row-major (N × 3 arrays as N·3 values).
@@ -156,16 +171,13 @@ pub fn fly<C: PositionController + ?Sized>(
     plant: &PlantConfig,
     maneuver: &Maneuver,
     controller: &mut C,
-    spec: &FlightSpec<'_>,
+    spec: &FlightSpec,
 ) -> Result<Record, SimError> {
     let noisy = spec.noise_std.iter().any(|&s| s > 0.0);
-    if noisy && spec.normals.len() < 6 * spec.ticks {
-        return Err(SimError::Config(format!(
-            "noise needs 6 normals a tick: {} for {} ticks",
-            spec.normals.len(),
-            spec.ticks
-        )));
+    if !spec.noise_std.iter().all(|s| s.is_finite() && *s >= 0.0) {
+        return Err(SimError::Config("noise_std must be finite and >= 0".into()));
     }
+    let mut draw = noise_generator(spec.noise_seed);
     if !(spec.control_rate.is_finite() && spec.control_rate > 0.0 && spec.yaw.is_finite()) {
         return Err(SimError::Config(
             "control_rate must be positive and yaw finite".into(),
@@ -186,7 +198,7 @@ pub fn fly<C: PositionController + ?Sized>(
         let target = maneuver.waypoint(wp);
         let (p, v) = (plant.position, plant.velocity);
         let (pm, vm) = if noisy {
-            let z = &spec.normals[6 * i..6 * i + 6];
+            let z: [f64; 6] = std::array::from_fn(|_| draw());
             let [sp, sv] = spec.noise_std;
             (
                 [p[0] + sp * z[0], p[1] + sp * z[1], p[2] + sp * z[2]],

@@ -28,7 +28,7 @@
 //!     yaw: 0.0,
 //!     initial_velocity: [0.0; 3],
 //!     noise_std: [0.0; 2],
-//!     normals: &[],
+//!     noise_seed: 0,
 //! };
 //! let rec = fly(&plant, &m, &mut ctrl, &spec).unwrap();
 //! let n = rec.eta.len();
@@ -43,7 +43,7 @@ pub mod maneuver;
 pub mod pid;
 pub mod plant;
 
-pub use flight::{fly, FlightSpec, Output, PositionController, Record};
+pub use flight::{fly, noise_generator, normals, FlightSpec, Output, PositionController, Record};
 pub use maneuver::{Maneuver, Waypoint};
 pub use pid::{Pid, PidCommand, PidGains};
 pub use plant::{Plant, PlantConfig};

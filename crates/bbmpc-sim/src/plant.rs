@@ -243,7 +243,12 @@ impl Plant {
             *p = s.position;
             *v = s.velocity;
         }
-        if self.position.iter().chain(&self.velocity).all(|x| x.is_finite()) {
+        if self
+            .position
+            .iter()
+            .chain(&self.velocity)
+            .all(|x| x.is_finite())
+        {
             Ok(())
         } else {
             Err(SimError::Plant(format!(
@@ -258,25 +263,9 @@ impl Plant {
 mod tests {
     use super::*;
 
-    pub(crate) fn config() -> PlantConfig {
-        PlantConfig {
-            physics_dt: 1.0 / 2048.0,
-            substeps: 4,
-            mass: 0.42,
-            drag: 0.56,
-            g: 9.80665,
-            max_thrust: 2.5 * 0.42 * 9.80665,
-            attitude_time_constant: 0.0,
-            attitude_rate_limit: 0.0,
-            attitude_natural_frequency: 0.0,
-            attitude_damping: 0.7,
-            latency_steps: 0,
-            wind: [0.0; 3],
-            gust_amplitude: 0.0,
-            gust_frequency: 0.5,
-            gust_direction: 0.0,
-            gust_phase: 0.0,
-        }
+    fn config() -> PlantConfig {
+        let veh = bbmpc_core::Vehicle::new(0.42, 0.56, 30f64.to_radians(), 9.80665).unwrap();
+        PlantConfig::nominal(&veh, 2.5)
     }
 
     #[test]
