@@ -124,13 +124,19 @@ def test_predict_is_total(p0, v0, tilt, t):
 @settings(max_examples=100, deadline=None)
 @given(mass=anyfloat, cd=anyfloat, tilt=anyfloat, g=anyfloat)
 def test_vehicle_rejects_or_accepts_cleanly(mass, cd, tilt, g):
+    # The documented ranges (Vehicle::validate), checked in this order.
+    ranges = (
+        ("mass", mass, 1e-3, 1e4),
+        ("drag_coefficient", cd, 1e-6, 1e4),
+        ("g", g, 0.1, 100.0),
+        ("drag_coefficient", cd / mass if mass else math.nan, 1e-4, 1e3),  # the drag rate
+        ("max_pitch", tilt, 0.01, math.radians(89.5)),
+    )
     expected = None
-    for name, x in (("mass", mass), ("drag_coefficient", cd), ("g", g), ("max_pitch", tilt)):
+    for name, x, lo, hi in ranges:
         if not math.isfinite(x):
             expected = f"{name}: value is NaN or infinite"
-        elif x <= 0:
-            expected = f"{name}: value must be strictly positive"
-        elif name == "max_pitch" and x >= math.radians(89.5):
+        elif not lo <= x <= hi:
             expected = f"{name}: value is out of range"
         if expected:
             break

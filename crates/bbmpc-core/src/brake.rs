@@ -72,7 +72,11 @@ fn brake_checked<T: Real>(
     if u <= vd {
         // Already at or below the desired speed: no braking needed; just cancel the
         // disturbance along the motion.
-        let eta = if u > T::zero() { d / u } else { T::zero() };
+        let eta = if u > T::zero() {
+            coast(d, u)
+        } else {
+            T::zero()
+        };
         let cancel = if x.disturbance == T::zero() {
             T::zero()
         } else {
@@ -102,7 +106,7 @@ fn brake_checked<T: Real>(
         // The stop point falls as the deceleration grows: f(a0) > 0 ≥ f(b0) brackets it.
         if fa > T::zero() && fb <= T::zero() {
             let r = tol.solve(stop, Bracket::new(a0, fa, b0, fb)?)?;
-            let eta = time_to_speed(u, vd, dn - r.x, k).unwrap_or(d / u);
+            let eta = time_to_speed(u, vd, dn - r.x, k).unwrap_or_else(|| coast(d, u));
             return Ok(done(r.x, eta, true, r.iterations + 2));
         }
     }
@@ -114,11 +118,17 @@ fn brake_checked<T: Real>(
     }
     let f_lo = stop(lo);
     if f_lo <= T::zero() {
-        return Ok(done(lo, d / u, false, 2));
+        return Ok(done(lo, coast(d, u), false, 2));
     }
     let r = tol.solve(stop, Bracket::new(lo, f_lo, a_max, f_max)?)?;
-    let eta = time_to_speed(u, vd, dn - r.x, k).unwrap_or(d / u);
+    let eta = time_to_speed(u, vd, dn - r.x, k).unwrap_or_else(|| coast(d, u));
     Ok(done(r.x, eta, true, r.iterations + 2))
+}
+
+/// Time [s] to cover `d` at speed `u` > 0, at most 1e6 s: a subnormal speed (a velocity
+/// error of 1e-322 m/s is a valid input) would overflow `d / u` to infinity.
+fn coast<T: Real>(d: T, u: T) -> T {
+    (d / u).min(c(1e6))
 }
 
 /// Stop-point error [m] of a braking command that never stops the vehicle: far enough past

@@ -86,6 +86,37 @@ pub(crate) fn positive<T: crate::Real>(field: &'static str, value: T) -> Result<
     }
 }
 
+/// Checks that `value` is finite and `lo <= value <= hi`.
+pub(crate) fn in_range<T: crate::Real>(
+    field: &'static str,
+    value: T,
+    lo: f64,
+    hi: f64,
+    expected: &'static str,
+) -> Result<T> {
+    let v = finite(field, value)?;
+    if v >= crate::c(lo) && v <= crate::c(hi) {
+        Ok(v)
+    } else {
+        Err(Error::OutOfRange { field, expected })
+    }
+}
+
+/// Checks that `value` is 0 (a setting's "off") or finite with `lo <= value <= hi`.
+pub(crate) fn off_or_in_range<T: crate::Real>(
+    field: &'static str,
+    value: T,
+    lo: f64,
+    hi: f64,
+    expected: &'static str,
+) -> Result<T> {
+    if value == T::zero() {
+        Ok(value)
+    } else {
+        in_range(field, value, lo, hi, expected)
+    }
+}
+
 /// Checks that `value` is finite and `|value| <= limit`.
 pub(crate) fn bounded<T: crate::Real>(
     field: &'static str,

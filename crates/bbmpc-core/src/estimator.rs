@@ -84,6 +84,7 @@ impl<T: Real> EstimatorConfig<T> {
             if finite(field, v)? <= T::zero() {
                 return Err(Error::NotPositive { field });
             }
+            crate::error::in_range(field, v, 0.0, 1e3, "0 < value <= 1e3")?;
         }
         for (field, v) in [
             ("estimator.disturbance_walk", self.disturbance_walk),
@@ -91,12 +92,7 @@ impl<T: Real> EstimatorConfig<T> {
             ("estimator.drag_prior", self.drag_prior),
             ("estimator.settle_time", self.settle_time),
         ] {
-            if finite(field, v)? < T::zero() {
-                return Err(Error::OutOfRange {
-                    field,
-                    expected: ">= 0",
-                });
-            }
+            crate::error::in_range(field, v, 0.0, 1e3, "0 <= value <= 1e3")?;
         }
         let lim = finite("estimator.disturbance_limit", self.disturbance_limit)?;
         if !(lim > T::zero() && lim <= c(0.9)) {

@@ -64,7 +64,7 @@ pub use solver::{Bracket, Method, Root, Solver};
 pub use tilt::{Heading, Tilt, TiltMap};
 pub use transition::{
     AxisLosses, Compensation, Direction, LinearLoss, RateLimitedTransition, RegressionSet,
-    Transition, TransitionLoss,
+    SecondOrderTransition, Transition, TransitionLoss,
 };
 pub use vehicle::Vehicle;
 

@@ -5,7 +5,7 @@
 //! `x(T) = v0·φ1(T) + a·φ2(T)` (see [`crate::prediction`]), so the paper's second bisection
 //! has a closed form: `a = (e − v0·φ1(T)) / φ2(T)`.
 
-use crate::error::{finite, Result};
+use crate::error::{finite, Error, Result};
 use crate::plan::{check, AxisModel, AxisProblem};
 use crate::prediction::{phi1, phi2, propagate, AxisState};
 use crate::solver::{Bracket, Root, Solver};
@@ -32,13 +32,21 @@ pub fn min_effort_accel<T: Real>(
     let (k, accel_max) = (x.k, x.accel_max);
     let t = eta_floor(eta)?;
     let a = (x.error - x.velocity * phi1(k, t)) / phi2(k, t) - x.disturbance;
-    Ok(a.clamp(-accel_max, accel_max))
+    finite("min_effort", a).map(|a| a.clamp(-accel_max, accel_max))
 }
 
 /// An ETA of (almost) zero would demand infinite acceleration; a millisecond floor keeps
-/// the division finite and the result saturates anyway.
+/// the division finite and the result saturates anyway. Beyond 1e6 s (11 days) φ2 would
+/// overflow; the effort is ~0 there anyway, so the ETA is capped.
 fn eta_floor<T: Real>(eta: T) -> Result<T> {
-    Ok(max(finite("eta", eta)?, c(1e-3)))
+    let eta = finite("eta", eta)?;
+    if eta < T::zero() {
+        return Err(Error::OutOfRange {
+            field: "eta",
+            expected: "eta >= 0 s",
+        });
+    }
+    Ok(max(eta, c(1e-3)).min(c(1e6)))
 }
 
 /// A minimum-effort two-segment profile for the non-critical axis (see [`min_effort_profile`]).

@@ -224,6 +224,7 @@ pub fn plan_axis<T: Real>(
     losses: &AxisLosses<T>,
     solver: &Solver<T>,
 ) -> Result<AxisPlan<T>> {
+    solver.validate()?;
     losses.validate()?;
     plan_with_valid_losses(problem, model, losses, solver)
 }

@@ -132,7 +132,37 @@ impl<T: Real> Default for Solver<T> {
     }
 }
 
+/// The most evaluations a search may be allowed (firmware budgets a tick from it: see the
+/// README's worst case).
+pub const MAX_ITERATIONS: u32 = 256;
+
 impl<T: Real> Solver<T> {
+    /// Checks the settings: tolerance 1e-15…1 (in the searched variable's unit), 1…256
+    /// iterations ([`MAX_ITERATIONS`]).
+    ///
+    /// ```
+    /// use bbmpc_core::{Error, Solver};
+    /// assert!(Solver::new(1e-6_f64, 64).validate().is_ok());
+    /// assert!(matches!(Solver::new(1e-6_f64, 0).validate(), Err(Error::OutOfRange { field: "max_iterations", .. })));
+    /// assert!(matches!(Solver::new(f64::NAN, 8).validate(), Err(Error::NonFinite { field: "tolerance" })));
+    /// ```
+    pub fn validate(&self) -> Result<()> {
+        crate::error::in_range(
+            "tolerance",
+            self.tolerance,
+            1e-15,
+            1.0,
+            "1e-15 <= tolerance <= 1",
+        )?;
+        if !(1..=MAX_ITERATIONS).contains(&self.max_iterations) {
+            return Err(Error::OutOfRange {
+                field: "max_iterations",
+                expected: "1 <= max_iterations <= 256",
+            });
+        }
+        Ok(())
+    }
+
     /// Newton where a derivative is supplied, Illinois elsewhere, with this tolerance and bound.
     pub fn new(tolerance: T, max_iterations: u32) -> Self {
         Solver {

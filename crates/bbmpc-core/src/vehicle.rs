@@ -1,7 +1,7 @@
 //! Vehicle parameters: what the controller knows of the quadcopter.
 
-use crate::error::{finite, positive, Error, Result};
-use crate::{c, Real};
+use crate::error::{finite, in_range, positive, Error, Result};
+use crate::Real;
 
 /// The controller's model of the vehicle (paper §2–3): mass, linear drag and tilt limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,20 +80,36 @@ impl<T: Real> Vehicle<T> {
         Self::new(mass, drag_coefficient, tilt, g)
     }
 
-    /// Checks every field (positive and finite, tilts in (0, π/2)).
+    /// Checks every field against its documented range (a micro drone to a heavy lifter):
+    /// mass 1e-3…1e4 kg, Cd 1e-6…1e4 N·s/m with a drag rate Cd/m of 1e-4…1e3 1/s,
+    /// g 0.1…100 m/s², tilt limits 0.01 rad…89.5°.
     pub fn validate(&self) -> Result<()> {
-        positive("mass", self.mass)?;
-        positive("drag_coefficient", self.drag_coefficient)?;
-        positive("g", self.g)?;
+        in_range("mass", self.mass, 1e-3, 1e4, "1e-3 <= mass <= 1e4 kg")?;
+        in_range(
+            "drag_coefficient",
+            self.drag_coefficient,
+            1e-6,
+            1e4,
+            "1e-6 <= Cd <= 1e4 N*s/m",
+        )?;
+        in_range("g", self.g, 0.1, 100.0, "0.1 <= g <= 100 m/s^2")?;
+        // The derived rate the plans use, reported on the field the user sets.
+        in_range(
+            "drag_coefficient",
+            self.drag_rate(),
+            1e-4,
+            1e3,
+            "drag rate Cd/mass in 1e-4..1e3 1/s",
+        )?;
         for (field, tilt) in [("max_pitch", self.max_pitch), ("max_roll", self.max_roll)] {
-            let t = positive(field, tilt)?;
             // Keep clear of π/2 where tan diverges; 89.5° is already absurd for a quadcopter.
-            if t >= c::<T>(89.5f64.to_radians()) {
-                return Err(Error::OutOfRange {
-                    field,
-                    expected: "0 < tilt < pi/2 (89.5 deg)",
-                });
-            }
+            in_range(
+                field,
+                tilt,
+                0.01,
+                89.5f64.to_radians(),
+                "0.01 rad <= tilt <= 89.5 deg",
+            )?;
         }
         Ok(())
     }

@@ -161,16 +161,19 @@ fn bad_inputs_are_typed_errors() {
             field: "transition loss"
         })
     );
-    assert_eq!(
-        Vehicle::new(-0.4_f64, 0.5, 0.5, 9.81),
-        Err(Error::NotPositive { field: "mass" })
-    );
-    assert_eq!(
-        Vehicle::new(0.4_f64, -0.5, 0.5, 9.81),
-        Err(Error::NotPositive {
-            field: "drag_coefficient"
-        })
-    );
+    let out_of_range = |r: bbmpc_core::Result<Vehicle<f64>>, name: &str| {
+        assert!(
+            matches!(r, Err(Error::OutOfRange { field, .. }) if field == name),
+            "{name}: {r:?}"
+        )
+    };
+    out_of_range(Vehicle::new(-0.4_f64, 0.5, 0.5, 9.81), "mass");
+    out_of_range(Vehicle::new(0.4_f64, -0.5, 0.5, 9.81), "drag_coefficient");
+    // The reproductions: an absurd mass/drag pair fails on the user's field, not on
+    // the derived drag rate; a 1e-300 rad tilt limit is refused, not NoBracket every tick.
+    out_of_range(Vehicle::new(1e308_f64, 1e-308, 0.5, 9.81), "mass");
+    out_of_range(Vehicle::new(1e3_f64, 1e-5, 0.5, 9.81), "drag_coefficient");
+    out_of_range(Vehicle::new(0.42_f64, 0.56, 1e-300, 9.81), "max_pitch");
     assert_eq!(
         Vehicle::new(0.4_f64, 0.5, f64::NAN, 9.81),
         Err(Error::NonFinite { field: "max_pitch" })
@@ -182,10 +185,7 @@ fn bad_inputs_are_typed_errors() {
             ..
         })
     ));
-    assert_eq!(
-        Vehicle::new(0.4_f64, 0.5, 0.0, 9.81),
-        Err(Error::NotPositive { field: "max_pitch" })
-    );
+    out_of_range(Vehicle::new(0.4_f64, 0.5, 0.0, 9.81), "max_pitch");
     assert_eq!(
         Vehicle::from_thrust_to_weight(0.4_f64, 0.5, 1.1, 0.2, 9.81),
         Err(Error::InsufficientThrust)
@@ -317,5 +317,24 @@ fn disturbed_braking_and_min_effort_hold_under_an_independent_integrator() {
         let c = min_effort_accel(&AxisProblem::new(1.5, 0.2, 0.0), 2.0, &model).unwrap();
         let (xc, _) = rk4(0.0, 0.2, c, d, k, 2.0);
         assert!((xc - 1.5).abs() < 1e-6, "constant d={d}: {xc}");
+    }
+}
+
+#[test]
+fn subnormal_speeds_brake_to_a_finite_eta() {
+    // Found by the configuration property test (tests/config_property.rs): a non-critical
+    // velocity of −4.4e-322 m/s made the braking ETA d/u overflow, and every later tick failed.
+    use bbmpc_core::{brake_accel, AxisModel, AxisProblem, Solver};
+    for d in [0.0, 0.3, -0.3] {
+        let model = AxisModel::new(41.3_f64, 28.65).with_disturbance(d);
+        for u in [4.4e-322, -4.4e-322, 5e-324, 1e-310] {
+            for e in [1e-3, 1.0, -1.0] {
+                for vd in [0.0, 1e-320] {
+                    let b = brake_accel(&AxisProblem::new(e, u, vd), &model, &Solver::new(0.1, 2));
+                    let b = b.unwrap_or_else(|err| panic!("e {e} u {u} vd {vd} d {d}: {err}"));
+                    assert!(b.eta.is_finite() && b.accel.is_finite());
+                }
+            }
+        }
     }
 }

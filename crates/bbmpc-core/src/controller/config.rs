@@ -1,6 +1,6 @@
 //! Controller settings: everything but the vehicle.
 
-use crate::error::{finite, positive, Error, Result};
+use crate::error::{in_range, Result};
 use crate::estimator::EstimatorConfig;
 use crate::solver::Solver;
 use crate::transition::Transition;
@@ -100,37 +100,62 @@ impl<T: Real> Default for ControllerConfig<T> {
 }
 
 impl<T: Real> ControllerConfig<T> {
-    /// Checks every field.
+    /// Checks every field against its documented range: dt 1e-5…0.1 s (10 Hz…100 kHz),
+    /// latency 0…1 s, the solver (tolerance 1e-15…1, 1…256 iterations), axis hysteresis 0…10,
+    /// capture radius 0…100 m, overspeed brake 0…100 m/s, arrival margin 0…10 m, gains
+    /// 0…1e4, hold authority 0…1, max thrust 0 (unlimited) or up to 1e7 N, and the transition
+    /// and estimator settings. Cross-field checks that need the vehicle (thrust ≥ weight,
+    /// bounded transition losses) are [`crate::Controller::new`]'s.
     pub fn validate(&self) -> Result<()> {
-        positive("dt", self.dt)?;
-        positive("solver.tolerance", self.solver.tolerance)?;
-        if self.solver.max_iterations == 0 {
-            return Err(Error::OutOfRange {
-                field: "solver.max_iterations",
-                expected: ">= 1",
-            });
-        }
-        for (field, v) in [
-            ("axis_hysteresis", self.axis_hysteresis),
-            ("capture_radius", self.capture_radius),
-            ("overspeed_brake", self.overspeed_brake),
-            ("arrival_margin", self.arrival_margin),
-            ("hold.kp", self.hold.kp),
-            ("hold.kd", self.hold.kd),
-            ("hold.ki", self.hold.ki),
-            ("hold.authority", self.hold.authority),
-            ("altitude_kp", self.altitude_kp),
-            ("altitude_kd", self.altitude_kd),
-            ("altitude_ki", self.altitude_ki),
-            ("max_thrust", self.max_thrust),
-            ("latency", self.latency),
-        ] {
-            if finite(field, v)? < T::zero() {
-                return Err(Error::OutOfRange {
-                    field,
-                    expected: ">= 0",
-                });
-            }
+        in_range("dt", self.dt, 1e-5, 0.1, "1e-5 <= dt <= 0.1 s")?;
+        in_range("latency", self.latency, 0.0, 1.0, "0 <= latency <= 1 s")?;
+        self.solver.validate()?;
+        let ranges: [(&'static str, T, f64, &'static str); 12] = [
+            (
+                "axis_hysteresis",
+                self.axis_hysteresis,
+                10.0,
+                "0 <= axis_hysteresis <= 10",
+            ),
+            (
+                "capture_radius",
+                self.capture_radius,
+                100.0,
+                "0 <= capture_radius <= 100 m",
+            ),
+            (
+                "overspeed_brake",
+                self.overspeed_brake,
+                100.0,
+                "0 <= overspeed_brake <= 100 m/s",
+            ),
+            (
+                "arrival_margin",
+                self.arrival_margin,
+                10.0,
+                "0 <= arrival_margin <= 10 m",
+            ),
+            ("hold.kp", self.hold.kp, 1e4, "0 <= gain <= 1e4"),
+            ("hold.kd", self.hold.kd, 1e4, "0 <= gain <= 1e4"),
+            ("hold.ki", self.hold.ki, 1e4, "0 <= gain <= 1e4"),
+            (
+                "hold.authority",
+                self.hold.authority,
+                1.0,
+                "0 <= authority <= 1",
+            ),
+            ("altitude_kp", self.altitude_kp, 1e4, "0 <= gain <= 1e4"),
+            ("altitude_kd", self.altitude_kd, 1e4, "0 <= gain <= 1e4"),
+            ("altitude_ki", self.altitude_ki, 1e4, "0 <= gain <= 1e4"),
+            (
+                "max_thrust",
+                self.max_thrust,
+                1e7,
+                "0 (unlimited) <= max_thrust <= 1e7 N",
+            ),
+        ];
+        for (field, v, hi, expected) in ranges {
+            in_range(field, v, 0.0, hi, expected)?;
         }
         self.estimator.validate()?;
         self.transition.validate()

@@ -143,10 +143,19 @@ impl<T: Real> Controller<T> {
     pub fn new(vehicle: Vehicle<T>, config: ControllerConfig<T>) -> Result<Self> {
         vehicle.validate()?;
         config.validate()?;
+        // Cross-field: a thrust limit must hold the vehicle up.
+        if config.max_thrust > T::zero() && config.max_thrust < vehicle.mass * vehicle.g {
+            return Err(Error::OutOfRange {
+                field: "max_thrust",
+                expected: "0 (unlimited) or >= mass * g",
+            });
+        }
+        let compensation = config.transition.compile(&vehicle);
+        check_losses(&vehicle, &compensation)?;
         Ok(Controller {
             vehicle,
             config,
-            compensation: config.transition.compile(&vehicle),
+            compensation,
             state: State::new(),
             estimator: Estimators::new(Self::fresh_estimator(&vehicle, &config)),
             tilts: TiltMap::new(&vehicle),
@@ -438,6 +447,39 @@ fn validate_inputs<T: Real>(
         });
     }
     Ok(target_speed)
+}
+
+/// The compiled losses must be finite and physical for this vehicle (a transition of at most
+/// 10 s, 1 km and 100 m/s) at rest and at the fastest switch speed the plans can reach
+/// (the terminal speed, at most 100 m/s): parameters that pass their own ranges can still
+/// combine into losses no plan survives, and the error is better at construction than on
+/// every tick.
+fn check_losses<T: Real>(vehicle: &Vehicle<T>, compensation: &Compensation<T>) -> Result<()> {
+    let fastest = vehicle.terminal_speed().min(c(100.0));
+    let bad = Error::OutOfRange {
+        field: "transition",
+        expected: "losses within 10 s, 1 km, 100 m/s for this vehicle",
+    };
+    for axis in AxisId::ALL {
+        let l = compensation.for_axis(axis);
+        for loss in [l.positive, l.negative] {
+            for v in [T::zero(), fastest] {
+                let at = |k: [T; 2]| k[0] + k[1] * v;
+                let ok = at(loss.dt).abs() <= c(10.0)
+                    && at(loss.dx).abs() <= c(1000.0)
+                    && at(loss.dv).abs() <= c(100.0);
+                if !ok {
+                    return Err(bad);
+                }
+            }
+        }
+        if !(compensation.transition_time(axis).is_finite()
+            && compensation.transition_time(axis) <= c(10.0))
+        {
+            return Err(bad);
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -143,12 +143,7 @@ impl<T: Real> Transition<T> {
                 duration,
                 forgetting,
             } => {
-                if finite("duration", *duration)? < T::zero() {
-                    return Err(Error::OutOfRange {
-                        field: "duration",
-                        expected: ">= 0",
-                    });
-                }
+                crate::error::in_range("duration", *duration, 0.0, 2.0, "0 <= duration <= 2 s")?;
                 let f = finite("forgetting", *forgetting)?;
                 if !(f > T::zero() && f <= T::one()) {
                     return Err(Error::OutOfRange {

@@ -1,7 +1,7 @@
 //! Transition losses derived from the inner loop's attitude response: a rate limit and a
 //! first-order lag (closed form in the speed, Gauss–Legendre quadrature in the tilt).
 
-use crate::error::{finite, Error, Result};
+use crate::error::{in_range, off_or_in_range, Result};
 use crate::prediction::phi1;
 use crate::transition::LinearLoss;
 use crate::{c, Real};
@@ -33,17 +33,20 @@ const TAIL_TIME_CONSTANTS: f64 = 5.0;
 impl<T: Real> RateLimitedTransition<T> {
     /// Checks the parameters (finite, non-negative).
     pub fn validate(&self) -> Result<()> {
-        for (field, v) in [
-            ("max_rate", self.max_rate),
-            ("time_constant", self.time_constant),
-        ] {
-            if finite(field, v)? < T::zero() {
-                return Err(Error::OutOfRange {
-                    field,
-                    expected: ">= 0 (0 disables)",
-                });
-            }
-        }
+        off_or_in_range(
+            "max_rate",
+            self.max_rate,
+            0.1,
+            1e4,
+            "0 (unlimited) or 0.1 <= max_rate <= 1e4 rad/s",
+        )?;
+        in_range(
+            "time_constant",
+            self.time_constant,
+            0.0,
+            2.0,
+            "0 <= time_constant <= 2 s",
+        )?;
         Ok(())
     }
 

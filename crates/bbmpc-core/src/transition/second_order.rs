@@ -6,7 +6,7 @@
 //! losses are accumulated along it exactly as for [`crate::RateLimitedTransition`]: linear in
 //! the switch speed, with the tilt profile's effect in the constant terms.
 
-use crate::error::{finite, Error, Result};
+use crate::error::{in_range, off_or_in_range, Result};
 use crate::prediction::{phi1, phi2};
 use crate::transition::LinearLoss;
 use crate::{c, Real};
@@ -36,28 +36,22 @@ const MAX_DURATION: f64 = 2.0;
 impl<T: Real> SecondOrderTransition<T> {
     /// Checks the parameters.
     pub fn validate(&self) -> Result<()> {
-        for (field, v) in [
-            ("natural_frequency", self.natural_frequency),
-            ("damping", self.damping),
-        ] {
-            if finite(field, v)? <= T::zero() {
-                return Err(Error::NotPositive { field });
-            }
-        }
-        for (field, v) in [("max_rate", self.max_rate), ("delay", self.delay)] {
-            if finite(field, v)? < T::zero() {
-                return Err(Error::OutOfRange {
-                    field,
-                    expected: ">= 0",
-                });
-            }
-        }
-        if self.delay > c(MAX_DURATION) {
-            return Err(Error::OutOfRange {
-                field: "delay",
-                expected: "<= 2 s",
-            });
-        }
+        in_range(
+            "natural_frequency",
+            self.natural_frequency,
+            0.5,
+            1e4,
+            "0.5 <= natural_frequency <= 1e4 rad/s",
+        )?;
+        in_range("damping", self.damping, 0.05, 20.0, "0.05 <= damping <= 20")?;
+        off_or_in_range(
+            "max_rate",
+            self.max_rate,
+            0.1,
+            1e4,
+            "0 (unlimited) or 0.1 <= max_rate <= 1e4 rad/s",
+        )?;
+        in_range("delay", self.delay, 0.0, MAX_DURATION, "0 <= delay <= 2 s")?;
         Ok(())
     }
 
