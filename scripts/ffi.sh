@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Firmware path checks: the no_std staticlib builds on its own (no std, no allocator), the
 # checked-in C header matches cbindgen's output, and the C example (C99, -Werror) links —
-# which it only does if no panic path survived LTO — and flies its maneuver.
+# which it only does if no panic path survived LTO — and flies its maneuver; the C check of
+# the ABI's error paths (bad settings, transactional init, stale storage) runs too.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 CBINDGEN_VERSION=0.29.2
@@ -19,4 +20,10 @@ if ! diff -u crates/bbmpc-ffi/include/bbmpc.h "$tmp/bbmpc.h"; then
 fi
 cc -std=c99 -Wall -Wextra -Werror -O2 examples/c/fly.c -Icrates/bbmpc-ffi/include \
     crates/bbmpc-ffi/target/release/libbbmpc_ffi.a -lm -o "$tmp/fly"
+cc -std=c99 -Wall -Wextra -Werror -O2 examples/c/abi_errors.c -Icrates/bbmpc-ffi/include \
+    crates/bbmpc-ffi/target/release/libbbmpc_ffi.a -lm -o "$tmp/abi_errors"
+"$tmp/abi_errors"
 "$tmp/fly"
+cc -std=c99 -Wall -Wextra -Werror -O2 examples/c/abi_errors.c -Icrates/bbmpc-ffi/include \
+    crates/bbmpc-ffi/target/release/libbbmpc_ffi.a -lm -o "$tmp/abi_errors"
+"$tmp/abi_errors"

@@ -36,9 +36,19 @@ pub const BBMPC_CONTROLLER_STORAGE_WORDS: usize = 170;
 const MAGIC: u32 = 0xB8B8_4D50;
 
 /// Opaque, caller-owned controller storage (place it anywhere: static, stack, struct).
+///
+/// Guard against stale or garbage storage: `init` writes a marker, a copy of the vehicle
+/// and settings it was given, and a fingerprint of that copy; every call checks all three and
+/// answers `BBMPC_ERROR_UNINITIALIZED` if they disagree. Garbage passes only if its marker
+/// and 32-bit fingerprint both happen to match (about 1 in 2^64). Storage that once held a
+/// controller and was then partly overwritten outside the header is not detected: zero it
+/// (or call init again) before reuse.
 #[repr(C)]
 pub struct BbmpcController {
     magic: u32,
+    fingerprint: u32,
+    vehicle: BbmpcVehicle,
+    config: BbmpcConfig,
     storage: [u64; BBMPC_CONTROLLER_STORAGE_WORDS],
 }
 
@@ -167,26 +177,38 @@ pub unsafe extern "C" fn bbmpc_config_default(out: *mut BbmpcConfig) -> i32 {
     }
 }
 
-/// Initialises `ctrl` for `vehicle` and `config` (validated; on error `ctrl` is left unusable).
-///
-/// # Safety
-/// Pointers must be NULL or valid for reads (`vehicle`, `config`) and writes (`ctrl`).
-#[no_mangle]
-pub unsafe extern "C" fn bbmpc_controller_init(
-    ctrl: *mut BbmpcController,
-    vehicle: *const BbmpcVehicle,
-    config: *const BbmpcConfig,
-) -> i32 {
-    let (Some(ctrl), Some(v), Some(c)) = (ctrl.as_mut(), vehicle.as_ref(), config.as_ref()) else {
-        return BBMPC_ERROR_NULL_POINTER;
-    };
-    ctrl.magic = 0;
-    let vehicle =
-        match Vehicle::with_limits(v.mass, v.drag_coefficient, v.max_pitch, v.max_roll, v.g) {
-            Ok(v) => v,
-            Err(e) => return status(e),
-        };
-    let transition = if c.attitude_rate_limit > 0.0 || c.attitude_time_constant > 0.0 {
+/// FNV-1a over the bit patterns of a vehicle and its settings (any bits are valid floats and
+/// integers, so garbage can be read safely).
+fn fingerprint(v: &BbmpcVehicle, c: &BbmpcConfig) -> u32 {
+    let words = [
+        v.mass.to_bits(),
+        v.drag_coefficient.to_bits(),
+        v.max_pitch.to_bits(),
+        v.max_roll.to_bits(),
+        v.g.to_bits(),
+        c.dt.to_bits(),
+        c.tolerance.to_bits(),
+        c.max_iterations,
+        c.attitude_rate_limit.to_bits(),
+        c.attitude_time_constant.to_bits(),
+        c.capture_radius.to_bits(),
+        c.arrival_margin.to_bits(),
+        c.max_thrust.to_bits(),
+        c.latency.to_bits(),
+        c.estimation,
+        c.velocity_noise.to_bits(),
+    ];
+    words
+        .iter()
+        .fold(0x811C_9DC5_u32, |h, w| (h ^ w).wrapping_mul(0x0100_0193))
+}
+
+/// Builds a controller from the C settings (validated by the core).
+fn build(v: &BbmpcVehicle, c: &BbmpcConfig) -> Result<Controller<f32>, Error> {
+    let vehicle = Vehicle::with_limits(v.mass, v.drag_coefficient, v.max_pitch, v.max_roll, v.g)?;
+    // `!= 0`, not `> 0`: a NaN or negative setting must reach validation, not turn the
+    // compensation silently off.
+    let transition = if c.attitude_rate_limit != 0.0 || c.attitude_time_constant != 0.0 {
         Transition::RateLimited(RateLimitedTransition {
             max_rate: c.attitude_rate_limit,
             time_constant: c.attitude_time_constant,
@@ -209,11 +231,33 @@ pub unsafe extern "C" fn bbmpc_controller_init(
         },
         ..ControllerConfig::default()
     };
-    match Controller::new(vehicle, config) {
+    Controller::new(vehicle, config)
+}
+
+/// Initialises `ctrl` for `vehicle` and `config`. Transactional: the controller is built and
+/// validated first, and `ctrl` is written only on success — a failed init leaves a working
+/// controller (or whatever the storage held) untouched.
+///
+/// # Safety
+/// Pointers must be NULL or valid for reads (`vehicle`, `config`) and writes (`ctrl`).
+#[no_mangle]
+pub unsafe extern "C" fn bbmpc_controller_init(
+    ctrl: *mut BbmpcController,
+    vehicle: *const BbmpcVehicle,
+    config: *const BbmpcConfig,
+) -> i32 {
+    let (Some(ctrl), Some(v), Some(c)) = (ctrl.as_mut(), vehicle.as_ref(), config.as_ref()) else {
+        return BBMPC_ERROR_NULL_POINTER;
+    };
+    let (v, c) = (*v, *c);
+    match build(&v, &c) {
         Ok(inner) => {
             let slot = ctrl.storage.as_mut_ptr() as *mut MaybeUninit<Controller<f32>>;
             // SAFETY: size and alignment are checked at compile time above.
             (*slot).write(inner);
+            ctrl.vehicle = v;
+            ctrl.config = c;
+            ctrl.fingerprint = fingerprint(&v, &c);
             ctrl.magic = MAGIC;
             BBMPC_OK
         }
@@ -223,10 +267,12 @@ pub unsafe extern "C" fn bbmpc_controller_init(
 
 unsafe fn inner(ctrl: *mut BbmpcController) -> Result<&'static mut Controller<f32>, i32> {
     let c = ctrl.as_mut().ok_or(BBMPC_ERROR_NULL_POINTER)?;
-    if c.magic != MAGIC {
+    // The header is plain integers and floats: checking it reads no invalid value, and only
+    // a header that init wrote lets the controller in the storage be touched.
+    if c.magic != MAGIC || c.fingerprint != fingerprint(&c.vehicle, &c.config) {
         return Err(BBMPC_ERROR_UNINITIALIZED);
     }
-    // SAFETY: written by `bbmpc_controller_init` (magic set only after the write).
+    // SAFETY: written by `bbmpc_controller_init` (the header is set only after the write).
     Ok(&mut *(c.storage.as_mut_ptr() as *mut Controller<f32>))
 }
 
