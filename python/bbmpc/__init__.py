@@ -24,6 +24,21 @@ from ._bbmpc import (
 from .identification import identify
 from .transition import RegressionTransition
 
+
+def _message_naming_the_argument(self: BaseException) -> str:
+    """``str()`` of a BbmpcError raised while converting an argument starts with the
+    argument's name (pyo3 records it as a note: "while processing 'tolerance'")."""
+    text = ValueError.__str__(self)
+    for note in getattr(self, "__notes__", ()):
+        if isinstance(note, str) and note.startswith("while processing '") and note.endswith("'"):
+            name = note[len("while processing '") : -1]
+            if not text.startswith(name):
+                return f"{name}: {text}"
+    return text
+
+
+BbmpcError.__str__ = _message_naming_the_argument  # type: ignore[method-assign,assignment]
+
 __all__ = [
     "AxisPlan",
     "BbmpcError",

@@ -86,22 +86,22 @@ impl Controller {
     fn new(
         vehicle: &Vehicle,
         transition: Option<&Bound<'_, PyAny>>,
-        dt: Option<f64>,
-        tolerance: Option<f64>,
-        max_iterations: Option<u32>,
-        axis_hysteresis: Option<f64>,
-        capture_radius: Option<f64>,
-        arrival_margin: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] dt: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] tolerance: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::count_or_none)] max_iterations: Option<u32>,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] axis_hysteresis: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] capture_radius: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] arrival_margin: Option<f64>,
         hold_gains: Option<(f64, f64, f64)>,
         altitude_gains: Option<(f64, f64)>,
-        altitude_ki: Option<f64>,
-        max_thrust: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] altitude_ki: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] max_thrust: Option<f64>,
         root_finder: Option<&str>,
-        latency: Option<f64>,
-        estimation: Option<bool>,
-        velocity_noise: Option<f64>,
-        estimate_drag: Option<bool>,
-        overspeed_brake: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] latency: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::flag_or_none)] estimation: Option<bool>,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] velocity_noise: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::flag_or_none)] estimate_drag: Option<bool>,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] overspeed_brake: Option<f64>,
     ) -> PyResult<Self> {
         let d = core_::ControllerConfig::<f64>::default();
         let hold = hold_gains.map_or(d.hold, |(kp, kd, ki)| core_::HoldGains {
@@ -160,8 +160,8 @@ impl Controller {
         position: &Bound<'_, PyAny>,
         velocity: &Bound<'_, PyAny>,
         target: &Bound<'_, PyAny>,
-        target_speed: f64,
-        yaw: f64,
+        #[pyo3(from_py_with = crate::errors::real)] target_speed: f64,
+        #[pyo3(from_py_with = crate::errors::real)] yaw: f64,
     ) -> PyResult<Command> {
         let p = vec3("position", position)?;
         let v = vec3("velocity", velocity)?;

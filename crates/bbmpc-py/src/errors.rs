@@ -2,8 +2,9 @@
 
 use bbmpc_core as core_;
 use pyo3::create_exception;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyOverflowError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyBytes, PyComplex, PyInt, PyString};
 
 create_exception!(
     _bbmpc,
@@ -33,11 +34,21 @@ pub fn err(message: impl Into<String>) -> PyErr {
 
 /// A 3-vector argument (any sequence of 3 floats).
 pub fn vec3(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
-    let arr: Vec<f64> = v
-        .extract()
+    let items: Vec<Bound<'_, PyAny>> = v
+        .try_iter()
+        .and_then(|it| it.collect())
         .map_err(|_| err(format!("{name}: expected a sequence of 3 floats")))?;
-    <[f64; 3]>::try_from(arr.as_slice())
-        .map_err(|_| err(format!("{name}: expected 3 components, got {}", arr.len())))
+    if items.len() != 3 {
+        return Err(err(format!(
+            "{name}: expected 3 components, got {}",
+            items.len()
+        )));
+    }
+    let mut out = [0.0; 3];
+    for (i, (slot, item)) in out.iter_mut().zip(&items).enumerate() {
+        *slot = real(item).map_err(|e| err(format!("{name}[{i}]: {}", e.value(v.py()))))?;
+    }
+    Ok(out)
 }
 
 /// `"x"` or `"y"` as an axis.
@@ -46,5 +57,94 @@ pub fn axis(name: &str) -> PyResult<core_::AxisId> {
         "x" => Ok(core_::AxisId::X),
         "y" => Ok(core_::AxisId::Y),
         _ => Err(err(format!("axis: expected 'x' or 'y', got {name:?}"))),
+    }
+}
+
+/// The name of `obj`'s type, for messages.
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".into())
+}
+
+/// A real-number argument (`#[pyo3(from_py_with = real)]`): an int, a float or a numpy real
+/// scalar. A bool, a complex (Python or numpy), a string or an int too large for a float is
+/// a `BbmpcError` (pyo3 notes the argument's name on it; `BbmpcError.__str__` shows it), not
+/// a silent 1.0, a truncation or an `OverflowError`.
+pub fn real(obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let name = type_name(obj);
+    if obj.is_instance_of::<PyBool>() || name == "bool" || name == "bool_" {
+        return Err(err("expected a real number, got a bool"));
+    }
+    if obj.is_instance_of::<PyComplex>() || name.contains("complex") {
+        return Err(err(format!(
+            "expected a real number, got a complex ({name})"
+        )));
+    }
+    if obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
+        return Err(err(format!("expected a real number, got a {name}")));
+    }
+    obj.extract::<f64>().map_err(|e| {
+        if e.is_instance_of::<PyOverflowError>(obj.py()) {
+            err("the number is too large for a float")
+        } else {
+            err(format!("expected a real number, got a {name}"))
+        }
+    })
+}
+
+/// [`real`] for an argument that may be None.
+pub fn real_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+    if obj.is_none() {
+        Ok(None)
+    } else {
+        real(obj).map(Some)
+    }
+}
+
+/// A count argument (`#[pyo3(from_py_with = count)]`): a non-negative int up to 2^32 − 1 (the
+/// core then applies its own range); a bool, a float or a negative or huge int is a
+/// `BbmpcError`.
+pub fn count(obj: &Bound<'_, PyAny>) -> PyResult<u32> {
+    size(obj).and_then(|n| {
+        u32::try_from(n).map_err(|_| err(format!("expected a count up to {}, got {n}", u32::MAX)))
+    })
+}
+
+/// [`count`] for an argument that may be None.
+pub fn count_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<u32>> {
+    if obj.is_none() {
+        Ok(None)
+    } else {
+        count(obj).map(Some)
+    }
+}
+
+/// A size argument: a non-negative int that fits a `usize`.
+pub fn size(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
+    let name = type_name(obj);
+    if obj.is_instance_of::<PyBool>() || name == "bool" || name == "bool_" {
+        return Err(err("expected a non-negative integer, got a bool"));
+    }
+    if !obj.is_instance_of::<PyInt>() && !name.starts_with("int") && !name.starts_with("uint") {
+        return Err(err(format!(
+            "expected a non-negative integer, got a {name}"
+        )));
+    }
+    obj.extract::<usize>()
+        .map_err(|_| err("expected a non-negative integer that fits in 64 bits"))
+}
+
+/// A flag argument that may be None: True or False (Python or numpy), not 1 or 1.0.
+pub fn flag_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<bool>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    let name = type_name(obj);
+    if obj.is_instance_of::<PyBool>() || name == "bool" || name == "bool_" {
+        obj.is_truthy().map(Some)
+    } else {
+        Err(err(format!("expected True or False, got a {name}")))
     }
 }

@@ -42,12 +42,12 @@ impl AxisPlan {
 #[pyo3(signature = (p0, v0, tilt, t, vehicle, *, pitch=None))]
 pub fn predict<'py>(
     py: Python<'py>,
-    p0: f64,
-    v0: f64,
-    tilt: f64,
+    #[pyo3(from_py_with = crate::errors::real)] p0: f64,
+    #[pyo3(from_py_with = crate::errors::real)] v0: f64,
+    #[pyo3(from_py_with = crate::errors::real)] tilt: f64,
     t: &Bound<'py, PyAny>,
     vehicle: &Vehicle,
-    pitch: Option<f64>,
+    #[pyo3(from_py_with = crate::errors::real_or_none)] pitch: Option<f64>,
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
     let veh = &vehicle.inner;
     let accel = match pitch {
@@ -89,17 +89,17 @@ pub fn predict<'py>(
 #[pyo3(signature = (p0, v0, target, target_speed, vehicle, *, axis="x", transition=None, tolerance=1e-6, max_iterations=100, root_finder="newton", disturbance=0.0))]
 #[allow(clippy::too_many_arguments)] // one keyword per setting, as Python users expect
 pub fn plan_axis(
-    p0: f64,
-    v0: f64,
-    target: f64,
-    target_speed: f64,
+    #[pyo3(from_py_with = crate::errors::real)] p0: f64,
+    #[pyo3(from_py_with = crate::errors::real)] v0: f64,
+    #[pyo3(from_py_with = crate::errors::real)] target: f64,
+    #[pyo3(from_py_with = crate::errors::real)] target_speed: f64,
     vehicle: &Vehicle,
     axis: &str,
     transition: Option<&Bound<'_, PyAny>>,
-    tolerance: f64,
-    max_iterations: u32,
+    #[pyo3(from_py_with = crate::errors::real)] tolerance: f64,
+    #[pyo3(from_py_with = crate::errors::count)] max_iterations: u32,
     root_finder: &str,
-    disturbance: f64,
+    #[pyo3(from_py_with = crate::errors::real)] disturbance: f64,
 ) -> PyResult<AxisPlan> {
     let veh = &vehicle.inner;
     let id = self::axis(axis)?;
@@ -143,12 +143,12 @@ pub fn plan_axis(
 #[pyfunction]
 #[pyo3(signature = (error, velocity, eta, vehicle, *, axis="y", pitch=0.0))]
 pub fn min_effort_tilt(
-    error: f64,
-    velocity: f64,
-    eta: f64,
+    #[pyo3(from_py_with = crate::errors::real)] error: f64,
+    #[pyo3(from_py_with = crate::errors::real)] velocity: f64,
+    #[pyo3(from_py_with = crate::errors::real)] eta: f64,
     vehicle: &Vehicle,
     axis: &str,
-    pitch: f64,
+    #[pyo3(from_py_with = crate::errors::real)] pitch: f64,
 ) -> PyResult<f64> {
     let veh = &vehicle.inner;
     let problem = core_::AxisProblem::new(error, velocity, 0.0);
@@ -182,8 +182,8 @@ pub fn _bench_update<'py>(
     positions: PyReadonlyArray2<'py, f64>,
     velocities: PyReadonlyArray2<'py, f64>,
     target: &Bound<'py, PyAny>,
-    target_speed: f64,
-    repeat: usize,
+    #[pyo3(from_py_with = crate::errors::real)] target_speed: f64,
+    #[pyo3(from_py_with = crate::errors::size)] repeat: usize,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let p = positions.as_array();
     let v = velocities.as_array();
@@ -233,11 +233,11 @@ pub fn _bench_update<'py>(
 /// step, so the plant and the controller share one prediction.
 #[pyfunction]
 pub fn propagate(
-    position: f64,
-    velocity: f64,
-    accel: f64,
-    drag_rate: f64,
-    t: f64,
+    #[pyo3(from_py_with = crate::errors::real)] position: f64,
+    #[pyo3(from_py_with = crate::errors::real)] velocity: f64,
+    #[pyo3(from_py_with = crate::errors::real)] accel: f64,
+    #[pyo3(from_py_with = crate::errors::real)] drag_rate: f64,
+    #[pyo3(from_py_with = crate::errors::real)] t: f64,
 ) -> PyResult<(f64, f64)> {
     let s = core(core_::predict(
         core_::AxisState::new(position, velocity),

@@ -19,10 +19,24 @@ fn flip_losses(
     tilt: f64,
     speed: f64,
     vehicle: &Vehicle,
-) -> (f64, f64, f64) {
+) -> PyResult<(f64, f64, f64)> {
+    if !(tilt.is_finite() && tilt > 0.0 && tilt < std::f64::consts::FRAC_PI_2) {
+        return Err(err(format!(
+            "tilt: expected 0 < tilt < pi/2 rad, got {tilt}"
+        )));
+    }
+    if !(speed.is_finite() && speed.abs() <= 1e4) {
+        return Err(err(format!(
+            "speed: expected |speed| <= 1e4 m/s, got {speed}"
+        )));
+    }
     let v = &vehicle.inner;
     let l = m.loss(tilt, tilt, v.g, v.drag_rate()).at(speed);
-    (l.dt, l.dx, l.dv)
+    if [l.dt, l.dx, l.dv].iter().all(|x| x.is_finite()) {
+        Ok((l.dt, l.dx, l.dv))
+    } else {
+        Err(err("losses: not finite for this tilt and speed"))
+    }
 }
 
 impl RateLimitedTransition {
@@ -59,7 +73,12 @@ impl RateLimitedTransition {
     }
     /// Losses (dt [s], dx [m], dv [m/s]) of a flip from +tilt to −tilt at switch speed `speed`.
     #[pyo3(signature = (tilt, speed, vehicle))]
-    fn losses(&self, tilt: f64, speed: f64, vehicle: &Vehicle) -> (f64, f64, f64) {
+    fn losses(
+        &self,
+        #[pyo3(from_py_with = crate::errors::real)] tilt: f64,
+        #[pyo3(from_py_with = crate::errors::real)] speed: f64,
+        vehicle: &Vehicle,
+    ) -> PyResult<(f64, f64, f64)> {
         flip_losses(self.model(), tilt, speed, vehicle)
     }
     fn __repr__(&self) -> String {
@@ -110,7 +129,12 @@ impl SecondOrderTransition {
     }
     /// Losses (dt [s], dx [m], dv [m/s]) of a flip from +tilt to −tilt at switch speed `speed`.
     #[pyo3(signature = (tilt, speed, vehicle))]
-    fn losses(&self, tilt: f64, speed: f64, vehicle: &Vehicle) -> (f64, f64, f64) {
+    fn losses(
+        &self,
+        #[pyo3(from_py_with = crate::errors::real)] tilt: f64,
+        #[pyo3(from_py_with = crate::errors::real)] speed: f64,
+        vehicle: &Vehicle,
+    ) -> PyResult<(f64, f64, f64)> {
         flip_losses(self.model(), tilt, speed, vehicle)
     }
     fn __repr__(&self) -> String {

@@ -17,12 +17,12 @@ impl Vehicle {
     #[new]
     #[pyo3(signature = (mass, drag_coefficient, max_tilt=None, g=9.80665, *, max_pitch=None, max_roll=None))]
     fn new(
-        mass: f64,
-        drag_coefficient: f64,
-        max_tilt: Option<f64>,
-        g: f64,
-        max_pitch: Option<f64>,
-        max_roll: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::real)] mass: f64,
+        #[pyo3(from_py_with = crate::errors::real)] drag_coefficient: f64,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] max_tilt: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::real)] g: f64,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] max_pitch: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] max_roll: Option<f64>,
     ) -> PyResult<Self> {
         let (Some(pitch), Some(roll)) = (max_pitch.or(max_tilt), max_roll.or(max_tilt)) else {
             return Err(err("max_tilt (or both max_pitch and max_roll) is required"));
@@ -41,11 +41,11 @@ impl Vehicle {
     #[staticmethod]
     #[pyo3(signature = (mass, drag_coefficient, thrust_to_weight, margin=0.0, g=9.80665))]
     fn from_thrust_to_weight(
-        mass: f64,
-        drag_coefficient: f64,
-        thrust_to_weight: f64,
-        margin: f64,
-        g: f64,
+        #[pyo3(from_py_with = crate::errors::real)] mass: f64,
+        #[pyo3(from_py_with = crate::errors::real)] drag_coefficient: f64,
+        #[pyo3(from_py_with = crate::errors::real)] thrust_to_weight: f64,
+        #[pyo3(from_py_with = crate::errors::real)] margin: f64,
+        #[pyo3(from_py_with = crate::errors::real)] g: f64,
     ) -> PyResult<Self> {
         let inner = core(core_::Vehicle::from_thrust_to_weight(
             mass,
