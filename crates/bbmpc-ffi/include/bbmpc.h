@@ -117,14 +117,6 @@ typedef struct {
 } BbmpcConfig;
 
 /**
- * Opaque, caller-owned controller storage (place it anywhere: static, stack, struct).
- */
-typedef struct {
-  uint32_t magic;
-  uint64_t storage[BBMPC_CONTROLLER_STORAGE_WORDS];
-} BbmpcController;
-
-/**
  * Vehicle parameters: mass [kg], linear drag coefficient [N·s/m], tilt limits [rad], g [m/s²].
  */
 typedef struct {
@@ -149,6 +141,24 @@ typedef struct {
    */
   float g;
 } BbmpcVehicle;
+
+/**
+ * Opaque, caller-owned controller storage (place it anywhere: static, stack, struct).
+ *
+ * Guard against stale or garbage storage: `init` writes a marker, a copy of the vehicle
+ * and settings it was given, and a fingerprint of that copy; every call checks all three and
+ * answers `BBMPC_ERROR_UNINITIALIZED` if they disagree. Garbage passes only if its marker
+ * and 32-bit fingerprint both happen to match (about 1 in 2^64). Storage that once held a
+ * controller and was then partly overwritten outside the header is not detected: zero it
+ * (or call init again) before reuse.
+ */
+typedef struct {
+  uint32_t magic;
+  uint32_t fingerprint;
+  BbmpcVehicle vehicle;
+  BbmpcConfig config;
+  uint64_t storage[BBMPC_CONTROLLER_STORAGE_WORDS];
+} BbmpcController;
 
 /**
  * One tick's output (heading frame).
@@ -223,7 +233,9 @@ extern "C" {
 int32_t bbmpc_config_default(BbmpcConfig *out);
 
 /**
- * Initialises `ctrl` for `vehicle` and `config` (validated; on error `ctrl` is left unusable).
+ * Initialises `ctrl` for `vehicle` and `config`. Transactional: the controller is built and
+ * validated first, and `ctrl` is written only on success — a failed init leaves a working
+ * controller (or whatever the storage held) untouched.
  *
  * # Safety
  * Pointers must be NULL or valid for reads (`vehicle`, `config`) and writes (`ctrl`).
