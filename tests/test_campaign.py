@@ -78,3 +78,66 @@ def test_cli_executors_match_the_campaign():
     from bbmpc import cli
 
     assert cli.EXECUTORS == campaign.EXECUTORS
+
+
+def _campaign(*args: str) -> list[str]:
+    import sys
+
+    return [sys.executable, "-m", "bbmpc.cli", "campaign", "--quiet", "--workers", "2", *args]
+
+
+def test_killed_campaign_resumes_to_the_uninterrupted_csv(tmp_path):
+    """SIGTERM at a (seeded) random moment keeps every finished row; --resume completes the
+    file to exactly the uninterrupted run's. Then a line cut off mid-row (as SIGKILL leaves
+    it) is dropped and re-flown."""
+    import random
+    import signal
+    import subprocess
+    import time
+
+    n = "300"
+    full, part = tmp_path / "full.csv", tmp_path / "part.csv"
+    subprocess.run(_campaign("-n", n, "--csv", str(full)), check=True, capture_output=True)
+    at = random.Random(14).randrange(20, 250)
+    proc = subprocess.Popen(_campaign("-n", n, "--csv", str(part)), stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if part.exists() and part.read_text().count("\n") > at:
+            proc.send_signal(signal.SIGTERM)
+            break
+        time.sleep(0.005)
+    _, err = proc.communicate(timeout=60)
+    if proc.returncode == 130:  # interrupted (it may have finished first on a fast machine)
+        assert "resume with: bbmpc campaign" in err and "--resume" in err
+        kept = part.read_text().count("\n") - 1
+        assert 0 < kept < 300
+    subprocess.run(_campaign("-n", n, "--csv", str(part), "--resume"), check=True, capture_output=True)
+    assert part.read_text() == full.read_text()
+    # A kill mid-write: the last line is cut off, and two rows are gone.
+    lines = full.read_text().splitlines(keepends=True)
+    part.write_text("".join(lines[:100]) + lines[100][:25])
+    subprocess.run(_campaign("-n", n, "--csv", str(part), "--resume"), check=True, capture_output=True)
+    assert part.read_text() == full.read_text()
+
+
+def test_a_crashing_flight_is_a_row_not_a_broken_file(monkeypatch):
+    def broken(seed, estimation=False):
+        if seed == 3:
+            raise RuntimeError("boom")
+        return {"seed": seed, "success": True, "crash": False, "error": ""}
+
+    monkeypatch.setattr(campaign, "fly", broken)
+    rows = campaign.fly_chunk([2, 3, 4])
+    assert [tuple(r) for r in rows] == [campaign.COLUMNS] * 3
+    assert rows[1]["error"] == "RuntimeError: boom" and rows[1]["crash"] and not rows[1]["success"]
+
+
+def test_output_paths_are_checked_before_the_first_flight(tmp_path, capsys):
+    from bbmpc import cli
+
+    for path in (tmp_path / "missing" / "x.csv", tmp_path):
+        assert cli.main(["campaign", "-n", "5", "--quiet", "--csv", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("bbmpc: error:") and err.count("\n") == 1
+    assert cli.main(["campaign", "-n", "5", "--quiet", "--plot", str(tmp_path / "no" / "x.png")]) == 2
+    assert cli.main(["campaign", "-n", "5", "--quiet", "--resume"]) == 2

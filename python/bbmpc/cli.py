@@ -21,6 +21,8 @@ import argparse
 import csv
 import json
 import math
+import os
+import signal
 import sys
 import time
 from collections.abc import Iterable, Sequence
@@ -483,16 +485,58 @@ def cmd_campaign(a: argparse.Namespace) -> int:
         r = campaign.fly(a.replay, a.estimation)
         print(to_json(r | {"spec": vars(campaign.draw(a.replay))}))
         return 0 if r["success"] else 1
+    # Every output path is checked before the first flight.
+    for path in (a.csv, a.plot):
+        if path:
+            _check_writable(path)
+    if a.resume and not a.csv:
+        raise ValueError("--resume continues a --csv file: give it")
+    done: list[dict[str, Any]] = []
+    if a.resume and Path(a.csv).exists():
+        done = campaign.read_csv(a.csv)
+        campaign.write_csv(a.csv, done)  # drops a line cut off by a kill
+    have = {int(r["seed"]) for r in done}
+    seeds = [s for s in range(a.seed, a.seed + a.n) if s not in have]
+    csv_file = None
+    if a.csv:
+        csv_file = open(a.csv, "a" if done else "w", newline="")  # noqa: SIM115 — closed below
+        writer = csv.DictWriter(csv_file, fieldnames=campaign.COLUMNS)
+        if not done:
+            writer.writeheader()
+
+    def stream(rows: list[dict[str, Any]]) -> None:
+        if csv_file is not None:
+            writer.writerows(rows)
+            csv_file.flush()  # a kill loses at most the chunk in flight
+
     t0 = time.perf_counter()
-    with campaign.make_executor(a.executor, a.workers, a.scheduler) as ex:
-        res = campaign.run(
-            a.n,
-            executor=ex,
-            base_seed=a.seed,
-            progress=lambda it, total: _progress(it, not a.quiet, total=total, desc="flights"),
-            estimation=a.estimation,
-            workers=a.workers,
-        )
+    try:
+        with campaign.make_executor(a.executor, a.workers, a.scheduler) as ex:
+            new = campaign.run(
+                a.n,
+                executor=ex,
+                base_seed=a.seed,
+                progress=lambda it, total: _progress(it, not a.quiet, total=total, desc="flights"),
+                estimation=a.estimation,
+                workers=a.workers,
+                seeds=seeds,
+                on_rows=stream,
+            )
+    except KeyboardInterrupt:
+        if csv_file is not None:
+            csv_file.close()
+            kept = len(campaign.read_csv(a.csv))
+            print(f"bbmpc: interrupted: {kept} of {a.n} flights are in {a.csv}", file=sys.stderr)
+            print(f"resume with: bbmpc {' '.join(_resume_args())}", file=sys.stderr)
+        else:
+            print("bbmpc: interrupted (no --csv: nothing kept)", file=sys.stderr)
+        return 130
+    finally:
+        if csv_file is not None and not csv_file.closed:
+            csv_file.close()
+    res = campaign.CampaignResult(sorted(done + new.flights, key=lambda r: int(r["seed"])))
+    if a.csv:
+        campaign.write_csv(a.csv, res.flights)  # in seed order, as an uninterrupted run
     el = time.perf_counter() - t0
     summary: dict[str, Any] = {
         "flights": res.n,
@@ -524,12 +568,26 @@ def cmd_campaign(a: argparse.Namespace) -> int:
         from . import plots
 
         plots.campaign_figure(res, a.plot)
-    if a.csv:
-        with open(a.csv, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(res.flights[0]))
-            w.writeheader()
-            w.writerows(res.flights)
     return 0
+
+
+def _resume_args() -> list[str]:
+    """This command line with --resume (for the message after an interrupt)."""
+    args = sys.argv[1:]
+    return args if "--resume" in args else [*args, "--resume"]
+
+
+def _check_writable(path: str) -> None:
+    """A one-line error now, rather than a traceback after the work, if `path` cannot be
+    written: its directory must exist and be writable, and it must not be a directory."""
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise ValueError(f"{path}: is a directory")
+    if not parent.is_dir():
+        raise ValueError(f"{path}: directory {parent} does not exist")
+    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise ValueError(f"{path}: not writable")
 
 
 def cmd_offmodel(a: argparse.Namespace) -> int:
@@ -676,7 +734,15 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
     mc.add_argument("--replay", type=int, help="fly one seed and print its spec and result")
     mc.add_argument("--plot", help="distributions figure (.png)")
-    mc.add_argument("--csv", help="per-flight results (.csv)")
+    mc.add_argument(
+        "--csv",
+        help="per-flight results (.csv), streamed as flights finish, sorted by seed at the end",
+    )
+    mc.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the --csv file of an interrupted campaign: skip the seeds it holds",
+    )
     mc.add_argument(
         "--estimation", action="store_true", help="estimate wind, drag and hover thrust (default off)"
     )
@@ -753,13 +819,23 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _terminate(signum: int, frame: Any) -> None:
+    """SIGTERM as Ctrl-C: commands stop the same way (a campaign keeps its rows)."""
+    raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser()
     a = ap.parse_args(argv)
     if getattr(a, "seeds", 1) < 1:
         ap.error("--seeds must be >= 1")
+    if argv is None:  # the console script, not a call from Python
+        signal.signal(signal.SIGTERM, _terminate)
     try:
         return int(a.func(a))
+    except KeyboardInterrupt:
+        print("bbmpc: interrupted", file=sys.stderr)
+        return 130
     except ImportError as e:
         print(f"bbmpc: error: {e}", file=sys.stderr)
         return 3

@@ -21,8 +21,10 @@ of the critical axis on the controller's model from the initial state.
 
 from __future__ import annotations
 
+import csv
 import math
 import os
+import signal
 from collections.abc import Iterable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from contextlib import ExitStack, contextmanager
@@ -204,9 +206,89 @@ def chunk_size(n: int, workers: int) -> int:
     return max(1, min(MAX_CHUNK, math.ceil(n / (32 * max(1, workers)))))
 
 
+COLUMNS = (
+    "seed",
+    "distance",
+    "target_speed",
+    "mass_scale",
+    "drag_scale",
+    "latency",
+    "position_noise",
+    "velocity_noise",
+    "gust",
+    "thrust_to_weight",
+    "success",
+    "crash",
+    "error",
+    "arrival_ratio",
+    "overshoot",
+    "rest_overshoot",
+    "max_tilt",
+    "final_error",
+)
+"""The fixed columns of a campaign row (and of ``--csv``), whatever the flight did."""
+
+
 def fly_chunk(seeds: list[int], estimation: bool = False) -> list[dict[str, Any]]:
-    """Fly several seeds in one task."""
-    return [fly(s, estimation) for s in seeds]
+    """Fly several seeds in one task; every row has exactly ``COLUMNS``. A flight that raises
+    (a bug, not a controller error: those are rows already) is a failed row with its error,
+    so one flight never loses its chunk."""
+    rows = []
+    for seed in seeds:
+        try:
+            row = fly(seed, estimation)
+        except Exception as e:  # noqa: BLE001 — kept as the row's error, see the docstring
+            row = {"seed": seed, "success": False, "crash": True, "error": f"{type(e).__name__}: {e}"}
+        rows.append({c: row.get(c, float("nan")) for c in COLUMNS})
+    return rows
+
+
+def _ignore_interrupts() -> None:
+    """Pool workers leave Ctrl-C and SIGTERM to the parent, which stops the pool."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def read_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """The rows of a campaign CSV (what ``--resume`` continues from), typed as ``fly``
+    returns them. A last line cut off by a kill (no newline, or missing fields) is dropped;
+    a file with other columns is an error."""
+    with open(path, newline="") as f:
+        text = f.read()
+    if not text:
+        return []
+    lines = text.splitlines(keepends=True)
+    if not lines[-1].endswith("\n"):
+        lines = lines[:-1]
+    reader = csv.DictReader(lines)
+    if tuple(reader.fieldnames or ()) != COLUMNS:
+        raise ValueError(f"{path}: not a campaign CSV of this version (columns differ)")
+    rows = []
+    for r in reader:
+        if None in r or any(v is None for v in r.values()):
+            continue  # a cut-off row
+        rows.append({c: _parse(c, r[c]) for c in COLUMNS})
+    return rows
+
+
+def _parse(column: str, text: str) -> Any:
+    if column == "seed":
+        return int(text)
+    if column in ("success", "crash"):
+        return text == "True"
+    if column == "error":
+        return text
+    return float(text)
+
+
+def write_csv(path: str | os.PathLike[str], rows: Iterable[dict[str, Any]]) -> None:
+    """Writes `rows` sorted by seed, atomically (a temporary file renamed over `path`)."""
+    tmp = f"{os.fspath(path)}.tmp"
+    with open(tmp, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(sorted(rows, key=lambda r: int(r["seed"])))
+    os.replace(tmp, path)
 
 
 class RayExecutor(Executor):
@@ -247,7 +329,7 @@ def make_executor(
         raise ValueError(f"--scheduler is for the dask and ray executors, not {kind!r}")
     n = workers or os.cpu_count() or 1
     if kind == "process":
-        with ProcessPoolExecutor(max_workers=n) as pool:
+        with ProcessPoolExecutor(max_workers=n, initializer=_ignore_interrupts) as pool:
             yield pool
     elif kind == "thread":
         with ThreadPoolExecutor(max_workers=n) as threads:
@@ -285,21 +367,41 @@ def run(
     progress: Callable[[Iterable[Any], int], Iterable[Any]] | None = None,
     estimation: bool = False,
     workers: int | None = None,
+    seeds: Iterable[int] | None = None,
+    on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
 ) -> CampaignResult:
-    """Fly seeds base_seed … base_seed+n−1 on `executor` (default: a process pool over
-    `workers`, default all cores) in chunks of `chunksize` flights (default
-    :func:`chunk_size`); rows come back in seed order whatever the executor. `progress`
-    wraps an iterable of flights that moves as each chunk finishes."""
-    if n < 1:
+    """Fly seeds base_seed … base_seed+n−1 (or the given `seeds`) on `executor` (default: a
+    process pool over `workers`, default all cores) in chunks of `chunksize` flights
+    (default :func:`chunk_size`); rows come back in seed order whatever the executor.
+    `on_rows` gets each chunk's rows as it finishes (to stream them to a file); `progress`
+    wraps an iterable of flights that moves as each chunk finishes. On an exception
+    (Ctrl-C, SIGTERM) the chunks not started are cancelled before it propagates."""
+    todo = list(range(base_seed, base_seed + n)) if seeds is None else list(seeds)
+    if seeds is None and n < 1:
         raise ValueError(f"n must be >= 1, got {n}")
-    seeds = list(range(base_seed, base_seed + n))
-    size = chunksize or chunk_size(n, workers or os.cpu_count() or 1)
-    chunks = [seeds[i : i + size] for i in range(0, n, size)]
+    if not todo:
+        return CampaignResult([])
+    size = chunksize or chunk_size(len(todo), workers or os.cpu_count() or 1)
+    chunks = [todo[i : i + size] for i in range(0, len(todo), size)]
+    rows: list[dict[str, Any]] = []
     with ExitStack() as stack:
         ex = executor or stack.enter_context(make_executor("process", workers))
         futures = [ex.submit(fly_chunk, c, estimation) for c in chunks]
-        flights: Iterable[dict[str, Any]] = (f for fut in as_completed(futures) for f in fut.result())
+
+        def finished() -> Iterator[dict[str, Any]]:
+            for fut in as_completed(futures):
+                chunk = fut.result()
+                if on_rows is not None:
+                    on_rows(chunk)
+                yield from chunk
+
+        flights: Iterable[dict[str, Any]] = finished()
         if progress is not None:
-            flights = progress(flights, n)
-        rows = sorted(flights, key=lambda f: int(f["seed"]))
+            flights = progress(flights, len(todo))
+        try:
+            rows = sorted(flights, key=lambda f: int(f["seed"]))
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise
     return CampaignResult(rows)
