@@ -77,3 +77,68 @@ def test_bench_update_is_bounded():
     for repeat in (2**40, 2**62):
         with pytest.raises(bbmpc.BbmpcError, match="repeat"):
             bbmpc._bbmpc._bench_update(c, np.zeros((1, 3)), np.zeros((1, 3)), [1, 0, 0], repeat=repeat)
+
+
+def _cli(args, capsys):
+    from bbmpc import cli
+
+    try:
+        rc = cli.main(args)
+    except SystemExit as e:  # argparse's usage errors
+        rc = e.code
+    return rc, capsys.readouterr().err
+
+
+@pytest.fixture
+def files(tmp_path):
+    (tmp_path / "flat.toml").write_text("start = [0, 0, 1.5]\nwaypoint = [1, 2, 3]\n")
+    (tmp_path / "bool.toml").write_text(
+        "start = [0, 0, 1.5]\n[[waypoint]]\nposition = [1, 0, 1.5]\nspeed = true\n"
+    )
+    (tmp_path / "list.json").write_text("[1, 2]")
+    (tmp_path / "null.json").write_text("null")
+    big = "9" * 400
+    sets = ", ".join(
+        f'"{s}": {{"dt": [{big}, 0, 0], "dy": [0, 0, 0], "dv": [0, 0, 0]}}'
+        for s in ("forward", "backward", "sideways")
+    )
+    (tmp_path / "big.json").write_text("{" + sets + "}")
+    return tmp_path
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["fly", "{d}/flat.toml"], "waypoint[0]"),
+        (["fly", "{d}/bool.toml"], "speed: expected a number, got bool"),
+        (["fly", "{d}"], "unknown maneuver"),
+        (["fly", "{d}/none.toml"], "not found"),
+        (["fly", "forward", "--rate", "0"], "--rate"),
+        (["fly", "forward", "--duration", "1e9"], "--duration"),
+        (["fly", "forward", "--duration", "1e5"], "--duration"),
+        (["fly", "forward", "--save", "{d}/missing/x.npz"], "does not exist"),
+        (["fly", "forward", "--plot", "{d}/missing/x.png"], "does not exist"),
+        (["calibrate", "--out", "{d}/missing/x.toml"], "does not exist"),
+        (["campaign", "-n", "5", "--csv", "{d}"], "is a directory"),
+        (["fly", "forward", "--transition", "{d}/list.json"], "expected an object"),
+        (["fly", "forward", "--transition", "{d}/null.json"], "expected an object"),
+        (["fly", "forward", "--transition", "{d}/big.json"], "too large"),
+        (["campaign", "-n", "100000000000"], "-n"),
+        (["plan", "nan"], "distance"),
+    ],
+)
+def test_cli_errors_are_one_line_with_status_2(args, says, files, capsys):
+    rc, err = _cli([a.format(d=files) for a in args], capsys)
+    assert rc == 2, err
+    assert err.count("\n") == 1 and "error:" in err and says in err, err
+    assert "Traceback" not in err
+
+
+def test_cli_json_is_valid_json_when_there_is_no_arrival(capsys):
+    import json
+
+    from bbmpc import cli
+
+    assert cli.main(["fly", "forward", "--json", "--duration", "0.5"]) == 0
+    d = json.loads(capsys.readouterr().out)  # NaN would be invalid JSON
+    assert d["arrival_time"] is None

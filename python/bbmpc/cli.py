@@ -21,23 +21,23 @@ import argparse
 import csv
 import json
 import math
-import os
 import signal
 import sys
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
 from . import maneuvers as mv
 from ._bbmpc import BbmpcError, plan_axis
 from .experiments.common import CONTROLLERS, TRANSITION_SPECS, Row, make_controller, relative_to
+from .inputs import bounded, writable
 from .metrics import record_arrival_metrics
 from .presets import PAPER_SET, default_vehicle
-from .sim import SimConfig, Simulator
+from .sim import MAX_DURATION, SimConfig, Simulator
 
 Column = tuple[str, str, str]
 """(key, header, format spec) of a printed table column."""
@@ -109,18 +109,42 @@ def _progress(items: Iterable[Any], enable: bool, total: int | None = None, desc
 def _sim_parent() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(add_help=False)
     g = p.add_argument_group("vehicle and simulator")
-    g.add_argument("--tilt-deg", type=float, default=30.0, help="tilt limit [deg] (default 30)")
-    g.add_argument("--rate", type=float, default=512.0, help="control rate [Hz] (default 512)")
-    g.add_argument("--tau", type=float, default=0.04, help="attitude time constant [s] (default 0.04)")
+    g.add_argument(
+        "--tilt-deg",
+        type=bounded(float, 0.5, 89.5, "deg"),
+        default=30.0,
+        help="tilt limit [deg] (default 30)",
+    )
+    g.add_argument(
+        "--rate", type=bounded(float, 1, 10000, "Hz"), default=512.0, help="control rate [Hz] (default 512)"
+    )
+    g.add_argument(
+        "--tau",
+        type=bounded(float, 0, 2, "s"),
+        default=0.04,
+        help="attitude time constant [s] (default 0.04)",
+    )
     g.add_argument(
         "--att-rate-deg",
-        type=float,
+        type=bounded(float, 0, 1e6, "deg/s"),
         default=math.degrees(6.0),
         help="attitude rate limit [deg/s] (default 343.8 = 6 rad/s)",
     )
-    g.add_argument("--latency-ms", type=float, default=0.0, help="command latency [ms] (default 0)")
-    g.add_argument("--pos-noise", type=float, default=0.0, help="position noise std [m] (default 0)")
-    g.add_argument("--vel-noise", type=float, default=0.0, help="velocity noise std [m/s] (default 0)")
+    g.add_argument(
+        "--latency-ms",
+        type=bounded(float, 0, 1000, "ms"),
+        default=0.0,
+        help="command latency [ms] (default 0)",
+    )
+    g.add_argument(
+        "--pos-noise", type=bounded(float, 0, 10, "m"), default=0.0, help="position noise std [m] (default 0)"
+    )
+    g.add_argument(
+        "--vel-noise",
+        type=bounded(float, 0, 10, "m/s"),
+        default=0.0,
+        help="velocity noise std [m/s] (default 0)",
+    )
     g.add_argument(
         "--transition",
         default=None,
@@ -135,7 +159,7 @@ def _sim_parent() -> argparse.ArgumentParser:
     )
     g.add_argument(
         "--wind",
-        type=float,
+        type=bounded(float, -100, 100, "m/s"),
         nargs=2,
         default=(0.0, 0.0),
         metavar=("X", "Y"),
@@ -488,7 +512,7 @@ def cmd_campaign(a: argparse.Namespace) -> int:
     # Every output path is checked before the first flight.
     for path in (a.csv, a.plot):
         if path:
-            _check_writable(path)
+            writable(path)
     if a.resume and not a.csv:
         raise ValueError("--resume continues a --csv file: give it")
     done: list[dict[str, Any]] = []
@@ -577,19 +601,6 @@ def _resume_args() -> list[str]:
     return args if "--resume" in args else [*args, "--resume"]
 
 
-def _check_writable(path: str) -> None:
-    """A one-line error now, rather than a traceback after the work, if `path` cannot be
-    written: its directory must exist and be writable, and it must not be a directory."""
-    p = Path(path)
-    parent = p.parent if str(p.parent) else Path(".")
-    if p.is_dir():
-        raise ValueError(f"{path}: is a directory")
-    if not parent.is_dir():
-        raise ValueError(f"{path}: directory {parent} does not exist")
-    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
-        raise ValueError(f"{path}: not writable")
-
-
 def cmd_offmodel(a: argparse.Namespace) -> int:
     from .experiments import offmodel, tuning
     from .pid import PidController, PidGains
@@ -663,7 +674,7 @@ def cmd_identify(a: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
+    ap = OneLineErrors(
         prog="bbmpc",
         description="Bang-bang MPC for quadcopters",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -686,13 +697,18 @@ def build_parser() -> argparse.ArgumentParser:
         "--vehicle", default="hummingbird", help="RotorPy vehicle: hummingbird (default), crazyflie"
     )
     r.add_argument(
-        "--rotorpy-rate", type=float, default=250.0, help="RotorPy control/step rate [Hz] (default 250)"
+        "--rotorpy-rate",
+        type=bounded(float, 10, 10000, "Hz"),
+        default=250.0,
+        help="RotorPy control/step rate [Hz] (default 250)",
     )
 
     c = sub.add_parser(
         "compare", parents=[sim, out, rotorpy], help="fly the paper's maneuver set and the circle"
     )
-    c.add_argument("--seeds", type=int, default=1, help="noise seeds per maneuver, n (default 1)")
+    c.add_argument(
+        "--seeds", type=bounded(int, 1, 1000), default=1, help="noise seeds per maneuver, n (default 1)"
+    )
     c.add_argument("--out", default="out", help="directory for figures (default out/)")
     c.add_argument("--no-plots", action="store_true", help="write no figures")
     c.add_argument("--csv", action="store_true", help="print Table 3 as CSV")
@@ -707,8 +723,13 @@ def build_parser() -> argparse.ArgumentParser:
         choices=CONTROLLERS,
         help="pid, bang-bang uncompensated or compensated (default bangbang-comp)",
     )
-    f.add_argument("--duration", type=float, default=None, help="flight time [s] (default: the maneuver's)")
-    f.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    f.add_argument(
+        "--duration",
+        type=bounded(float, 1e-3, MAX_DURATION, "s"),
+        default=None,
+        help="flight time [s] (default: the maneuver's)",
+    )
+    f.add_argument("--seed", type=bounded(int, 0, 2**63 - 1), default=0, help="noise seed (default 0)")
     f.add_argument("--save", help="save the record (.npz or .csv)")
     f.add_argument("--plot", help="write a figure (.png)")
     f.set_defaults(func=cmd_fly)
@@ -716,12 +737,25 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "plan", parents=[out], help="print the bang-bang plan of one move (degrees in and out)"
     )
-    p.add_argument("distance", type=float, help="distance to the target [m]")
+    p.add_argument("distance", type=bounded(float, -1e5, 1e5, "m"), help="distance to the target [m]")
     p.add_argument(
-        "--speed", type=float, default=0.0, help="initial speed toward the target [m/s] (default 0)"
+        "--speed",
+        type=bounded(float, -1e3, 1e3, "m/s"),
+        default=0.0,
+        help="initial speed toward the target [m/s] (default 0)",
     )
-    p.add_argument("--target-speed", type=float, default=0.0, help="speed at the target [m/s] (default 0)")
-    p.add_argument("--tilt-deg", type=float, default=30.0, help="tilt limit [deg] (default 30)")
+    p.add_argument(
+        "--target-speed",
+        type=bounded(float, 0, 1e3, "m/s"),
+        default=0.0,
+        help="speed at the target [m/s] (default 0)",
+    )
+    p.add_argument(
+        "--tilt-deg",
+        type=bounded(float, 0.5, 89.5, "deg"),
+        default=30.0,
+        help="tilt limit [deg] (default 30)",
+    )
     p.set_defaults(func=cmd_plan)
 
     t = sub.add_parser(
@@ -730,9 +764,11 @@ def build_parser() -> argparse.ArgumentParser:
     t.set_defaults(func=cmd_tune_pid)
 
     mc = sub.add_parser("campaign", parents=[out], help="Monte Carlo campaign under faults (parallel)")
-    mc.add_argument("-n", type=int, default=1000, help="number of flights (default 1000)")
-    mc.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
-    mc.add_argument("--replay", type=int, help="fly one seed and print its spec and result")
+    mc.add_argument("-n", type=bounded(int, 1, 10**7), default=1000, help="number of flights (default 1000)")
+    mc.add_argument("--seed", type=bounded(int, 0, 2**62), default=0, help="first seed (default 0)")
+    mc.add_argument(
+        "--replay", type=bounded(int, 0, 2**63 - 1), help="fly one seed and print its spec and result"
+    )
     mc.add_argument("--plot", help="distributions figure (.png)")
     mc.add_argument(
         "--csv",
@@ -753,7 +789,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="where to fly: local processes, threads, a Dask or a Ray cluster (default process)",
     )
     mc.add_argument(
-        "--workers", type=int, help="worker processes/threads (default: the cores here; local clusters too)"
+        "--workers",
+        type=bounded(int, 1, 1024),
+        help="worker processes/threads (default: the cores here; local clusters too)",
     )
     mc.add_argument(
         "--scheduler",
@@ -764,11 +802,11 @@ def build_parser() -> argparse.ArgumentParser:
     mc.set_defaults(func=cmd_campaign)
 
     om = sub.add_parser("offmodel", parents=[out], help="off-model suite: the adaptive controller vs the PID")
-    om.add_argument("-n", type=int, default=50, help="flights per controller (default 50)")
-    om.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    om.add_argument("-n", type=bounded(int, 1, 10**5), default=50, help="flights per controller (default 50)")
+    om.add_argument("--seed", type=bounded(int, 0, 2**62), default=0, help="first seed (default 0)")
     om.add_argument(
         "--pid-gains",
-        type=float,
+        type=bounded(float, 0, 1e4),
         nargs=2,
         metavar=("KP_POS", "KP_VEL"),
         help="PID gains (default: tuned by grid and refinement first, ~1 min)",
@@ -782,7 +820,9 @@ def build_parser() -> argparse.ArgumentParser:
     idp.set_defaults(func=cmd_identify)
 
     t1 = sub.add_parser("table1", parents=[sim, out], help="Table 1 against minimum snap and minimum time")
-    t1.add_argument("--intervals", type=int, default=60, help="shooting intervals per leg (default 60)")
+    t1.add_argument(
+        "--intervals", type=bounded(int, 4, 1000), default=60, help="shooting intervals per leg (default 60)"
+    )
     t1.add_argument("--plot", help="write the trajectories figure (.png), like Fig. 5")
     t1.set_defaults(func=cmd_table1)
 
@@ -796,13 +836,18 @@ def build_parser() -> argparse.ArgumentParser:
     cal.set_defaults(func=cmd_calibrate)
 
     comp = sub.add_parser("compensation", parents=[sim, out], help="Table 3 for each compensation mode")
-    comp.add_argument("--seeds", type=int, default=1, help="noise seeds per maneuver (default 1)")
     comp.add_argument(
-        "--warmup", type=int, default=2, help="rounds flown before the online mode counts (default 2)"
+        "--seeds", type=bounded(int, 1, 1000), default=1, help="noise seeds per maneuver (default 1)"
+    )
+    comp.add_argument(
+        "--warmup",
+        type=bounded(int, 0, 100),
+        default=2,
+        help="rounds flown before the online mode counts (default 2)",
     )
     comp.add_argument(
         "--online-duration",
-        type=float,
+        type=bounded(float, 0, 2, "s"),
         default=0.335,
         help="forced braking of the online mode [s] (default 0.335)",
     )
@@ -812,11 +857,39 @@ def build_parser() -> argparse.ArgumentParser:
         "sweep-compensation", parents=[sim, out], help="Fig. 8: velocity error vs compensation"
     )
     sw.add_argument("--maneuver", default="forward", help="maneuver name (default forward)")
-    sw.add_argument("--max-factor", type=float, default=2.0, help="largest loss scale factor (default 2)")
-    sw.add_argument("--steps", type=int, default=11, help="number of factors from 0 (default 11)")
+    sw.add_argument(
+        "--max-factor", type=bounded(float, 0, 100), default=2.0, help="largest loss scale factor (default 2)"
+    )
+    sw.add_argument(
+        "--steps", type=bounded(int, 2, 1000), default=11, help="number of factors from 0 (default 11)"
+    )
     sw.add_argument("--plot", help="write the figure (.png)")
     sw.set_defaults(func=cmd_sweep)
     return ap
+
+
+class OneLineErrors(argparse.ArgumentParser):
+    """Usage errors as one line on stderr and exit status 2, like every other error of the
+    CLI (``--help`` still shows the usage); subcommands inherit it."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _check_outputs(a: argparse.Namespace) -> None:
+    """Every file a command will write is checked before it flies anything: a one-line
+    error now instead of a traceback (or lost work) at the end."""
+    for name in ("save", "plot", "csv"):
+        path = getattr(a, name, None)
+        if isinstance(path, str):
+            writable(path)
+    out = getattr(a, "out", None)
+    if isinstance(out, str):
+        if a.func is cmd_compare:
+            if not getattr(a, "no_plots", False):
+                Path(out).mkdir(parents=True, exist_ok=True)  # figures go in this directory
+        else:
+            writable(out)
 
 
 def _terminate(signum: int, frame: Any) -> None:
@@ -832,6 +905,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if argv is None:  # the console script, not a call from Python
         signal.signal(signal.SIGTERM, _terminate)
     try:
+        _check_outputs(a)
         return int(a.func(a))
     except KeyboardInterrupt:
         print("bbmpc: interrupted", file=sys.stderr)

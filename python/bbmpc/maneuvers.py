@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from . import inputs
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -165,21 +167,39 @@ def get(name: str) -> Maneuver:
 
 
 def from_dict(d: dict[str, Any]) -> Maneuver:
-    """Build a maneuver from a dict (the TOML layout)."""
-    try:
-        wps = [
-            Waypoint(_vec3("waypoint.position", w["position"]), float(w.get("speed", 0.0)))
-            for w in d["waypoint"]
-        ]
-        return Maneuver(
-            name=str(d.get("name", "custom")),
-            start=_vec3("start", d["start"]),
-            waypoints=wps,
-            threshold=float(d.get("threshold", 0.7)),
-            duration=float(d.get("duration", 6.0)),
+    """Build a maneuver from a dict (the TOML layout); strict: tables where tables belong,
+    numbers (not bools or strings) where numbers belong, no unknown keys."""
+    d = inputs.table("maneuver", d)
+    unknown = set(d) - {"name", "start", "waypoint", "threshold", "duration"}
+    if unknown:
+        raise ValueError(f"maneuver: unknown keys {sorted(unknown)}")
+    if "start" not in d or "waypoint" not in d:
+        raise ValueError("maneuver definition needs 'start' and at least one [[waypoint]]")
+    raw = d["waypoint"]
+    if not isinstance(raw, list) or not raw:
+        raise ValueError("waypoint: expected [[waypoint]] tables, each with a position")
+    wps = []
+    for i, w in enumerate(raw):
+        w = inputs.table(f"waypoint[{i}]", w)
+        extra = set(w) - {"position", "speed"}
+        if extra or "position" not in w:
+            raise ValueError(f"waypoint[{i}]: expected keys position (and speed), got {sorted(w)}")
+        wps.append(
+            Waypoint(
+                inputs.vec3(f"waypoint[{i}].position", w["position"]),
+                inputs.number(f"waypoint[{i}].speed", w.get("speed", 0.0)),
+            )
         )
-    except KeyError as e:
-        raise ValueError(f"maneuver definition is missing {e}") from e
+    name = d.get("name", "custom")
+    if not isinstance(name, str):
+        raise ValueError("name: expected a string")
+    return Maneuver(
+        name=name,
+        start=inputs.vec3("start", d["start"]),
+        waypoints=wps,
+        threshold=inputs.number("threshold", d.get("threshold", 0.7)),
+        duration=inputs.number("duration", d.get("duration", 6.0)),
+    )
 
 
 def load(path: str | os.PathLike[str]) -> Maneuver:
@@ -194,10 +214,13 @@ def load(path: str | os.PathLike[str]) -> Maneuver:
     speed = 0
     """
     p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"maneuver file not found (or not a file): {p}")
     try:
         d = tomllib.loads(p.read_text())
-    except FileNotFoundError as e:
-        raise ValueError(f"maneuver file not found: {p}") from e
-    except tomllib.TOMLDecodeError as e:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise ValueError(f"{p}: invalid TOML: {e}") from e
-    return from_dict(d)
+    try:
+        return from_dict(d)
+    except ValueError as e:
+        raise ValueError(f"{p}: {e}") from e

@@ -15,11 +15,12 @@ File layout (each set is three rows ``[xi0, xi_dTheta, xi_vi]`` for dt [s], dy [
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 from pathlib import Path
 from typing import Any
+
+from . import inputs
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -33,7 +34,10 @@ ROWS = ("dt", "dy", "dv")
 def _parse(path: Path) -> dict[str, Any]:
     text = path.read_bytes()
     if path.suffix.lower() == ".json":
-        return dict(json.loads(text))
+        data = json.loads(text)
+        if not isinstance(data, dict):
+            raise ValueError(f"{path}: expected an object with forward, backward, sideways")
+        return data
     return tomllib.loads(text.decode())
 
 
@@ -55,10 +59,7 @@ def load_regression(path: str | os.PathLike[str]) -> dict[str, list[list[float]]
             row = data[s].get(r) if isinstance(data[s], dict) else None
             if not isinstance(row, list) or len(row) != 3:
                 raise ValueError(f"{p}: [{s}].{r} must be a list of 3 numbers")
-            vals = [float(x) for x in row]
-            if not all(math.isfinite(x) for x in vals):
-                raise ValueError(f"{p}: [{s}].{r} has a non-finite value")
-            rows.append(vals)
+            rows.append([inputs.number(f"{p}: [{s}].{r}[{i}]", x) for i, x in enumerate(row)])
         out[s] = rows
     return out
 
