@@ -106,8 +106,8 @@ def _progress(items: Iterable[Any], enable: bool, total: int | None = None, desc
     return tqdm(items, total=total, file=sys.stderr, leave=False, desc=desc)
 
 
-def _sim_parent() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(add_help=False)
+def _sim_parent() -> OneLineErrors:
+    p = OneLineErrors(add_help=False)
     g = p.add_argument_group("vehicle and simulator")
     g.add_argument(
         "--tilt-deg",
@@ -168,8 +168,8 @@ def _sim_parent() -> argparse.ArgumentParser:
     return p
 
 
-def _output_parent() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(add_help=False)
+def _output_parent() -> OneLineErrors:
+    p = OneLineErrors(add_help=False)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
@@ -673,7 +673,7 @@ def cmd_identify(a: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> OneLineErrors:
     ap = OneLineErrors(
         prog="bbmpc",
         description="Bang-bang MPC for quadcopters",
@@ -685,7 +685,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--version", action="version", version=f"bbmpc {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     sim, out = _sim_parent(), _output_parent()
-    rotorpy = argparse.ArgumentParser(add_help=False)
+    rotorpy = OneLineErrors(add_help=False)
     r = rotorpy.add_argument_group("RotorPy")
     r.add_argument(
         "--sim",
