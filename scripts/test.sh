@@ -13,6 +13,7 @@ echo "== no_std tests";  cargo test -p bbmpc-core --no-default-features --releas
 echo "== ffi fmt/clippy"; (cd crates/bbmpc-ffi && cargo fmt -- --check && cargo clippy --release -- -D warnings)
 echo "== ffi + C";       bash scripts/ffi.sh
 echo "== Cortex-M4F";    bash scripts/mcu.sh
+echo "== fuzz";          bash scripts/fuzz.sh
 echo "== ruff";          ruff check python tests benches && ruff format --check python tests benches
 echo "== mypy";          python -m mypy python/bbmpc
 echo "== stubtest";      python -m mypy.stubtest bbmpc._bbmpc
