@@ -238,6 +238,56 @@ def cmd_compare_rotorpy(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare_crazyflow(a: argparse.Namespace) -> int:
+    from . import crazyflow_sim as cs
+    from .experiments import crazyflow as cc
+
+    t0 = time.perf_counter()
+    idn = cs.identified()
+    rows, recs = cc.fly_set(
+        a.tilt_deg, progress=lambda j: _progress(j, not a.quiet, desc="Crazyflow flights")
+    )
+    circle = cc.fly_circle(a.tilt_deg) if a.circle else []
+    earlier = cc.summary(rows)
+    optimum = {m: cc.optimum(m, a.tilt_deg) for m in PAPER_SET}
+    ratios = {f"{r.maneuver}/{r.controller}": r.arrival_time / optimum[r.maneuver] for r in rows}
+    if a.json:
+        print(
+            to_json(
+                {
+                    "identified": {"mass": idn.mass, "drag_rate": idn.drag_rate, **vars(idn.attitude)},
+                    "table3": [r.as_dict() for r in rows],
+                    "earlier_than_pid": earlier,
+                    "arrival_over_optimum": ratios,
+                    "circle": circle,
+                }
+            )
+        )
+    else:
+        att = idn.attitude
+        print(
+            f"Crazyflow (cf21B_500, so_rpy_rotor_drag); identified: mass {idn.mass:.4f} kg, "
+            f"drag rate {idn.drag_rate:.3f} 1/s, attitude wn {att.natural_frequency:.2f} rad/s, "
+            f"zeta {att.damping:.3f}, {att.max_rate:.2f} rad/s, delay {att.delay * 1e3:.1f} ms, "
+            f"static gain {att.static_gain:.3f}"
+        )
+        emit(rows, columns=TABLE3_COLUMNS)
+        print("\nArrival relative to PID (positive = earlier), and over the instant-attitude optimum:")
+        for k, v in earlier.items():
+            print(f"  {k:<36} {100 * v:+6.1f} %   {ratios[k]:.3f}")
+        for c in circle:
+            print(
+                f"circle {c['controller']:<18} laps={c['laps']} mean lap {c['mean_lap_time']:.3f} s, "
+                f"mean min. distance {c['mean_min_distance']:.3f} m"
+            )
+        print(f"({time.perf_counter() - t0:.0f} s)")
+    if not a.no_plots:
+        from . import plots
+
+        plots.comparison_figure(rows, Path(a.out) / "crazyflow-comparison.png")
+    return 0
+
+
 def _write_compare_figures(rows: list[Row], recs: Any, circle: Any, crecs: Any, out: Path) -> list[Path]:
     from . import plots
 
@@ -262,6 +312,8 @@ def _write_compare_figures(rows: list[Row], recs: Any, circle: Any, crecs: Any, 
 def cmd_compare(a: argparse.Namespace) -> int:
     if a.sim == "rotorpy":
         return cmd_compare_rotorpy(a)
+    if a.sim == "crazyflow":
+        return cmd_compare_crazyflow(a)
     from .experiments.table3 import fly_circle, fly_point_to_point
 
     veh = default_vehicle(a.tilt_deg)
@@ -368,7 +420,15 @@ def cmd_tune_pid(a: argparse.Namespace) -> int:
     from .experiments import tuning
     from .pid import PidController, PidGains
 
-    if a.sim == "rotorpy":
+    if a.sim == "crazyflow":
+        from . import crazyflow_sim as cs
+        from .experiments import crazyflow as cc
+
+        def fly_crazyflow(gains: PidGains, m: mv.Maneuver) -> Any:
+            return cs.fly(cc.controller("pid", a.tilt_deg, gains), m, duration=5.0)
+
+        best, points = tuning.tune(("forward", "sideways"), fly_crazyflow, cc.GRID)
+    elif a.sim == "rotorpy":
         from . import rotorpy_sim as rs
         from .experiments import rotorpy as rc
 
@@ -689,9 +749,10 @@ def build_parser() -> OneLineErrors:
     r = rotorpy.add_argument_group("RotorPy")
     r.add_argument(
         "--sim",
-        choices=("bbmpc", "rotorpy"),
+        choices=("bbmpc", "rotorpy", "crazyflow"),
         default="bbmpc",
-        help="simulator: this package's (default) or RotorPy (needs the [rotorpy] extra)",
+        help="simulator: this package's (default), RotorPy (the [rotorpy] extra) or Crazyflow "
+        "(the [crazyflow] extra; Crazyflie cf21B_500 at 500 Hz)",
     )
     r.add_argument(
         "--vehicle", default="hummingbird", help="RotorPy vehicle: hummingbird (default), crazyflie"
