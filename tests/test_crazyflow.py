@@ -8,6 +8,8 @@ import math
 import pytest
 
 pytest.importorskip("crazyflow")
+# MuJoCo and JAX warn about their own internals (spec prefixes, deprecations) on import.
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning", "ignore::DeprecationWarning")
 
 import bbmpc  # noqa: E402
 from bbmpc import crazyflow_sim as cs  # noqa: E402

@@ -14,7 +14,16 @@ import numpy as np  # noqa: E402
 
 from .record import FlightRecord  # noqa: E402
 
-COLORS = {"pid": "tab:red", "bangbang": "tab:blue", "bangbang-comp": "tab:green"}
+COLORS = {
+    "pid": "tab:red",
+    "bangbang": "tab:blue",
+    "bangbang-comp": "tab:green",
+    "bangbang-online": "tab:purple",
+    "bangbang-2nd": "tab:olive",
+    "bangbang-adaptive": "tab:orange",
+    "se3-minsnap": "tab:gray",
+}
+"""One colour per controller name across every figure."""
 
 
 def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
