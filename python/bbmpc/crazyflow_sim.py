@@ -172,7 +172,15 @@ def fly(
     )
 
 
-def identification_record(tilt: float = math.radians(25), axis: str = "pitch") -> FlightRecord:
+IDENTIFICATION_TILT = math.radians(35)
+"""Step size of the identification record: at least the largest command the flights send
+(30° divided by the static gain 0.894 is 33.6°). Fitted on smaller steps (±25°), the loop's
+apparent rate limit came out at 4.71 rad/s instead of 6.33 (not binding in flight): the model
+then predicted too slow a flip, switched early, stopped short and crawled the last 0.2 m
+(forward 2.014 s instead of 1.790 s)."""
+
+
+def identification_record(tilt: float = IDENTIFICATION_TILT, axis: str = "pitch") -> FlightRecord:
     """An open-loop Crazyflow flight for :func:`bbmpc.identify`: hover, then steps of the
     tilt command to ±`tilt` and back (flips included) with altitude-holding thrust, raw
     commands (no gain correction)."""
