@@ -86,6 +86,22 @@ def _campaign(*args: str) -> list[str]:
     return [sys.executable, "-m", "bbmpc.cli", "campaign", "--quiet", "--workers", "2", *args]
 
 
+def _processes_mentioning(text: str) -> list[int]:
+    """PIDs whose command line contains `text` (Linux /proc; forked pool workers share the
+    parent's command line)."""
+    from pathlib import Path
+
+    pids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if text in (d / "cmdline").read_bytes().decode(errors="replace"):
+                    pids.append(int(d.name))
+            except OSError:
+                pass
+    return pids
+
+
 def test_killed_campaign_resumes_to_the_uninterrupted_csv(tmp_path):
     """SIGTERM at a (seeded) random moment keeps every finished row; --resume completes the
     file to exactly the uninterrupted run's. Then a line cut off mid-row (as SIGKILL leaves
@@ -107,10 +123,12 @@ def test_killed_campaign_resumes_to_the_uninterrupted_csv(tmp_path):
             break
         time.sleep(0.005)
     _, err = proc.communicate(timeout=60)
+    print("campaign exit status", proc.returncode)
     if proc.returncode == 130:  # interrupted (it may have finished first on a fast machine)
         assert "resume with: bbmpc campaign" in err and "--resume" in err
         kept = part.read_text().count("\n") - 1
         assert 0 < kept < 300
+        assert not _processes_mentioning(str(part)), "a pool worker outlived the campaign"
     subprocess.run(_campaign("-n", n, "--csv", str(part), "--resume"), check=True, capture_output=True)
     assert part.read_text() == full.read_text()
     # A kill mid-write: the last line is cut off, and two rows are gone.
