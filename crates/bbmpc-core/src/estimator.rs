@@ -129,6 +129,10 @@ pub struct Estimates<T> {
 const TRANSIENT_TILT: f64 = 0.15;
 /// ... or the expected attitude is running at (nearly) the rate limit, i.e. flipping.
 const RATE_LIMITED_FRACTION: f64 = 0.9;
+/// A typical thrust lag of small multirotors [s] (Crazyflow's Crazyflie: 88 ms).
+const THRUST_LAG: f64 = 0.1;
+/// Learning pauses while the thrust command is this fraction of g away from its lagged value.
+const THRUST_TRANSIENT: f64 = 0.1;
 /// Per-tick constants of the second-order attitude model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct SecondOrderStep<T> {
@@ -151,6 +155,8 @@ pub struct Estimator<T> {
     pz: Matrix2<T>,
     /// The vertical acceleration the last command applies at the expected tilt [m/s²].
     az: T,
+    /// The altitude hold's command, low-passed with a typical thrust lag (see `command`).
+    az_slow: T,
     started: bool,
     /// Expected (pitch, roll) [rad] delivered by the attitude loop, and their rates [rad/s]
     /// (second-order model only).
@@ -217,6 +223,7 @@ impl<T: Real> Estimator<T> {
             z: Vector2::zeros(),
             pz: Matrix2::zeros(),
             az: T::zero(),
+            az_slow: T::zero(),
             started: false,
             attitude: [T::zero(); 2],
             attitude_rate: [T::zero(); 2],
@@ -429,6 +436,13 @@ impl<T: Real> Estimator<T> {
             *angle += step;
             settled &= (cmd - *angle).abs() <= big && step.abs() < fast;
         }
+        // A changing thrust command passes through the rotors' lag, which the model does not
+        // know: during a climb's start and stop its horizontal effect would be learnt as a
+        // disturbance (Crazyflow's forward-up learnt a tailwind and arrived 10 % late). Learn
+        // only while the command is steady (a steady offset, e.g. a heavier plant, is fine).
+        let lagged = dt / (dt + c(THRUST_LAG));
+        self.az_slow += (az - self.az_slow) * lagged;
+        settled &= (az - self.az_slow).abs() <= vehicle.g * c(THRUST_TRANSIENT);
         self.settled_for = if settled {
             self.settled_for + dt
         } else {
@@ -532,6 +546,36 @@ mod tests {
         // Before the expected attitude settles (the first 0.1 s and each flip) nothing learns.
         let e = run([1.0, 0.0], 0.56 / 0.42, 0.0, 0.05).estimates();
         assert_eq!((e.updates, e.disturbance), (0, [0.0, 0.0]), "{e:?}");
+    }
+
+    #[test]
+    fn pauses_while_the_thrust_command_changes_and_learns_at_a_steady_offset() {
+        // Level flight at rest; the altitude hold steps its command to +0.3 g at 0.5 s and
+        // holds it (a heavier plant needs that for the whole flight).
+        let veh = vehicle();
+        let dt = 1.0 / 512.0;
+        let mut est = Estimator::new(&veh, dt, None, EstimatorConfig::default());
+        let level = Tilt::from_angles(0.0, 0.0);
+        let heading = Heading::new(0.0);
+        let mut updates_at = |est: &mut Estimator<f64>, ticks: u32, az: f64| {
+            for _ in 0..ticks {
+                est.observe([0.0; 3], dt);
+                est.command(&veh, &level, az, &heading, dt);
+            }
+            est.estimates().updates
+        };
+        let before = updates_at(&mut est, 256, 0.0);
+        assert!(before > 100, "learns in steady level flight: {before}");
+        // Right after the step the command is far from its lagged value: no learning.
+        let just_after = updates_at(&mut est, 40, 0.3 * veh.g);
+        assert_eq!(
+            just_after,
+            before + 1,
+            "paused through the thrust transient"
+        );
+        // Once the lagged command has caught up (and the settle time passed), it learns again.
+        let later = updates_at(&mut est, 512, 0.3 * veh.g);
+        assert!(later > just_after + 300, "{later} vs {just_after}");
     }
 
     #[test]
