@@ -557,7 +557,7 @@ mod tests {
         let mut est = Estimator::new(&veh, dt, None, EstimatorConfig::default());
         let level = Tilt::from_angles(0.0, 0.0);
         let heading = Heading::new(0.0);
-        let mut updates_at = |est: &mut Estimator<f64>, ticks: u32, az: f64| {
+        let updates_at = |est: &mut Estimator<f64>, ticks: u32, az: f64| {
             for _ in 0..ticks {
                 est.observe([0.0; 3], dt);
                 est.command(&veh, &level, az, &heading, dt);
