@@ -125,6 +125,8 @@ pub struct Plant {
     step: Propagator<f64>,
     /// (cos, sin) of the gust direction.
     gust_axis: (f64, f64),
+    /// Cd/m [1/s], once.
+    drag_rate: f64,
     /// The thrust direction of the last mid-step attitude, reused while it holds.
     body: Option<((f64, f64), [f64; 3])>,
 }
@@ -152,6 +154,7 @@ impl Plant {
             cfg.physics_dt,
         );
         Ok(Plant {
+            drag_rate: cfg.drag_rate(),
             first_order,
             step,
             gust_axis,
@@ -181,12 +184,25 @@ impl Plant {
             } else {
                 cmd
             };
-            self.step(applied, t + s as f64 * self.cfg.physics_dt, heading)?;
+            self.step(applied, t + s as f64 * self.cfg.physics_dt, heading);
         }
-        Ok(())
+        // Once a control period: a non-finite state stays non-finite, so nothing is missed.
+        if self
+            .position
+            .iter()
+            .chain(&self.velocity)
+            .all(|x| x.is_finite())
+        {
+            Ok(())
+        } else {
+            Err(SimError::Plant(format!(
+                "the state left the finite range (position {:?}, velocity {:?})",
+                self.position, self.velocity
+            )))
+        }
     }
 
-    fn step(&mut self, cmd: Cmd, ts: f64, (cy, sy): (f64, f64)) -> Result<(), SimError> {
+    fn step(&mut self, cmd: Cmd, ts: f64, (cy, sy): (f64, f64)) {
         let c = &self.cfg;
         let h = c.physics_dt;
         let [pc, rc, thrust] = cmd;
@@ -232,7 +248,7 @@ impl Plant {
             wind[0] += gust * self.gust_axis.0;
             wind[1] += gust * self.gust_axis.1;
         }
-        let k = c.drag_rate();
+        let k = self.drag_rate;
         let acc = [
             f * (cy * bx - sy * by) + k * wind[0],
             f * (sy * bx + cy * by) + k * wind[1],
@@ -242,19 +258,6 @@ impl Plant {
             let s = self.step.apply(AxisState::new(*p, *v), a);
             *p = s.position;
             *v = s.velocity;
-        }
-        if self
-            .position
-            .iter()
-            .chain(&self.velocity)
-            .all(|x| x.is_finite())
-        {
-            Ok(())
-        } else {
-            Err(SimError::Plant(format!(
-                "the state left the finite range (position {:?}, velocity {:?})",
-                self.position, self.velocity
-            )))
         }
     }
 }

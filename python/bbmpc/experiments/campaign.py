@@ -134,7 +134,8 @@ def fly(seed: int, estimation: bool = False) -> dict[str, Any]:
             "max_tilt": float("nan"),
         }
     target = np.asarray(spec.target)
-    d = np.linalg.norm(rec.position - target, axis=1)
+    offset = rec.position - target
+    d = np.sqrt(np.einsum("ij,ij->i", offset, offset))
     last = rec.time >= rec.time[-1] - 1.0
     tilt = float(np.abs(rec.command[:, :2]).max())
     finite = bool(np.isfinite(rec.command).all())
