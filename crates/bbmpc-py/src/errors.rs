@@ -94,13 +94,21 @@ pub fn real(obj: &Bound<'_, PyAny>) -> PyResult<f64> {
     })
 }
 
-/// [`real`] for an argument that may be None.
-pub fn real_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+/// `parse(obj)` unless `obj` is None.
+fn or_none<T>(
+    obj: &Bound<'_, PyAny>,
+    parse: fn(&Bound<'_, PyAny>) -> PyResult<T>,
+) -> PyResult<Option<T>> {
     if obj.is_none() {
         Ok(None)
     } else {
-        real(obj).map(Some)
+        parse(obj).map(Some)
     }
+}
+
+/// [`real`] for an argument that may be None.
+pub fn real_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+    or_none(obj, real)
 }
 
 /// A count argument (`#[pyo3(from_py_with = count)]`): a non-negative int up to 2^32 − 1 (the
@@ -114,11 +122,7 @@ pub fn count(obj: &Bound<'_, PyAny>) -> PyResult<u32> {
 
 /// [`count`] for an argument that may be None.
 pub fn count_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<u32>> {
-    if obj.is_none() {
-        Ok(None)
-    } else {
-        count(obj).map(Some)
-    }
+    or_none(obj, count)
 }
 
 /// A size argument: a non-negative int that fits a `usize`.
@@ -138,12 +142,14 @@ pub fn size(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
 
 /// A flag argument that may be None: True or False (Python or numpy), not 1 or 1.0.
 pub fn flag_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<bool>> {
-    if obj.is_none() {
-        return Ok(None);
-    }
+    or_none(obj, flag)
+}
+
+/// True or False (Python or numpy).
+fn flag(obj: &Bound<'_, PyAny>) -> PyResult<bool> {
     let name = type_name(obj);
     if obj.is_instance_of::<PyBool>() || name == "bool" || name == "bool_" {
-        obj.is_truthy().map(Some)
+        obj.is_truthy()
     } else {
         Err(err(format!("expected True or False, got a {name}")))
     }

@@ -14,7 +14,7 @@ import numpy as np
 from .. import maneuvers as mv
 from .._bbmpc import Controller, OnlineTransition, RateLimitedTransition, Vehicle
 from ..maneuvers import Maneuver
-from ..metrics import ArrivalMetrics, record_arrival_metrics
+from ..metrics import ArrivalMetrics, lap_metrics, record_arrival_metrics
 from ..pid import PidController
 from ..record import FlightRecord
 from ..sim import SimConfig
@@ -170,6 +170,21 @@ def fly_rows(
                 results.append(record_arrival_metrics(rec, m.start, m.target.position, m.target.speed))
             rows.append(Row.mean(m_name, c_name, results))
     return rows, records
+
+
+def lap_row(controller: str, rec: FlightRecord, maneuver: Maneuver) -> dict[str, Any]:
+    """One controller's row of a waypoint (circle) flight: laps completed of those flown, mean
+    lap time and the closest approach to the waypoints (see :func:`bbmpc.metrics.lap_metrics`)."""
+    lm = lap_metrics(rec, [w.position for w in maneuver.waypoints], maneuver.lap_length)
+    return {
+        "controller": controller,
+        "laps": len(lm.lap_times),
+        "laps_flown": maneuver.laps,
+        "lap_times": lm.lap_times,
+        "mean_lap_time": lm.mean_lap_time,
+        "mean_min_distance": lm.mean_min_distance,
+        "min_distances": lm.min_distances,
+    }
 
 
 def relative_to(rows: list[Row], reference: str = "pid") -> list[dict[str, Any]]:

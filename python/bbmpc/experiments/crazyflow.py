@@ -13,11 +13,10 @@ from .. import crazyflow_sim as cs
 from .. import maneuvers as mv
 from .._bbmpc import Controller, Vehicle, plan_axis
 from ..maneuvers import Maneuver
-from ..metrics import lap_metrics
 from ..pid import PidController, PidGains
 from ..presets import PAPER_SET
 from ..record import FlightRecord
-from .common import ADAPTIVE, Row, fly_rows, relative_to
+from .common import ADAPTIVE, Row, fly_rows, lap_row, relative_to
 
 CONTROLLERS = ("pid", "bangbang", "bangbang-2nd", "bangbang-adaptive")
 """``bangbang``: uncompensated on the identified vehicle; ``bangbang-2nd``: with the
@@ -82,16 +81,7 @@ def fly_circle(tilt_deg: float = 30.0, controllers: Iterable[str] = CONTROLLERS)
     out = []
     for c in controllers:
         rec = cs.fly(controller(c, tilt_deg), m)
-        lm = lap_metrics(rec, [w.position for w in m.waypoints], m.lap_length)
-        out.append(
-            {
-                "controller": c,
-                "laps": len(lm.lap_times),
-                "laps_flown": m.laps,
-                "mean_lap_time": lm.mean_lap_time,
-                "mean_min_distance": lm.mean_min_distance,
-            }
-        )
+        out.append(lap_row(c, rec, m))
     return out
 
 

@@ -12,11 +12,10 @@ from .. import maneuvers as mv
 from .. import rotorpy_sim as rs
 from .._bbmpc import Controller, OnlineTransition, RateLimitedTransition, Vehicle
 from ..maneuvers import Maneuver
-from ..metrics import lap_metrics
 from ..pid import PidController, PidGains
 from ..presets import PAPER_SET
 from ..record import FlightRecord
-from .common import ADAPTIVE, Row, fly_rows, relative_to
+from .common import ADAPTIVE, Row, fly_rows, lap_row, relative_to
 
 CONTROLLERS = (
     "pid",
@@ -146,16 +145,7 @@ def fly_circle(
     for c in controllers:
         ctrl = controller(c, veh, idn, rate, vehicle)
         rec = rs.fly(ctrl, m, vehicle=vehicle, rate=rate, wind=wind)
-        lm = lap_metrics(rec, [w.position for w in m.waypoints], m.lap_length)
-        out.append(
-            {
-                "controller": c,
-                "laps": len(lm.lap_times),
-                "laps_flown": m.laps,
-                "mean_lap_time": lm.mean_lap_time,
-                "mean_min_distance": lm.mean_min_distance,
-            }
-        )
+        out.append(lap_row(c, rec, m))
     return out
 
 

@@ -11,11 +11,10 @@ from typing import Any, Callable
 from .. import maneuvers as mv
 from .._bbmpc import Vehicle
 from ..maneuvers import Maneuver
-from ..metrics import lap_metrics
 from ..presets import PAPER_SET
 from ..record import FlightRecord
 from ..sim import SimConfig, Simulator
-from .common import CONTROLLERS, Row, fly_rows, make_controller
+from .common import CONTROLLERS, Row, fly_rows, lap_row, make_controller
 
 
 def fly_point_to_point(
@@ -53,17 +52,6 @@ def fly_circle(
     for c_name in controllers:
         ctrl = make_controller(c_name, vehicle, sim, transition, estimation)
         rec = Simulator(vehicle, sim).fly(ctrl, m)
-        lm = lap_metrics(rec, [w.position for w in m.waypoints], m.lap_length)
         recs[c_name] = rec
-        out.append(
-            {
-                "controller": c_name,
-                "laps": len(lm.lap_times),
-                "laps_flown": m.laps,
-                "lap_times": lm.lap_times,
-                "mean_lap_time": lm.mean_lap_time,
-                "mean_min_distance": lm.mean_min_distance,
-                "min_distances": lm.min_distances,
-            }
-        )
+        out.append(lap_row(c_name, rec, m))
     return out, recs
