@@ -6,5 +6,6 @@
 * :mod:`.tuning` — the PID gain sweep behind the baseline;
 * :mod:`.compensation` — calibration, the compensation-mode comparison, the Fig. 8 sweep;
 * :mod:`.rotorpy` — the same in RotorPy;
+* :mod:`.crazyflow` — the same in Crazyflow;
 * :mod:`.campaign` — the Monte Carlo campaign under faults.
 """
