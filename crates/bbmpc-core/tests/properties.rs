@@ -98,3 +98,33 @@ proptest! {
         prop_assert!(cmd.thrust.is_finite() && cmd.eta.is_finite());
     }
 }
+
+#[test]
+fn with_estimation_the_plan_counts_the_lift_of_the_altitude_command() {
+    use bbmpc_core::EstimatorConfig;
+    let veh = Vehicle::new(0.42_f64, 0.56, 0.5, 9.80665).unwrap();
+    let d = ControllerConfig::<f64>::default();
+    let adaptive = ControllerConfig {
+        estimator: EstimatorConfig {
+            enabled: true,
+            ..d.estimator
+        },
+        ..d
+    };
+    let mut on = Controller::new(veh, adaptive).unwrap();
+    let mut off = Controller::new(veh, d).unwrap();
+    // Level: nothing to learn yet, lift 1 — the same plan either way.
+    let level = |c: &mut Controller<f64>| c.update([0.0; 3], [0.0; 3], [3.0, 0.0, 0.0], 0.0, 0.0);
+    let (a, b) = (level(&mut on).unwrap(), level(&mut off).unwrap());
+    assert_eq!((a.pitch, a.eta), (b.pitch, b.eta));
+    on.reset();
+    off.reset();
+    // A 2 m climb: the altitude hold commands its full +g, so the thrust doubles and a full
+    // tilt accelerates twice as hard horizontally. With estimation the plan knows it: the
+    // same full tilt, an earlier ETA; without, the plan stays on g·tanθ.
+    let climb = |c: &mut Controller<f64>| c.update([0.0; 3], [0.0; 3], [3.0, 0.0, 2.0], 0.0, 0.0);
+    let (a, b) = (climb(&mut on).unwrap(), climb(&mut off).unwrap());
+    assert_eq!(a.pitch, veh.max_pitch);
+    assert_eq!(b.pitch, veh.max_pitch);
+    assert!(a.eta < 0.8 * b.eta, "{} vs {}", a.eta, b.eta);
+}

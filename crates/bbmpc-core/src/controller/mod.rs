@@ -122,6 +122,8 @@ struct Belief<T> {
     disturbance: PerAxis<T>,
     /// Drag rate [1/s].
     drag_rate: T,
+    /// The estimated vertical acceleration error d_z [m/s²] (None without estimation).
+    vertical: Option<T>,
 }
 
 /// The disturbance is kept this far inside the full-tilt acceleration of each axis, so a
@@ -137,6 +139,10 @@ const MAX_YAW: f64 = 1.0e3;
 /// The desired speed is capped at this fraction of the terminal speed at full tilt, which
 /// the model approaches but never reaches.
 const TERMINAL_SPEED_FRACTION: f64 = 0.95;
+/// Bounds of the lift factor (g + a_z + d_z)/g the plans use with estimation on.
+const MIN_LIFT: f64 = 0.2;
+/// See [`MIN_LIFT`].
+const MAX_LIFT: f64 = 2.0;
 
 impl<T: Real> Controller<T> {
     /// A controller for `vehicle`, validating both arguments.
@@ -271,22 +277,25 @@ impl<T: Real> Controller<T> {
             return Belief {
                 disturbance: PerAxis::splat(T::zero()),
                 drag_rate: self.vehicle.drag_rate(),
+                vertical: None,
             };
         };
         let [dx, dy] = heading.to_heading(est.disturbance);
         Belief {
             disturbance: PerAxis::new(dx, dy),
             drag_rate: est.drag_rate,
+            vertical: Some(est.vertical_disturbance),
         }
     }
 
     /// The axis models of this tick: full tilt (roll at a pitch of secant `sec_pitch`, Eq. 5)
     /// under the believed drag and disturbance.
-    fn axis_model(&self, axis: AxisId, sec_pitch: T, belief: &Belief<T>) -> AxisModel<T> {
-        let accel_max = match axis {
-            AxisId::X => self.tilts.full_accel(AxisId::X),
-            AxisId::Y => self.tilts.full_accel(AxisId::Y) * sec_pitch,
-        };
+    fn axis_model(&self, axis: AxisId, sec_pitch: T, lift: T, belief: &Belief<T>) -> AxisModel<T> {
+        let accel_max = lift
+            * match axis {
+                AxisId::X => self.tilts.full_accel(AxisId::X),
+                AxisId::Y => self.tilts.full_accel(AxisId::Y) * sec_pitch,
+            };
         let bound = accel_max * c(MAX_DISTURBANCE_FRACTION);
         AxisModel::new(accel_max, belief.drag_rate)
             .with_disturbance(belief.disturbance[axis].clamp(-bound, bound))
@@ -303,8 +312,18 @@ impl<T: Real> Controller<T> {
     ) -> Result<(Command<T>, Tilt<T>)> {
         let veh = &self.vehicle;
         let az = hold::altitude_accel(&self.config, st, veh.g, st.target[2] - p[2], v[2]);
+        // With estimation, the horizontal acceleration of a tilt θ is (g + a_z + d_z)·tanθ:
+        // the thrust this tick lifts by a_z, and d_z is what the estimator has learnt the
+        // vehicle really does with it. Plan with that lift and size the tilt for it, so a climb
+        // or its stop does not brake weaker or stronger than planned. Without estimation the
+        // steady part of a_z (the altitude integral holding a heavier plant) is no extra lift,
+        // so the lift stays 1.
+        let lift = match belief.vertical {
+            Some(dz) => ((veh.g + az + dz) / veh.g).clamp(c(MIN_LIFT), c(MAX_LIFT)),
+            None => T::one(),
+        };
         let (e, vh) = self.heading_frame_state(st, belief, p, v);
-        let model = PerAxis::from_fn(|axis| self.axis_model(axis, st.last_sec_pitch, belief));
+        let model = PerAxis::from_fn(|axis| self.axis_model(axis, st.last_sec_pitch, lift, belief));
         let crit = select_critical_axis(st, &e, self.config.axis_hysteresis);
         let m = &model[crit];
         let terminal = (m.accel_max - m.disturbance.abs()) / m.drag_rate;
@@ -332,11 +351,11 @@ impl<T: Real> Controller<T> {
             acc[crit] = self.critical_accel(st, crit, &tick, &model[crit], &mut out)?;
             let nc = crit.other();
             // The non-critical roll axis is planned at zero pitch.
-            let nc_model = self.axis_model(nc, T::one(), belief);
+            let nc_model = self.axis_model(nc, T::one(), lift, belief);
             acc[nc] = self.non_critical_accel(st, nc, &tick, &nc_model, &mut out)?;
             acc
         };
-        let tilt = self.tilts.tilt_for([accel.x, accel.y]);
+        let tilt = self.tilts.tilt_for([accel.x / lift, accel.y / lift]);
         let cmd = Command {
             pitch: tilt.pitch,
             roll: tilt.roll,
