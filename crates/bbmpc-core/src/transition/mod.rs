@@ -303,6 +303,18 @@ impl<T: Real> AxisLosses<T> {
     }
 }
 
+/// The attitude rate limit of either attitude model: 0 (unlimited) or 0.1…1e4 rad/s.
+fn validate_max_rate<T: Real>(max_rate: T) -> Result<()> {
+    crate::error::off_or_in_range(
+        "max_rate",
+        max_rate,
+        0.1,
+        1e4,
+        "0 (unlimited) or 0.1 <= max_rate <= 1e4 rad/s",
+    )
+    .map(|_| ())
+}
+
 /// A model of the inner attitude loop's response, where the transition mode has one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum AttitudeModel<T> {

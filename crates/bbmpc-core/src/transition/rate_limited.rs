@@ -1,7 +1,7 @@
 //! Transition losses derived from the inner loop's attitude response: a rate limit and a
 //! first-order lag (closed form in the speed, Gauss–Legendre quadrature in the tilt).
 
-use crate::error::{in_range, off_or_in_range, Result};
+use crate::error::{in_range, Result};
 use crate::prediction::phi1;
 use crate::transition::LinearLoss;
 use crate::{c, Real};
@@ -33,13 +33,7 @@ const TAIL_TIME_CONSTANTS: f64 = 5.0;
 impl<T: Real> RateLimitedTransition<T> {
     /// Checks the parameters (finite, non-negative).
     pub fn validate(&self) -> Result<()> {
-        off_or_in_range(
-            "max_rate",
-            self.max_rate,
-            0.1,
-            1e4,
-            "0 (unlimited) or 0.1 <= max_rate <= 1e4 rad/s",
-        )?;
+        super::validate_max_rate(self.max_rate)?;
         in_range(
             "time_constant",
             self.time_constant,

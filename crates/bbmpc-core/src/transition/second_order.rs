@@ -6,7 +6,7 @@
 //! losses are accumulated along it exactly as for [`crate::RateLimitedTransition`]: linear in
 //! the switch speed, with the tilt profile's effect in the constant terms.
 
-use crate::error::{in_range, off_or_in_range, Result};
+use crate::error::{in_range, Result};
 use crate::prediction::{phi1, phi2};
 use crate::transition::LinearLoss;
 use crate::{c, Real};
@@ -44,13 +44,7 @@ impl<T: Real> SecondOrderTransition<T> {
             "0.5 <= natural_frequency <= 1e4 rad/s",
         )?;
         in_range("damping", self.damping, 0.05, 20.0, "0.05 <= damping <= 20")?;
-        off_or_in_range(
-            "max_rate",
-            self.max_rate,
-            0.1,
-            1e4,
-            "0 (unlimited) or 0.1 <= max_rate <= 1e4 rad/s",
-        )?;
+        super::validate_max_rate(self.max_rate)?;
         in_range("delay", self.delay, 0.0, MAX_DURATION, "0 <= delay <= 2 s")?;
         Ok(())
     }
