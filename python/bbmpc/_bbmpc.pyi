@@ -160,6 +160,16 @@ class Controller:
     def update(
         self, position: _Vec3, velocity: _Vec3, target: _Vec3, target_speed: float = 0.0, yaw: float = 0.0
     ) -> Command: ...
+    def passing_speed(
+        self,
+        position: _Vec3,
+        velocity: _Vec3,
+        gate: _Vec3,
+        next_gate: _Vec3,
+        next_speed: float = 0.0,
+        radius: float = 0.5,
+        yaw: float = 0.0,
+    ) -> dict[str, Any]: ...
     def reset(self) -> None: ...
     @property
     def vehicle(self) -> Vehicle: ...

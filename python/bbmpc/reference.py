@@ -228,6 +228,113 @@ def min_time(
     )
 
 
+def min_time_lap(
+    vehicle: Vehicle,
+    gates: Sequence[Sequence[float]],
+    radii: Sequence[float],
+    normals: Sequence[Sequence[float]] | None = None,
+    intervals: int = 20,
+    thrust_to_weight: float = 2.5,
+    attitude_rate: float = 6.0,
+    altitude_band: float = 1.0,
+) -> Trajectory:
+    """The minimum-time *flying* lap through closed-loop `gates` (full model, see the module
+    docs): leg i runs from gate i to gate i+1 (the last back to gate 0), each gate is passed
+    within its radius (a ball around the centre; moving along its normal, if given), and the
+    lap is periodic — position, velocity, attitude at its end equal those at its start — so
+    its duration is what every lap of a long race can take at best. `intervals` per leg."""
+    ca = _casadi()
+    pts = [np.asarray(g, float) for g in gates]
+    n = len(pts)
+    if n < 2 or any(p.shape != (3,) or not np.all(np.isfinite(p)) for p in pts):
+        raise ValueError("gates must be at least 2 finite 3-vectors")
+    if len(radii) != n or not all(math.isfinite(r) and r > 0 for r in radii):
+        raise ValueError("radii must be one positive radius per gate")
+    if intervals < 4:
+        raise ValueError("intervals must be >= 4")
+    k, g = vehicle.drag_rate, vehicle.g
+    nx = 8
+
+    def f(x: Any, u: Any) -> Any:
+        th, ph = x[6], x[7]
+        a = ca.vertcat(
+            u[0] * ca.cos(ph) * ca.sin(th) - k * x[3],
+            u[0] * ca.sin(ph) - k * x[4],
+            u[0] * ca.cos(ph) * ca.cos(th) - g - k * x[5],
+        )
+        return ca.vertcat(x[3], x[4], x[5], a, u[1], u[2])
+
+    opti = ca.Opti()
+    T = opti.variable(n)
+    X = [opti.variable(nx, intervals + 1) for _ in range(n)]
+    U = [opti.variable(3, intervals) for _ in range(n)]
+    opti.minimize(ca.sum1(T))
+    zs = [p[2] for p in pts]
+    lo, hi = min(zs) - altitude_band, max(zs) + altitude_band
+    for j in range(n):
+        h = T[j] / intervals
+        for i in range(intervals):
+            x, u = X[j][:, i], U[j][:, i]
+            k1 = f(x, u)
+            k2 = f(x + h / 2 * k1, u)
+            k3 = f(x + h / 2 * k2, u)
+            k4 = f(x + h * k3, u)
+            opti.subject_to(X[j][:, i + 1] == x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
+        opti.subject_to(opti.bounded(0.05, T[j], 60.0))
+        # Gate j at the start of leg j; the next leg starts where this one ends (the last
+        # leg's end is the first's start: a periodic lap).
+        opti.subject_to(ca.sumsqr(X[j][0:3, 0] - pts[j]) <= float(radii[j]) ** 2)
+        if normals is not None:
+            opti.subject_to(ca.dot(X[j][3:6, 0], np.asarray(normals[j], float)) >= 0)
+        opti.subject_to(X[(j + 1) % n][:, 0] == X[j][:, -1])
+        opti.subject_to(opti.bounded(0.0, U[j][0, :], thrust_to_weight * g))
+        opti.subject_to(opti.bounded(-attitude_rate, U[j][1:, :], attitude_rate))
+        opti.subject_to(opti.bounded(-vehicle.max_pitch, X[j][6, :], vehicle.max_pitch))
+        opti.subject_to(opti.bounded(-vehicle.max_roll, X[j][7, :], vehicle.max_roll))
+        opti.subject_to(opti.bounded(lo, X[j][2, :], hi))
+    # Initial guess: the polygon at 3 m/s, hover thrust, level.
+    for j in range(n):
+        a, b = pts[j], pts[(j + 1) % n]
+        d = float(np.linalg.norm(b - a))
+        opti.set_initial(T[j], max(0.2, d / 3.0))
+        s = np.linspace(0, 1, intervals + 1)
+        guess = np.zeros((nx, intervals + 1))
+        guess[0:3] = a[:, None] + (b - a)[:, None] * s
+        guess[3:6] = ((b - a) / max(d, 1e-9) * 3.0)[:, None]
+        opti.set_initial(X[j], guess)
+        opti.set_initial(U[j][0, :], g)
+    opti.solver(
+        "ipopt", {"print_time": False}, {"print_level": 0, "max_iter": 3000, "tol": 1e-8, "sb": "yes"}
+    )
+    t0 = time.perf_counter()
+    try:
+        sol = opti.solve()
+    except RuntimeError as e:
+        raise RuntimeError(f"minimum-time lap solve failed: {e}") from e
+    solve_time = time.perf_counter() - t0
+    times, P, V, A = [], [], [], []
+    t_off = 0.0
+    for j in range(n):
+        Tj = float(sol.value(T[j]))
+        xs = np.atleast_2d(sol.value(X[j]))
+        sl = slice(0 if j == 0 else 1, None)
+        times.append((t_off + np.linspace(0, Tj, intervals + 1))[sl])
+        P.append(xs[0:3, sl].T)
+        V.append(xs[3:6, sl].T)
+        A.append(xs[6:8, sl].T)
+        t_off += Tj
+    return Trajectory(
+        "min-time lap (full)",
+        np.concatenate(times),
+        np.vstack(P),
+        np.vstack(V),
+        np.vstack(A),
+        t_off,
+        solve_time,
+        {"legs": [float(sol.value(T[j])) for j in range(n)]},
+    )
+
+
 # ---------------------------------------------------------------------------------------------
 # Minimum snap: piecewise 7th-order polynomials, equality-constrained QP solved via its KKT system.
 # ---------------------------------------------------------------------------------------------

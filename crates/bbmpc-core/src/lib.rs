@@ -43,6 +43,7 @@ pub mod brake;
 pub mod controller;
 pub mod error;
 pub mod estimator;
+pub mod lookahead;
 pub mod min_effort;
 pub mod plan;
 pub mod prediction;

@@ -179,6 +179,45 @@ impl Controller {
         })
     }
 
+    /// The look-ahead passing speed for the fly-through target `gate` (world frame, z up):
+    /// the desired speed [m/s] to pass as `update`'s `target_speed` that minimises this leg's
+    /// and the next leg's predicted time to `next_gate` (desired speed `next_speed` there,
+    /// 0 = stop), passing both within `radius` [m]. Returns {"speed": m/s, "time": s (both
+    /// legs), "passing_velocity": (x, y) m/s in the heading frame, "feasible": bool,
+    /// "evaluations": int}. Changes nothing.
+    #[pyo3(signature = (position, velocity, gate, next_gate, next_speed=0.0, radius=0.5, yaw=0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn passing_speed<'py>(
+        &self,
+        py: Python<'py>,
+        position: &Bound<'_, PyAny>,
+        velocity: &Bound<'_, PyAny>,
+        gate: &Bound<'_, PyAny>,
+        next_gate: &Bound<'_, PyAny>,
+        #[pyo3(from_py_with = crate::errors::real)] next_speed: f64,
+        #[pyo3(from_py_with = crate::errors::real)] radius: f64,
+        #[pyo3(from_py_with = crate::errors::real)] yaw: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let p = vec3("position", position)?;
+        let v = vec3("velocity", velocity)?;
+        let g = vec3("gate", gate)?;
+        let n = vec3("next_gate", next_gate)?;
+        let r = core(
+            self.inner
+                .passing_speed(p, v, g, n, next_speed, radius, yaw),
+        )?;
+        let d = PyDict::new(py);
+        d.set_item("speed", r.speed)?;
+        d.set_item("time", r.time)?;
+        d.set_item(
+            "passing_velocity",
+            (r.passing_velocity.x, r.passing_velocity.y),
+        )?;
+        d.set_item("feasible", r.feasible)?;
+        d.set_item("evaluations", r.evaluations)?;
+        Ok(d)
+    }
+
     /// Forget the current maneuver.
     fn reset(&mut self) {
         self.inner.reset();

@@ -16,6 +16,7 @@ pub use state::Phase;
 use crate::axis::{AxisId, PerAxis};
 use crate::error::{bounded, finite, Error, Result};
 use crate::estimator::{Estimates, Estimator};
+use crate::lookahead::{passing_speed, Passing, PassingProblem};
 use crate::plan::{AxisModel, PlanStatus};
 use crate::prediction::{propagate, AxisState};
 use crate::tilt::{Heading, Tilt, TiltMap};
@@ -205,6 +206,56 @@ impl<T: Real> Controller<T> {
             .estimator
             .enabled
             .then(|| self.estimator.active().estimates())
+    }
+
+    /// The look-ahead passing speed for the fly-through target `gate` [m/s] (pass it to
+    /// [`Controller::update`] as `target_speed`): the speed that minimises this leg's and the
+    /// next leg's predicted time to `next_gate` (where the desired speed is `next_speed`;
+    /// 0 stops there) while passing both within `radius` [m], planned with the same
+    /// models as the flight (the estimates, if on). World frame, z up; `yaw` the heading.
+    /// See [`crate::lookahead`]. Reads the controller, changes nothing.
+    ///
+    /// ```
+    /// use bbmpc_core::{Controller, ControllerConfig, Vehicle};
+    /// let veh = Vehicle::new(0.42_f64, 0.56, 0.5236, 9.80665).unwrap();
+    /// let ctrl = Controller::new(veh, ControllerConfig::default()).unwrap();
+    /// let (p, v) = ([0.0, 0.0, 1.5], [0.0; 3]);
+    /// let on = ctrl.passing_speed(p, v, [3.0, 0.0, 1.5], [6.0, 0.0, 1.5], 0.0, 0.5, 0.0).unwrap();
+    /// let back = ctrl.passing_speed(p, v, [3.0, 0.0, 1.5], [0.0, 0.5, 1.5], 0.0, 0.5, 0.0).unwrap();
+    /// assert!(on.speed > back.speed);
+    /// ```
+    #[allow(clippy::too_many_arguments)]
+    pub fn passing_speed(
+        &self,
+        position: [T; 3],
+        velocity: [T; 3],
+        gate: [T; 3],
+        next_gate: [T; 3],
+        next_speed: T,
+        radius: T,
+        yaw: T,
+    ) -> Result<Passing<T>> {
+        validate_inputs(&position, &velocity, &gate, next_speed)?;
+        for v in next_gate {
+            finite("next_gate", v)?;
+        }
+        let yaw = bounded("yaw", yaw, c(MAX_YAW), "|yaw| <= 1e3 rad")?;
+        let heading = self.state.heading.at(yaw);
+        let belief = self.belief(self.estimates(), &heading);
+        let models = PerAxis::from_fn(|axis| self.axis_model(axis, T::one(), T::one(), &belief));
+        let to = |a: [T; 3], b: [T; 3]| {
+            let [x, y] = heading.to_heading([b[0] - a[0], b[1] - a[1]]);
+            PerAxis::new(x, y)
+        };
+        let [vx, vy] = heading.to_heading([velocity[0], velocity[1]]);
+        let problem = PassingProblem::new(
+            to(position, gate),
+            PerAxis::new(vx, vy),
+            to(gate, next_gate),
+            next_speed,
+            radius,
+        );
+        passing_speed(&problem, &models, &self.config.solver)
     }
 
     /// Forgets the current maneuver and the estimates (the next update starts a new flight).

@@ -1,0 +1,470 @@
+//! Look-ahead passing speed: how fast to fly through a gate, chosen from the leg after it.
+//!
+//! A fly-through target is planned by the critical axis with a desired speed at the target
+//! (the bang-bang plan of [`crate::plan_axis`]); the other axis flies the minimum-effort
+//! constant angle that arrives at the same ETA. Flying each gate greedily at a fixed speed
+//! arrives in the wrong direction for the next leg. Here the speed is the one that minimises
+//! this leg's time plus the next leg's, both predicted with the same closed-form plans the
+//! controller flies:
+//!
+//! 1. this leg: the critical axis' plan with desired speed `s` gives the ETA `T₁`; the other
+//!    axis' minimum-effort angle over `T₁` gives its velocity at the gate and how far from the
+//!    gate centre it passes (more than the radius: the gate is missed, `s` is not a choice);
+//! 2. the next leg, from the gate with that velocity: the controller's own choice (the axis
+//!    with the larger error is critical, planned with the next gate's desired speed) gives
+//!    `T₂`, and the other axis' minimum-effort angle must bring it within the next gate's
+//!    radius at `T₂` — otherwise the next gate is unreachable in the model and `s` is not a
+//!    choice either.
+//!
+//! The search is a fixed grid over `[0, 0.95·terminal speed]` refined by a golden-section
+//! search around the best grid point: at most [`GRID`] + [`REFINE`] evaluations of two plans
+//! each. No allocation, no unbounded loop.
+//!
+//! ```
+//! use bbmpc_core::lookahead::{passing_speed, PassingProblem};
+//! use bbmpc_core::{AxisModel, PerAxis, Solver, Vehicle};
+//! let veh = Vehicle::new(0.42_f64, 0.56, 0.5236, 9.80665).unwrap();
+//! let models = PerAxis::new(AxisModel::pitch(&veh), AxisModel::roll(&veh, 0.0));
+//! let solver = Solver::new(1e-6, 100);
+//! // Straight on through the next gate: pass fast.
+//! let straight = PassingProblem::new(PerAxis::new(3.0, 0.0), PerAxis::splat(0.0),
+//!     PerAxis::new(3.0, 0.0), 0.0, 0.5);
+//! // A hairpin: the next gate is back where we came from: pass slowly.
+//! let hairpin = PassingProblem { to_next: PerAxis::new(-3.0, 0.5), ..straight };
+//! let fast = passing_speed(&straight, &models, &solver).unwrap();
+//! let slow = passing_speed(&hairpin, &models, &solver).unwrap();
+//! assert!(fast.feasible && slow.feasible);
+//! assert!(fast.speed > 2.0 * slow.speed);
+//! ```
+
+use crate::axis::{AxisId, PerAxis};
+use crate::error::{bounded, finite, positive, Result};
+use crate::min_effort::min_effort_accel;
+use crate::plan::{plan_with_valid_losses, AxisModel, AxisProblem, PlanStatus};
+use crate::prediction::{propagate, AxisState};
+use crate::solver::Solver;
+use crate::transition::AxisLosses;
+use crate::{c, Real};
+
+/// Grid points over the speed range (the first is 0, the last the top speed).
+pub const GRID: u32 = 16;
+/// Golden-section steps around the best grid point.
+pub const REFINE: u32 = 16;
+/// The top passing speed as a fraction of the critical axis' terminal speed (the
+/// controller caps its desired speed the same way).
+pub const TOP_SPEED_FRACTION: f64 = 0.95;
+/// Largest gate distance accepted [m] (beyond any track; keeps every plan in its budget).
+pub const MAX_GATE_DISTANCE: f64 = 1.0e4;
+
+/// Where the vehicle is relative to this gate and the next, per heading-frame axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PassingProblem<T> {
+    /// This gate − position [m].
+    pub to_gate: PerAxis<T>,
+    /// Velocity [m/s].
+    pub velocity: PerAxis<T>,
+    /// Next gate − this gate [m].
+    pub to_next: PerAxis<T>,
+    /// Desired speed at the next gate [m/s] (0: the next gate is a stop).
+    pub next_speed: T,
+    /// Pass radius of both gates [m]: a gate counts if the path passes within it.
+    pub radius: T,
+}
+
+impl<T: Real> PassingProblem<T> {
+    /// A problem from its fields (see the field docs).
+    pub fn new(
+        to_gate: PerAxis<T>,
+        velocity: PerAxis<T>,
+        to_next: PerAxis<T>,
+        next_speed: T,
+        radius: T,
+    ) -> Self {
+        PassingProblem {
+            to_gate,
+            velocity,
+            to_next,
+            next_speed,
+            radius,
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        let d: T = c(MAX_GATE_DISTANCE);
+        for (field, v) in [
+            ("to_gate.x", self.to_gate.x),
+            ("to_gate.y", self.to_gate.y),
+            ("to_next.x", self.to_next.x),
+            ("to_next.y", self.to_next.y),
+        ] {
+            bounded(field, v, d, "|distance| <= 1e4 m")?;
+        }
+        for (field, v) in [
+            ("velocity.x", self.velocity.x),
+            ("velocity.y", self.velocity.y),
+        ] {
+            bounded(
+                field,
+                v,
+                c(crate::plan::MAX_AXIS_VELOCITY),
+                "|velocity| <= 1e4 m/s",
+            )?;
+        }
+        let s = finite("next_speed", self.next_speed)?;
+        if s < T::zero() {
+            return Err(crate::Error::OutOfRange {
+                field: "next_speed",
+                expected: "next_speed >= 0 m/s",
+            });
+        }
+        positive("radius", self.radius)?;
+        crate::error::in_range("radius", self.radius, 0.0, 1e3, "0 < radius <= 1e3 m")?;
+        Ok(())
+    }
+}
+
+/// One passing speed, evaluated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Candidate<T> {
+    /// The critical axis' desired speed at this gate [m/s].
+    pub speed: T,
+    /// This leg's predicted time [s].
+    pub leg_time: T,
+    /// The next leg's predicted time from the gate [s].
+    pub next_leg_time: T,
+    /// The predicted velocity when passing this gate [m/s].
+    pub passing_velocity: PerAxis<T>,
+    /// Whether both gates are passed within the radius in the model.
+    pub feasible: bool,
+}
+
+impl<T: Real> Candidate<T> {
+    /// Both legs [s].
+    pub fn time(&self) -> T {
+        self.leg_time + self.next_leg_time
+    }
+
+    /// What the search minimises: the time, with infeasible speeds last.
+    fn cost(&self) -> T {
+        if self.feasible {
+            self.time()
+        } else {
+            // Any feasible speed beats any infeasible one; among infeasible ones the faster.
+            self.time() + c(1e9)
+        }
+    }
+}
+
+/// The chosen passing speed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Passing<T> {
+    /// Desired speed at this gate [m/s], for [`crate::Controller::update`]'s `target_speed`.
+    pub speed: T,
+    /// Predicted time of both legs with it [s].
+    pub time: T,
+    /// Predicted velocity when passing the gate [m/s].
+    pub passing_velocity: PerAxis<T>,
+    /// False if no speed passes both gates within the radius in the model (the least bad
+    /// one is returned).
+    pub feasible: bool,
+    /// Candidates evaluated (≤ [`GRID`] + [`REFINE`]).
+    pub evaluations: u32,
+}
+
+/// The top passing speed of the critical axis of `models` for `to_gate` [m/s].
+pub fn top_speed<T: Real>(to_gate: &PerAxis<T>, models: &PerAxis<AxisModel<T>>) -> T {
+    let m = &models[critical(to_gate)];
+    (m.accel_max - m.disturbance.abs()).max(T::zero()) / m.drag_rate * c(TOP_SPEED_FRACTION)
+}
+
+/// The axis the controller would plan as critical: the larger error (ties: x).
+fn critical<T: Real>(e: &PerAxis<T>) -> AxisId {
+    if e.y.abs() > e.x.abs() {
+        AxisId::Y
+    } else {
+        AxisId::X
+    }
+}
+
+/// Evaluates one passing speed `speed` (see the module docs).
+pub fn evaluate<T: Real>(
+    problem: &PassingProblem<T>,
+    speed: T,
+    models: &PerAxis<AxisModel<T>>,
+    solver: &Solver<T>,
+) -> Result<Candidate<T>> {
+    problem.validate()?;
+    solver.validate()?;
+    candidate(problem, speed, models, solver)
+}
+
+fn candidate<T: Real>(
+    p: &PassingProblem<T>,
+    speed: T,
+    models: &PerAxis<AxisModel<T>>,
+    solver: &Solver<T>,
+) -> Result<Candidate<T>> {
+    let none = AxisLosses::none();
+    // This leg.
+    let crit = critical(&p.to_gate);
+    let nc = crit.other();
+    let m = &models[crit];
+    let plan = plan_with_valid_losses(
+        &AxisProblem::new(p.to_gate[crit], p.velocity[crit], speed),
+        m,
+        &none,
+        solver,
+    )?;
+    let leg_time = plan.eta;
+    let crit_speed = match plan.status {
+        // Full acceleration does not reach `speed`: it passes at what it reaches.
+        PlanStatus::SpeedUnreachable => {
+            propagate(
+                AxisState::new(T::zero(), p.velocity[crit]),
+                plan.accel + m.disturbance,
+                m.drag_rate,
+                leg_time,
+            )
+            .velocity
+        }
+        _ => plan.direction * speed,
+    };
+    let (nc_velocity, nc_miss) =
+        min_effort_arrival(p.to_gate[nc], p.velocity[nc], leg_time, &models[nc])?;
+    let mut passing_velocity = PerAxis::splat(T::zero());
+    passing_velocity[crit] = crit_speed;
+    passing_velocity[nc] = nc_velocity;
+    // The next leg, flown as the controller will: its larger error is critical.
+    let crit2 = critical(&p.to_next);
+    let nc2 = crit2.other();
+    let m2 = &models[crit2];
+    let next_speed = p.next_speed.min(top_speed(&p.to_next, models));
+    let plan2 = plan_with_valid_losses(
+        &AxisProblem::new(p.to_next[crit2], passing_velocity[crit2], next_speed),
+        m2,
+        &none,
+        solver,
+    )?;
+    let next_leg_time = plan2.eta;
+    let (_, nc2_miss) = min_effort_arrival(
+        p.to_next[nc2],
+        passing_velocity[nc2],
+        next_leg_time,
+        &models[nc2],
+    )?;
+    Ok(Candidate {
+        speed,
+        leg_time,
+        next_leg_time,
+        passing_velocity,
+        feasible: nc_miss <= p.radius && nc2_miss <= p.radius,
+    })
+}
+
+/// The non-critical axis' minimum-effort angle over `eta`: its velocity at the end and how
+/// far from its target it ends (0 unless the angle saturates).
+fn min_effort_arrival<T: Real>(error: T, velocity: T, eta: T, m: &AxisModel<T>) -> Result<(T, T)> {
+    let a = min_effort_accel(&AxisProblem::new(error, velocity, T::zero()), eta, m)?;
+    let end = propagate(
+        AxisState::new(T::zero(), velocity),
+        a + m.disturbance,
+        m.drag_rate,
+        eta,
+    );
+    Ok((end.velocity, (error - end.position).abs()))
+}
+
+/// The passing speed that minimises this leg's and the next leg's predicted time (see the
+/// module docs). `models` are the two heading-frame axes at full tilt (roll at zero pitch, as
+/// the non-critical axis is planned), with the disturbance and drag the controller believes.
+pub fn passing_speed<T: Real>(
+    problem: &PassingProblem<T>,
+    models: &PerAxis<AxisModel<T>>,
+    solver: &Solver<T>,
+) -> Result<Passing<T>> {
+    problem.validate()?;
+    solver.validate()?;
+    let top = top_speed(&problem.to_gate, models);
+    let step = top / c(f64::from(GRID - 1));
+    let mut best = candidate(problem, T::zero(), models, solver)?;
+    let mut best_i = 0u32;
+    for i in 1..GRID {
+        let cand = candidate(problem, step * c(f64::from(i)), models, solver)?;
+        if cand.cost() < best.cost() {
+            best = cand;
+            best_i = i;
+        }
+    }
+    // Golden section on the bracket of grid neighbours around the best point.
+    let lo_i = best_i.saturating_sub(1);
+    let hi_i = (best_i + 1).min(GRID - 1);
+    let (mut lo, mut hi) = (step * c(f64::from(lo_i)), step * c(f64::from(hi_i)));
+    let r: T = c(0.618_033_988_749_894_9);
+    let mut x1 = hi - r * (hi - lo);
+    let mut x2 = lo + r * (hi - lo);
+    let mut c1 = candidate(problem, x1, models, solver)?;
+    let mut c2 = candidate(problem, x2, models, solver)?;
+    let mut evaluations = GRID + 2;
+    while evaluations < GRID + REFINE {
+        if c1.cost() <= c2.cost() {
+            hi = x2;
+            x2 = x1;
+            c2 = c1;
+            x1 = hi - r * (hi - lo);
+            c1 = candidate(problem, x1, models, solver)?;
+        } else {
+            lo = x1;
+            x1 = x2;
+            c1 = c2;
+            x2 = lo + r * (hi - lo);
+            c2 = candidate(problem, x2, models, solver)?;
+        }
+        evaluations += 1;
+    }
+    for cand in [c1, c2] {
+        if cand.cost() < best.cost() {
+            best = cand;
+        }
+    }
+    Ok(Passing {
+        speed: best.speed,
+        time: best.time(),
+        passing_velocity: best.passing_velocity,
+        feasible: best.feasible,
+        evaluations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Vehicle;
+
+    fn models() -> PerAxis<AxisModel<f64>> {
+        let veh = Vehicle::new(0.42, 0.56, 30f64.to_radians(), 9.80665).unwrap();
+        PerAxis::new(AxisModel::pitch(&veh), AxisModel::roll(&veh, 0.0))
+    }
+
+    fn solver() -> Solver<f64> {
+        Solver::new(1e-7, 200)
+    }
+
+    /// Brute force: the best of 2,000 speeds.
+    fn brute(p: &PassingProblem<f64>) -> Candidate<f64> {
+        let m = models();
+        let top = top_speed(&p.to_gate, &m);
+        (0..=2000)
+            .map(|i| evaluate(p, top * f64::from(i) / 2000.0, &m, &solver()).unwrap())
+            .min_by(|a, b| a.cost().total_cmp(&b.cost()))
+            .unwrap()
+    }
+
+    fn problems() -> impl Iterator<Item = PassingProblem<f64>> {
+        // Deterministic spread: gate 1–8 m ahead at any angle, the next leg any direction.
+        (0..60).map(|i| {
+            let f = f64::from(i);
+            let (a1, a2) = (f * 2.399, f * 1.7 + 0.3);
+            let (d1, d2) = (1.0 + (f * 0.37) % 7.0, 1.5 + (f * 0.61) % 5.0);
+            PassingProblem::new(
+                PerAxis::new(d1 * a1.cos(), d1 * a1.sin()),
+                PerAxis::new((f * 0.13) % 2.0 - 1.0, (f * 0.29) % 2.0 - 1.0),
+                PerAxis::new(d2 * a2.cos(), d2 * a2.sin()),
+                if i % 3 == 0 { 0.0 } else { 1.5 },
+                0.5,
+            )
+        })
+    }
+
+    #[test]
+    fn the_choice_matches_a_brute_force_search() {
+        for p in problems() {
+            let chosen = passing_speed(&p, &models(), &solver()).unwrap();
+            let best = brute(&p);
+            assert_eq!(chosen.feasible, best.feasible, "{p:?}");
+            // Within 0.5 % (and 5 ms) of the best of 2,000 speeds.
+            assert!(
+                chosen.time <= best.time() * 1.005 + 0.005,
+                "{p:?}: chose {} s at {} m/s, brute force {} s at {} m/s",
+                chosen.time,
+                chosen.speed,
+                best.time(),
+                best.speed
+            );
+            assert!(chosen.evaluations <= GRID + REFINE);
+        }
+    }
+
+    #[test]
+    fn never_chooses_a_speed_that_misses_the_next_gate() {
+        let m = models();
+        for p in problems() {
+            let chosen = passing_speed(&p, &m, &solver()).unwrap();
+            let again = evaluate(&p, chosen.speed, &m, &solver()).unwrap();
+            let any_feasible = (0..=200).any(|i| {
+                let s = top_speed(&p.to_gate, &m) * f64::from(i) / 200.0;
+                evaluate(&p, s, &m, &solver()).unwrap().feasible
+            });
+            if any_feasible {
+                assert!(chosen.feasible && again.feasible, "{p:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_hairpin_is_passed_slower_than_a_straight() {
+        let m = models();
+        let straight = PassingProblem::new(
+            PerAxis::new(4.0, 0.0),
+            PerAxis::splat(0.0),
+            PerAxis::new(4.0, 0.0),
+            0.0,
+            0.5,
+        );
+        let hairpin = PassingProblem {
+            to_next: PerAxis::new(-4.0, 1.0),
+            ..straight
+        };
+        let fast = passing_speed(&straight, &m, &solver()).unwrap();
+        let slow = passing_speed(&hairpin, &m, &solver()).unwrap();
+        assert!(fast.speed > 3.0 && slow.speed < 1.5, "{fast:?} {slow:?}");
+        assert!(fast.passing_velocity.x > 0.0);
+    }
+
+    #[test]
+    fn bad_input_is_a_typed_error() {
+        let m = models();
+        let ok = PassingProblem::new(
+            PerAxis::new(4.0, 0.0),
+            PerAxis::splat(0.0),
+            PerAxis::new(4.0, 0.0),
+            0.0,
+            0.5,
+        );
+        for bad in [
+            PassingProblem { radius: 0.0, ..ok },
+            PassingProblem {
+                radius: f64::NAN,
+                ..ok
+            },
+            PassingProblem {
+                next_speed: -1.0,
+                ..ok
+            },
+            PassingProblem {
+                to_next: PerAxis::new(f64::INFINITY, 0.0),
+                ..ok
+            },
+            PassingProblem {
+                to_gate: PerAxis::new(1e9, 0.0),
+                ..ok
+            },
+            PassingProblem {
+                velocity: PerAxis::new(0.0, f64::NAN),
+                ..ok
+            },
+        ] {
+            assert!(passing_speed(&bad, &m, &solver()).is_err(), "{bad:?}");
+        }
+        assert!(passing_speed(&ok, &m, &solver()).is_ok());
+    }
+}

@@ -1,0 +1,261 @@
+"""Racing through gates: a runner that flies any position controller through a track's gates,
+and the scoring of a flown path (passed and missed gates, lap times).
+
+:class:`GateRunner` wraps a controller with the simulator's interface (``update(position,
+velocity, target, target_speed, yaw)``); it ignores the simulator's target and aims at the
+current gate itself, so one runner flies in the own simulator, RotorPy and Crazyflow alike.
+The desired speed at a gate is either the look-ahead choice of
+:meth:`bbmpc.Controller.passing_speed` (this leg's and the next leg's bang-bang times
+minimised over the passing speed) or a fixed speed (the greedy flight of the paper's §6.4).
+The runner moves on to the next gate when its measured path crosses the gate's plane
+(:func:`bbmpc.tracks.crossing`), or, with ``switch_distance``, as soon as it comes that close
+to the centre (the paper's 0.7 m rule).
+
+:func:`score` judges the true recorded path: a gate counts if the path crosses its disc, in
+the passing direction, between the runner's switches to it and away from it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .record import FlightRecord
+from .tracks import CROSSING_WINDOW, Track, crossing
+
+LOOKAHEAD = "lookahead"
+GREEDY_SPEED = 2.0
+"""The paper's fly-through speed [m/s] (§6.4), today's greedy flight."""
+GREEDY_SWITCH = 0.7
+"""The paper's switching distance [m] (§6.4)."""
+
+
+class GateRunner:
+    """Flies `controller` through `track`'s gates for `laps` laps, then stops at gate 0.
+
+    `speed` is ``"lookahead"`` (the controller must offer ``passing_speed``, as
+    :class:`bbmpc.Controller` does) or a fixed desired speed [m/s] at every gate (ignored by
+    controllers that ignore ``target_speed``, like the PID). `switch_distance` [m], if given,
+    also moves on within that distance of a gate's centre."""
+
+    def __init__(
+        self,
+        controller: Any,
+        track: Track,
+        laps: int = 3,
+        speed: str | float = LOOKAHEAD,
+        switch_distance: float | None = None,
+        name: str | None = None,
+        inside: float = 0.0,
+        next_speed: float = GREEDY_SPEED,
+        commit_time: float = 0.0,
+    ) -> None:
+        if speed == LOOKAHEAD:
+            if not hasattr(controller, "passing_speed"):
+                raise ValueError("the look-ahead needs a controller with passing_speed (a bbmpc.Controller)")
+        elif not (isinstance(speed, (int, float)) and not isinstance(speed, bool) and 0 <= speed < 100):
+            raise ValueError(f"speed must be 'lookahead' or a speed in [0, 100) m/s, got {speed!r}")
+        if switch_distance is not None and not (0 < switch_distance < 100):
+            raise ValueError(f"switch_distance must be in (0, 100) m, got {switch_distance}")
+        self.controller = controller
+        self.track = track
+        self.laps = laps
+        self.sequence = track.sequence(laps)
+        self.speed = speed
+        self.switch_distance = switch_distance
+        self.next_speed = next_speed
+        self.commit_time = commit_time
+        self.aims = aim_points(track, inside)
+        self.name = name or getattr(controller, "name", type(controller).__name__)
+        self.reset()
+
+    def reset(self) -> None:
+        self.index = 0
+        """Position in :attr:`sequence` of the gate flown to (len: finished, stopping)."""
+        self.switch_ticks: list[int] = []
+        """Tick at which the runner moved past each gate of the sequence."""
+        self.speeds: list[float] = []
+        """Desired speed commanded on each tick [m/s]."""
+        self._tick = 0
+        self._last: np.ndarray | None = None
+        self.controller.reset()
+
+    @property
+    def finished(self) -> bool:
+        return self.index >= len(self.sequence)
+
+    def _committed(self, p: np.ndarray, v: np.ndarray, gi: int) -> bool:
+        """Flying straight on, the path crosses the gate within `commit_time` and well
+        inside its radius: nothing the attitude can do in that time would change it."""
+        if self.commit_time <= 0:
+            return False
+        gate, n = self.track.gates[gi], self.track.normals[gi]
+        c = np.asarray(gate.position, float)
+        closing = float(v @ n)
+        dist = float((c - p) @ n)
+        if closing <= 0 or dist < 0 or dist > closing * self.commit_time:
+            return False
+        hit = p + v * (dist / closing)
+        return float(np.linalg.norm(hit - c)) <= 0.5 * gate.radius
+
+    def _advance(self, p: np.ndarray, v: np.ndarray) -> None:
+        if self.finished:
+            return
+        gi = self.sequence[self.index]
+        gate = self.track.gates[gi]
+        crossed = self._last is not None and crossing(gate, self.track.normals[gi], self._last, p) is not None
+        near = (
+            self.switch_distance is not None
+            and float(np.linalg.norm(p - gate.position)) < self.switch_distance
+        )
+        if crossed or near or self._committed(p, v, gi):
+            self.index += 1
+            self.switch_ticks.append(self._tick)
+
+    def update(
+        self,
+        position: Sequence[float],
+        velocity: Sequence[float],
+        target: Sequence[float] = (0.0, 0.0, 0.0),
+        target_speed: float = 0.0,
+        yaw: float = 0.0,
+    ) -> Any:
+        p = np.asarray(position, float)
+        self._advance(p, np.asarray(velocity, float))
+        self._last = p
+        self._tick += 1
+        gates = self.track.gates
+        if self.finished:
+            self.speeds.append(0.0)
+            return self.controller.update(position, velocity, gates[0].position, 0.0, yaw)
+        gi = self.sequence[self.index]
+        gate = gates[gi]
+        aim = self.aims[gi]
+        if self.speed == LOOKAHEAD:
+            ni = (gi + 1) % len(gates)
+            choice = self.controller.passing_speed(
+                position,
+                velocity,
+                aim,
+                self.aims[ni],
+                next_speed=self.next_speed,
+                radius=min(gate.radius, gates[ni].radius),
+                yaw=yaw,
+            )
+            speed = float(choice["speed"])
+        else:
+            speed = float(self.speed)
+        self.speeds.append(speed)
+        return self.controller.update(position, velocity, aim, speed, yaw)
+
+
+def aim_points(track: Track, inside: float) -> list[tuple[float, float, float]]:
+    """Where to aim in each gate: the centre moved `inside` × radius toward the inside of the
+    turn (along the bisector of the directions to the previous and the next gate, within the
+    gate's plane)."""
+    pts = track.positions
+    out = []
+    for i, (g, n) in enumerate(zip(track.gates, track.normals)):
+        c = pts[i]
+        a, b = pts[i - 1] - c, pts[(i + 1) % len(pts)] - c
+        u = a / np.linalg.norm(a) + b / np.linalg.norm(b)
+        u = u - (u @ n) * n
+        norm = float(np.linalg.norm(u))
+        p = c + inside * g.radius * u / norm if norm > 1e-9 else c
+        out.append((float(p[0]), float(p[1]), float(p[2])))
+    return out
+
+
+@dataclass
+class GatePass:
+    gate: int
+    """Index of the gate in the track."""
+    time: float
+    """When the path crossed the gate's plane [s] (NaN: no crossing near the gate)."""
+    distance: float
+    """Distance from the centre at the crossing [m] (NaN: none)."""
+    passed: bool
+
+
+@dataclass
+class RaceResult:
+    name: str
+    laps: int
+    passes: list[GatePass]
+    lap_times: list[float]
+    """Each completed lap [s], gate 0 to gate 0."""
+    record: FlightRecord | None = field(default=None, repr=False)
+
+    @property
+    def missed_gates(self) -> int:
+        return sum(not p.passed for p in self.passes)
+
+    @property
+    def finished(self) -> bool:
+        return len(self.lap_times) == self.laps
+
+    @property
+    def lap_time(self) -> float | None:
+        """Mean lap time [s] if every lap was completed, else None."""
+        return float(np.mean(self.lap_times)) if self.finished else None
+
+    def as_dict(self, min_time: float | None = None) -> dict[str, Any]:
+        lt = self.lap_time
+        return {
+            "lap_time": lt,
+            "missed_gates": self.missed_gates,
+            "ratio_to_min_time": lt / min_time if lt is not None and min_time else None,
+        }
+
+
+def score(
+    record: FlightRecord, track: Track, laps: int, switch_ticks: Sequence[int], name: str = ""
+) -> RaceResult:
+    """Judges `record`'s true path through `track` (see the module docs). `switch_ticks` are
+    the runner's (record row at which it moved past each gate of the sequence)."""
+    seq = track.sequence(laps)
+    pos = np.asarray(record.position, float)
+    t = np.asarray(record.time, float)
+    n = len(pos)
+    passes: list[GatePass] = []
+    for j, gi in enumerate(seq):
+        if j >= len(switch_ticks):
+            break  # never got past this gate
+        lo = switch_ticks[j - 1] - 1 if j > 0 else 0
+        hi = min(switch_ticks[j + 1] if j + 1 < len(switch_ticks) else n, n)
+        gate, normal = track.gates[gi], track.normals[gi]
+        found = GatePass(gi, float("nan"), float("nan"), False)
+        c = np.asarray(gate.position, float)
+        s = (pos[max(lo, 0) : hi] - c) @ normal
+        idx = np.flatnonzero((s[:-1] < 0.0) & (s[1:] >= 0.0))
+        for i in idx + max(lo, 0):
+            d = crossing(gate, normal, pos[i], pos[i + 1])
+            if d is None:
+                continue
+            f = float((pos[i] - c) @ normal) / float(((pos[i] - c) - (pos[i + 1] - c)) @ normal)
+            found = GatePass(gi, float(t[i] + f * (t[i + 1] - t[i])), d, d <= gate.radius)
+            break
+        passes.append(found)
+    # Lap boundaries: the crossings of gate 0 (the runner's switch when there was none).
+    per_lap = len(track.gates)
+    bounds = []
+    for j in range(0, len(passes), per_lap):
+        p = passes[j]
+        bounds.append(p.time if np.isfinite(p.time) else float(t[min(switch_ticks[j], n - 1)]))
+    lap_times = [float(b - a) for a, b in zip(bounds, bounds[1:])]
+    return RaceResult(name, laps, passes, lap_times[:laps], record)
+
+
+__all__ = [
+    "CROSSING_WINDOW",
+    "GREEDY_SPEED",
+    "GREEDY_SWITCH",
+    "LOOKAHEAD",
+    "GatePass",
+    "GateRunner",
+    "RaceResult",
+    "score",
+]
