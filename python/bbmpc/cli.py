@@ -733,6 +733,77 @@ def cmd_identify(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_race(a: argparse.Namespace) -> int:
+    from . import tracks
+    from .experiments import race
+    from .pid import PidGains
+
+    track = tracks.get(a.track)
+    if a.plot:
+        writable(a.plot)
+    t0 = time.perf_counter()
+    tuning = None
+    if a.pid_gains:
+        kp, kv, switch = a.pid_gains
+        tuning = race.PidTuning(PidGains(kp_pos=kp, kp_vel=kv), switch, float("nan"), 0)
+    res = race.run(
+        track,
+        a.laps,
+        a.sim,
+        tuning=tuning,
+        progress=lambda j: _progress(j, not a.quiet, desc="tuning the PID (flights)"),
+    )
+    if a.json:
+        print(to_json(res.as_json()))
+    else:
+        mt = res.min_lap_time
+        best = f"{mt:.3f} s" if mt else "n/a (needs CasADi: the [reference] extra)"
+        took = time.perf_counter() - t0
+        print(
+            f"{track.name}: {len(track.gates)} gates, {a.laps} laps in {a.sim} ({took:.0f} s); "
+            f"minimum-time lap {best}"
+        )
+        if res.pid is not None and tuning is not None:
+            print(
+                f"PID given: kp_pos {tuning.gains.kp_pos:g}, kp_vel {tuning.gains.kp_vel:g}, "
+                f"switch {switch:g} m"
+            )
+        elif res.pid is not None:
+            p = res.pid
+            edge = f"; optimum on the grid edge: {', '.join(p.grid_edges)}" if p.grid_edges else ""
+            print(
+                f"PID tuned for this track ({p.flights} flights, coarse grid and refinement): "
+                f"kp_pos {p.gains.kp_pos:g}, kp_vel {p.gains.kp_vel:g}, switch {p.switch_distance:g} m{edge}"
+            )
+        rows = []
+        for name, d in res.as_json()["controllers"].items():
+            r = res.results.get(name)
+            rows.append(
+                {
+                    "controller": name,
+                    "lap": d["lap_time"] if d["lap_time"] is not None else float("nan"),
+                    "laps": f"{len(r.lap_times)}/{a.laps}" if r else "-",
+                    "missed": d["missed_gates"],
+                    "ratio": d["ratio_to_min_time"] if d["ratio_to_min_time"] is not None else float("nan"),
+                }
+            )
+        emit(
+            rows,
+            columns=[
+                ("controller", "controller", "<16"),
+                ("lap", "lap [s]", ">8.3f"),
+                ("laps", "laps", ">5"),
+                ("missed", "missed gates", ">13"),
+                ("ratio", "lap/min-time", ">13.3f"),
+            ],
+        )
+    if a.plot:
+        from . import plots
+
+        plots.race_figure(res, a.plot)
+    return 0
+
+
 def build_parser() -> OneLineErrors:
     ap = OneLineErrors(
         prog="bbmpc",
@@ -873,6 +944,32 @@ def build_parser() -> OneLineErrors:
         help="PID gains (default: tuned by grid and refinement first, ~1 min)",
     )
     om.set_defaults(func=cmd_offmodel)
+
+    rp = sub.add_parser(
+        "race", parents=[out], help="race through gates against the PID and the minimum-time lap"
+    )
+    rp.add_argument(
+        "--track",
+        default="circle",
+        help="a built-in track (circle, figure-eight, gates) or a .toml file (default circle)",
+    )
+    rp.add_argument("--laps", type=bounded(int, 1, 100), default=3, help="laps (default 3)")
+    rp.add_argument(
+        "--sim",
+        choices=("own", "rotorpy", "crazyflow"),
+        default="own",
+        help="simulator: this package's (default), RotorPy or Crazyflow (their extras)",
+    )
+    rp.add_argument("--plot", metavar="PATH", help="write the top view and the speed along the track (PNG)")
+    rp.add_argument(
+        "--pid-gains",
+        nargs=3,
+        type=bounded(float, 0.01, 1000),
+        metavar=("KP_POS", "KP_VEL", "SWITCH"),
+        help="PID gains and switch distance [m] (default: tuned for the track first, by a coarse "
+        "grid and a refinement)",
+    )
+    rp.set_defaults(func=cmd_race)
 
     idp = sub.add_parser("identify", parents=[out], help="identify the model from a saved flight record")
     idp.add_argument(

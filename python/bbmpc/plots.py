@@ -199,3 +199,53 @@ def campaign_figure(res: Any, path: str | os.PathLike[str]) -> Path:
     fig.suptitle(f"{res.n} flights, success {100 * res.success_rate:.1f} %")
     fig.tight_layout()
     return _save(fig, path)
+
+
+def race_figure(race: Any, path: str | os.PathLike[str], lap: int = 1) -> Path:
+    """A race (:class:`bbmpc.experiments.race.Race`): top view of lap `lap` (0-based; the
+    last one if fewer) of each controller beside the minimum-time lap, and the speed along
+    the track."""
+    from .experiments.race import lap_slice, speed_along
+    from .tracks import gate_lines
+
+    track = race.track
+    colors = {**COLORS, "bangbang-greedy": "tab:cyan", "min-time": "k"}
+    fig, ax = plt.subplots(1, 2, figsize=(12, 5.2))
+    for a, b in gate_lines(track):
+        ax[0].plot([a[0], b[0]], [a[1], b[1]], color="0.3", lw=3, solid_capstyle="butt")
+    for i, g in enumerate(track.gates):
+        ax[0].annotate(
+            str(i), (g.position[0], g.position[1]), textcoords="offset points", xytext=(6, 6), fontsize=8
+        )
+    for name, r in race.results.items():
+        if r.record is None or not r.lap_times:
+            continue
+        rows = lap_slice(r, len(track.gates), min(lap, len(r.lap_times) - 1))
+        p = np.asarray(r.record.position)[rows]
+        label = f"{name} ({r.lap_times[min(lap, len(r.lap_times) - 1)]:.2f} s, {r.missed_gates} missed)"
+        ax[0].plot(p[:, 0], p[:, 1], color=colors.get(name), lw=1.2, label=label)
+        s, v = speed_along(r.record, rows)
+        ax[1].plot(s, v, color=colors.get(name), lw=1.2, label=name)
+    mt = race.min_time
+    if mt is not None:
+        ax[0].plot(
+            mt.position[:, 0],
+            mt.position[:, 1],
+            color="k",
+            ls="--",
+            lw=1,
+            label=f"min-time ({mt.duration:.2f} s)",
+        )
+        d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(mt.position, axis=0), axis=1))])
+        ax[1].plot(d, np.linalg.norm(mt.velocity, axis=1), color="k", ls="--", lw=1, label="min-time")
+    ax[0].set_aspect("equal")
+    ax[0].set_xlabel("x [m]")
+    ax[0].set_ylabel("y [m]")
+    ax[0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(0, -0.12), ncol=2)
+    ax[0].set_title(f"{track.name}: top view of lap {lap + 1} (gates as bars)")
+    ax[1].set_xlabel("distance along the lap [m]")
+    ax[1].set_ylabel("speed [m/s]")
+    ax[1].set_title("speed along the track")
+    ax[1].legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)

@@ -31,6 +31,8 @@ GREEDY_SPEED = 2.0
 """The paper's fly-through speed [m/s] (§6.4), today's greedy flight."""
 GREEDY_SWITCH = 0.7
 """The paper's switching distance [m] (§6.4)."""
+RUN_OUT = 3.0
+"""After the finish the runner stops this far beyond the finish gate [m]."""
 
 
 class GateRunner:
@@ -39,7 +41,9 @@ class GateRunner:
     `speed` is ``"lookahead"`` (the controller must offer ``passing_speed``, as
     :class:`bbmpc.Controller` does) or a fixed desired speed [m/s] at every gate (ignored by
     controllers that ignore ``target_speed``, like the PID). `switch_distance` [m], if given,
-    also moves on within that distance of a gate's centre."""
+    also moves on within that distance of a gate's centre. `inside` (0…0.9) aims that fraction
+    of the radius inside each gate's centre, toward the inside of the turn (a racing line).
+    `next_speed` [m/s] is the desired speed the look-ahead assumes at the gate after next."""
 
     def __init__(
         self,
@@ -51,7 +55,6 @@ class GateRunner:
         name: str | None = None,
         inside: float = 0.0,
         next_speed: float = GREEDY_SPEED,
-        commit_time: float = 0.0,
     ) -> None:
         if speed == LOOKAHEAD:
             if not hasattr(controller, "passing_speed"):
@@ -60,6 +63,10 @@ class GateRunner:
             raise ValueError(f"speed must be 'lookahead' or a speed in [0, 100) m/s, got {speed!r}")
         if switch_distance is not None and not (0 < switch_distance < 100):
             raise ValueError(f"switch_distance must be in (0, 100) m, got {switch_distance}")
+        if not 0 <= inside <= 0.9:
+            raise ValueError(f"inside must be in [0, 0.9] (a fraction of the radius), got {inside}")
+        if not 0 <= next_speed < 100:
+            raise ValueError(f"next_speed must be in [0, 100) m/s, got {next_speed}")
         self.controller = controller
         self.track = track
         self.laps = laps
@@ -67,8 +74,10 @@ class GateRunner:
         self.speed = speed
         self.switch_distance = switch_distance
         self.next_speed = next_speed
-        self.commit_time = commit_time
         self.aims = aim_points(track, inside)
+        finish = track.gates[self.sequence[-1]]
+        out = np.asarray(finish.position, float) + RUN_OUT * track.normals[self.sequence[-1]]
+        self.run_out = (float(out[0]), float(out[1]), float(finish.position[2]))
         self.name = name or getattr(controller, "name", type(controller).__name__)
         self.reset()
 
@@ -87,21 +96,7 @@ class GateRunner:
     def finished(self) -> bool:
         return self.index >= len(self.sequence)
 
-    def _committed(self, p: np.ndarray, v: np.ndarray, gi: int) -> bool:
-        """Flying straight on, the path crosses the gate within `commit_time` and well
-        inside its radius: nothing the attitude can do in that time would change it."""
-        if self.commit_time <= 0:
-            return False
-        gate, n = self.track.gates[gi], self.track.normals[gi]
-        c = np.asarray(gate.position, float)
-        closing = float(v @ n)
-        dist = float((c - p) @ n)
-        if closing <= 0 or dist < 0 or dist > closing * self.commit_time:
-            return False
-        hit = p + v * (dist / closing)
-        return float(np.linalg.norm(hit - c)) <= 0.5 * gate.radius
-
-    def _advance(self, p: np.ndarray, v: np.ndarray) -> None:
+    def _advance(self, p: np.ndarray) -> None:
         if self.finished:
             return
         gi = self.sequence[self.index]
@@ -111,7 +106,7 @@ class GateRunner:
             self.switch_distance is not None
             and float(np.linalg.norm(p - gate.position)) < self.switch_distance
         )
-        if crossed or near or self._committed(p, v, gi):
+        if crossed or near:
             self.index += 1
             self.switch_ticks.append(self._tick)
 
@@ -124,13 +119,14 @@ class GateRunner:
         yaw: float = 0.0,
     ) -> Any:
         p = np.asarray(position, float)
-        self._advance(p, np.asarray(velocity, float))
+        self._advance(p)
         self._last = p
         self._tick += 1
         gates = self.track.gates
         if self.finished:
+            # Run out: stop beyond the finish, so the last lap is flown like the others.
             self.speeds.append(0.0)
-            return self.controller.update(position, velocity, gates[0].position, 0.0, yaw)
+            return self.controller.update(position, velocity, self.run_out, 0.0, yaw)
         gi = self.sequence[self.index]
         gate = gates[gi]
         aim = self.aims[gi]
@@ -212,39 +208,49 @@ class RaceResult:
 
 
 def score(
-    record: FlightRecord, track: Track, laps: int, switch_ticks: Sequence[int], name: str = ""
+    record: FlightRecord, track: Track, laps: int, switch_ticks: Sequence[int] | None = None, name: str = ""
 ) -> RaceResult:
     """Judges `record`'s true path through `track` (see the module docs). `switch_ticks` are
-    the runner's (record row at which it moved past each gate of the sequence)."""
+    the runner's (record row at which it moved past each gate of the sequence); without them
+    (a trajectory follower) each gate is searched for after the previous one's crossing."""
     seq = track.sequence(laps)
     pos = np.asarray(record.position, float)
     t = np.asarray(record.time, float)
     n = len(pos)
     passes: list[GatePass] = []
+    last = 0
     for j, gi in enumerate(seq):
-        if j >= len(switch_ticks):
+        if switch_ticks is None:
+            lo, hi = last, n
+        elif j >= len(switch_ticks):
             break  # never got past this gate
-        lo = switch_ticks[j - 1] - 1 if j > 0 else 0
-        hi = min(switch_ticks[j + 1] if j + 1 < len(switch_ticks) else n, n)
+        else:
+            lo = max(switch_ticks[j - 1] - 1, 0) if j > 0 else 0
+            hi = min(switch_ticks[j + 1] if j + 1 < len(switch_ticks) else n, n)
         gate, normal = track.gates[gi], track.normals[gi]
         found = GatePass(gi, float("nan"), float("nan"), False)
         c = np.asarray(gate.position, float)
-        s = (pos[max(lo, 0) : hi] - c) @ normal
-        idx = np.flatnonzero((s[:-1] < 0.0) & (s[1:] >= 0.0))
-        for i in idx + max(lo, 0):
+        s = (pos[lo:hi] - c) @ normal
+        for i in np.flatnonzero((s[:-1] < 0.0) & (s[1:] >= 0.0)) + lo:
             d = crossing(gate, normal, pos[i], pos[i + 1])
             if d is None:
                 continue
-            f = float((pos[i] - c) @ normal) / float(((pos[i] - c) - (pos[i + 1] - c)) @ normal)
+            s0, s1 = float((pos[i] - c) @ normal), float((pos[i + 1] - c) @ normal)
+            f = s0 / (s0 - s1)
             found = GatePass(gi, float(t[i] + f * (t[i + 1] - t[i])), d, d <= gate.radius)
+            last = int(i) + 1
             break
+        if switch_ticks is None and not np.isfinite(found.time):
+            break  # the follower never came by this gate
         passes.append(found)
     # Lap boundaries: the crossings of gate 0 (the runner's switch when there was none).
-    per_lap = len(track.gates)
     bounds = []
-    for j in range(0, len(passes), per_lap):
+    for j in range(0, len(passes), len(track.gates)):
         p = passes[j]
-        bounds.append(p.time if np.isfinite(p.time) else float(t[min(switch_ticks[j], n - 1)]))
+        if np.isfinite(p.time):
+            bounds.append(p.time)
+        elif switch_ticks is not None:
+            bounds.append(float(t[min(switch_ticks[j], n - 1)]))
     lap_times = [float(b - a) for a, b in zip(bounds, bounds[1:])]
     return RaceResult(name, laps, passes, lap_times[:laps], record)
 

@@ -230,9 +230,9 @@ def min_time(
 
 def min_time_lap(
     vehicle: Vehicle,
-    gates: Sequence[Sequence[float]],
-    radii: Sequence[float],
-    normals: Sequence[Sequence[float]] | None = None,
+    gates: Sequence[Sequence[float]] | np.ndarray,
+    radii: Sequence[float] | np.ndarray,
+    normals: Sequence[Sequence[float]] | np.ndarray | None = None,
     intervals: int = 20,
     thrust_to_weight: float = 2.5,
     attitude_rate: float = 6.0,

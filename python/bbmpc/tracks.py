@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -185,7 +185,7 @@ def gate_track(gate_radius: float = DEFAULT_RADIUS) -> Track:
     return Track("gates", [Gate(p, gate_radius) for p in pts])
 
 
-TRACKS = {"circle": circle, "figure-eight": figure_eight, "gates": gate_track}
+TRACKS: dict[str, Callable[[], Track]] = {"circle": circle, "figure-eight": figure_eight, "gates": gate_track}
 
 
 def from_dict(d: dict[str, Any], default_name: str = "track") -> Track:
@@ -244,7 +244,7 @@ def get(spec: str) -> Track:
     raise ValueError(f"unknown track {spec!r}; built in: {', '.join(TRACKS)}, or a .toml file")
 
 
-def gate_lines(track: Track) -> list[tuple[Sequence[float], Sequence[float]]]:
+def gate_lines(track: Track) -> list[tuple[np.ndarray, np.ndarray]]:
     """For a top view: each gate's disc seen from above, as a segment (end, end)."""
     out = []
     for g, n in zip(track.gates, track.normals):
