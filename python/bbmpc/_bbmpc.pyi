@@ -169,6 +169,7 @@ class Controller:
         next_speed: float = 0.0,
         radius: float = 0.5,
         yaw: float = 0.0,
+        previous: float | None = None,
     ) -> dict[str, Any]: ...
     def reset(self) -> None: ...
     @property

@@ -74,6 +74,7 @@ class GateRunner:
         self.speed = speed
         self.switch_distance = switch_distance
         self.next_speed = next_speed
+        self.inside = inside
         self.aims = aim_points(track, inside)
         finish = track.gates[self.sequence[-1]]
         out = np.asarray(finish.position, float) + RUN_OUT * track.normals[self.sequence[-1]]
@@ -90,6 +91,7 @@ class GateRunner:
         """Desired speed commanded on each tick [m/s]."""
         self._tick = 0
         self._last: np.ndarray | None = None
+        self._previous, self._previous_index = 0.0, -1
         self.controller.reset()
 
     @property
@@ -138,10 +140,12 @@ class GateRunner:
                 aim,
                 self.aims[ni],
                 next_speed=self.next_speed,
-                radius=min(gate.radius, gates[ni].radius),
+                radius=(1.0 - self.inside) * min(gate.radius, gates[ni].radius),
                 yaw=yaw,
+                previous=self._previous if self._previous_index == self.index else None,
             )
             speed = float(choice["speed"])
+            self._previous, self._previous_index = speed, self.index
         else:
             speed = float(self.speed)
         self.speeds.append(speed)

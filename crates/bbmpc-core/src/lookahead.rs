@@ -17,22 +17,23 @@
 //!    choice either.
 //!
 //! The search is a fixed grid over `[0, 0.95·terminal speed]` refined by a golden-section
-//! search around the best grid point: at most [`GRID`] + [`REFINE`] evaluations of two plans
-//! each. No allocation, no unbounded loop.
+//! search around the best grid point, and last tick's choice (if given) is kept unless beaten
+//! by [`HYSTERESIS`]: at most [`GRID`] + [`REFINE`] + 1 evaluations of two plans each. No
+//! allocation, no unbounded loop.
 //!
 //! ```
 //! use bbmpc_core::lookahead::{passing_speed, PassingProblem};
-//! use bbmpc_core::{AxisModel, PerAxis, Solver, Vehicle};
+//! use bbmpc_core::{AxisLosses, AxisModel, PerAxis, Solver, Vehicle};
 //! let veh = Vehicle::new(0.42_f64, 0.56, 0.5236, 9.80665).unwrap();
 //! let models = PerAxis::new(AxisModel::pitch(&veh), AxisModel::roll(&veh, 0.0));
-//! let solver = Solver::new(1e-6, 100);
+//! let (losses, solver) = (PerAxis::splat(AxisLosses::none()), Solver::new(1e-6, 100));
 //! // Straight on through the next gate: pass fast.
 //! let straight = PassingProblem::new(PerAxis::new(3.0, 0.0), PerAxis::splat(0.0),
 //!     PerAxis::new(3.0, 0.0), 0.0, 0.5);
 //! // A hairpin: the next gate is back where we came from: pass slowly.
 //! let hairpin = PassingProblem { to_next: PerAxis::new(-3.0, 0.5), ..straight };
-//! let fast = passing_speed(&straight, &models, &solver).unwrap();
-//! let slow = passing_speed(&hairpin, &models, &solver).unwrap();
+//! let fast = passing_speed(&straight, &models, &losses, &solver).unwrap();
+//! let slow = passing_speed(&hairpin, &models, &losses, &solver).unwrap();
 //! assert!(fast.feasible && slow.feasible);
 //! assert!(fast.speed > 2.0 * slow.speed);
 //! ```
@@ -53,6 +54,8 @@ pub const REFINE: u32 = 16;
 /// The top passing speed as a fraction of the critical axis' terminal speed (the
 /// controller caps its desired speed the same way).
 pub const TOP_SPEED_FRACTION: f64 = 0.95;
+/// Last tick's choice stays unless another speed saves more than this [s].
+pub const HYSTERESIS: f64 = 0.01;
 /// Largest gate distance accepted [m] (beyond any track; keeps every plan in its budget).
 pub const MAX_GATE_DISTANCE: f64 = 1.0e4;
 
@@ -69,6 +72,10 @@ pub struct PassingProblem<T> {
     pub next_speed: T,
     /// Pass radius of both gates [m]: a gate counts if the path passes within it.
     pub radius: T,
+    /// The speed chosen on the previous tick for this gate, if any: kept unless another is
+    /// faster by more than [`HYSTERESIS`] (two speeds of almost the same time would otherwise
+    /// alternate from tick to tick).
+    pub previous: Option<T>,
 }
 
 impl<T: Real> PassingProblem<T> {
@@ -86,7 +93,13 @@ impl<T: Real> PassingProblem<T> {
             to_next,
             next_speed,
             radius,
+            previous: None,
         }
+    }
+
+    /// The same problem, keeping `previous` (last tick's choice) unless clearly beaten.
+    pub fn with_previous(self, previous: Option<T>) -> Self {
+        PassingProblem { previous, ..self }
     }
 
     fn validate(&self) -> Result<()> {
@@ -167,7 +180,7 @@ pub struct Passing<T> {
     /// False if no speed passes both gates within the radius in the model (the least bad
     /// one is returned).
     pub feasible: bool,
-    /// Candidates evaluated (≤ [`GRID`] + [`REFINE`]).
+    /// Candidates evaluated (≤ [`GRID`] + [`REFINE`] + 1).
     pub evaluations: u32,
 }
 
@@ -191,20 +204,23 @@ pub fn evaluate<T: Real>(
     problem: &PassingProblem<T>,
     speed: T,
     models: &PerAxis<AxisModel<T>>,
+    losses: &PerAxis<AxisLosses<T>>,
     solver: &Solver<T>,
 ) -> Result<Candidate<T>> {
     problem.validate()?;
     solver.validate()?;
-    candidate(problem, speed, models, solver)
+    losses.x.validate()?;
+    losses.y.validate()?;
+    candidate(problem, speed, models, losses, solver)
 }
 
 fn candidate<T: Real>(
     p: &PassingProblem<T>,
     speed: T,
     models: &PerAxis<AxisModel<T>>,
+    losses: &PerAxis<AxisLosses<T>>,
     solver: &Solver<T>,
 ) -> Result<Candidate<T>> {
-    let none = AxisLosses::none();
     // This leg.
     let crit = critical(&p.to_gate);
     let nc = crit.other();
@@ -212,7 +228,7 @@ fn candidate<T: Real>(
     let plan = plan_with_valid_losses(
         &AxisProblem::new(p.to_gate[crit], p.velocity[crit], speed),
         m,
-        &none,
+        &losses[crit],
         solver,
     )?;
     let leg_time = plan.eta;
@@ -242,7 +258,7 @@ fn candidate<T: Real>(
     let plan2 = plan_with_valid_losses(
         &AxisProblem::new(p.to_next[crit2], passing_velocity[crit2], next_speed),
         m2,
-        &none,
+        &losses[crit2],
         solver,
     )?;
     let next_leg_time = plan2.eta;
@@ -276,20 +292,24 @@ fn min_effort_arrival<T: Real>(error: T, velocity: T, eta: T, m: &AxisModel<T>) 
 
 /// The passing speed that minimises this leg's and the next leg's predicted time (see the
 /// module docs). `models` are the two heading-frame axes at full tilt (roll at zero pitch, as
-/// the non-critical axis is planned), with the disturbance and drag the controller believes.
+/// the non-critical axis is planned), with the disturbance and drag the controller believes;
+/// `losses` the transition compensation of each axis ([`AxisLosses::none`] without one).
 pub fn passing_speed<T: Real>(
     problem: &PassingProblem<T>,
     models: &PerAxis<AxisModel<T>>,
+    losses: &PerAxis<AxisLosses<T>>,
     solver: &Solver<T>,
 ) -> Result<Passing<T>> {
     problem.validate()?;
     solver.validate()?;
+    losses.x.validate()?;
+    losses.y.validate()?;
     let top = top_speed(&problem.to_gate, models);
     let step = top / c(f64::from(GRID - 1));
-    let mut best = candidate(problem, T::zero(), models, solver)?;
+    let mut best = candidate(problem, T::zero(), models, losses, solver)?;
     let mut best_i = 0u32;
     for i in 1..GRID {
-        let cand = candidate(problem, step * c(f64::from(i)), models, solver)?;
+        let cand = candidate(problem, step * c(f64::from(i)), models, losses, solver)?;
         if cand.cost() < best.cost() {
             best = cand;
             best_i = i;
@@ -302,8 +322,8 @@ pub fn passing_speed<T: Real>(
     let r: T = c(0.618_033_988_749_894_9);
     let mut x1 = hi - r * (hi - lo);
     let mut x2 = lo + r * (hi - lo);
-    let mut c1 = candidate(problem, x1, models, solver)?;
-    let mut c2 = candidate(problem, x2, models, solver)?;
+    let mut c1 = candidate(problem, x1, models, losses, solver)?;
+    let mut c2 = candidate(problem, x2, models, losses, solver)?;
     let mut evaluations = GRID + 2;
     while evaluations < GRID + REFINE {
         if c1.cost() <= c2.cost() {
@@ -311,19 +331,26 @@ pub fn passing_speed<T: Real>(
             x2 = x1;
             c2 = c1;
             x1 = hi - r * (hi - lo);
-            c1 = candidate(problem, x1, models, solver)?;
+            c1 = candidate(problem, x1, models, losses, solver)?;
         } else {
             lo = x1;
             x1 = x2;
             c1 = c2;
             x2 = lo + r * (hi - lo);
-            c2 = candidate(problem, x2, models, solver)?;
+            c2 = candidate(problem, x2, models, losses, solver)?;
         }
         evaluations += 1;
     }
     for cand in [c1, c2] {
         if cand.cost() < best.cost() {
             best = cand;
+        }
+    }
+    if let Some(prev) = problem.previous.filter(|v| v.is_finite()) {
+        let kept = candidate(problem, prev.clamp(T::zero(), top), models, losses, solver)?;
+        evaluations += 1;
+        if kept.feasible == best.feasible && kept.cost() <= best.cost() + c(HYSTERESIS) {
+            best = kept;
         }
     }
     Ok(Passing {
@@ -349,12 +376,16 @@ mod tests {
         Solver::new(1e-7, 200)
     }
 
+    fn none() -> PerAxis<AxisLosses<f64>> {
+        PerAxis::splat(AxisLosses::none())
+    }
+
     /// Brute force: the best of 2,000 speeds.
     fn brute(p: &PassingProblem<f64>) -> Candidate<f64> {
         let m = models();
         let top = top_speed(&p.to_gate, &m);
         (0..=2000)
-            .map(|i| evaluate(p, top * f64::from(i) / 2000.0, &m, &solver()).unwrap())
+            .map(|i| evaluate(p, top * f64::from(i) / 2000.0, &m, &none(), &solver()).unwrap())
             .min_by(|a, b| a.cost().total_cmp(&b.cost()))
             .unwrap()
     }
@@ -378,7 +409,7 @@ mod tests {
     #[test]
     fn the_choice_matches_a_brute_force_search() {
         for p in problems() {
-            let chosen = passing_speed(&p, &models(), &solver()).unwrap();
+            let chosen = passing_speed(&p, &models(), &none(), &solver()).unwrap();
             let best = brute(&p);
             assert_eq!(chosen.feasible, best.feasible, "{p:?}");
             // Within 0.5 % (and 5 ms) of the best of 2,000 speeds.
@@ -390,7 +421,7 @@ mod tests {
                 best.time(),
                 best.speed
             );
-            assert!(chosen.evaluations <= GRID + REFINE);
+            assert!(chosen.evaluations <= GRID + REFINE + 1);
         }
     }
 
@@ -398,11 +429,11 @@ mod tests {
     fn never_chooses_a_speed_that_misses_the_next_gate() {
         let m = models();
         for p in problems() {
-            let chosen = passing_speed(&p, &m, &solver()).unwrap();
-            let again = evaluate(&p, chosen.speed, &m, &solver()).unwrap();
+            let chosen = passing_speed(&p, &m, &none(), &solver()).unwrap();
+            let again = evaluate(&p, chosen.speed, &m, &none(), &solver()).unwrap();
             let any_feasible = (0..=200).any(|i| {
                 let s = top_speed(&p.to_gate, &m) * f64::from(i) / 200.0;
-                evaluate(&p, s, &m, &solver()).unwrap().feasible
+                evaluate(&p, s, &m, &none(), &solver()).unwrap().feasible
             });
             if any_feasible {
                 assert!(chosen.feasible && again.feasible, "{p:?}");
@@ -424,10 +455,26 @@ mod tests {
             to_next: PerAxis::new(-4.0, 1.0),
             ..straight
         };
-        let fast = passing_speed(&straight, &m, &solver()).unwrap();
-        let slow = passing_speed(&hairpin, &m, &solver()).unwrap();
+        let fast = passing_speed(&straight, &m, &none(), &solver()).unwrap();
+        let slow = passing_speed(&hairpin, &m, &none(), &solver()).unwrap();
         assert!(fast.speed > 3.0 && slow.speed < 1.5, "{fast:?} {slow:?}");
         assert!(fast.passing_velocity.x > 0.0);
+    }
+
+    #[test]
+    fn last_ticks_choice_is_kept_unless_clearly_beaten() {
+        let m = models();
+        for p in problems() {
+            let fresh = passing_speed(&p, &m, &none(), &solver()).unwrap();
+            let top = top_speed(&p.to_gate, &m);
+            for prev in [0.0, 0.5 * top, top] {
+                let kept =
+                    passing_speed(&p.with_previous(Some(prev)), &m, &none(), &solver()).unwrap();
+                assert!(kept.time <= fresh.time + HYSTERESIS + 1e-12, "{p:?} {prev}");
+                assert_eq!(kept.feasible, fresh.feasible);
+                assert!(kept.speed == fresh.speed || kept.speed == prev);
+            }
+        }
     }
 
     #[test]
@@ -463,8 +510,11 @@ mod tests {
                 ..ok
             },
         ] {
-            assert!(passing_speed(&bad, &m, &solver()).is_err(), "{bad:?}");
+            assert!(
+                passing_speed(&bad, &m, &none(), &solver()).is_err(),
+                "{bad:?}"
+            );
         }
-        assert!(passing_speed(&ok, &m, &solver()).is_ok());
+        assert!(passing_speed(&ok, &m, &none(), &solver()).is_ok());
     }
 }

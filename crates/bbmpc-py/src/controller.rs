@@ -182,10 +182,11 @@ impl Controller {
     /// The look-ahead passing speed for the fly-through target `gate` (world frame, z up):
     /// the desired speed [m/s] to pass as `update`'s `target_speed` that minimises this leg's
     /// and the next leg's predicted time to `next_gate` (desired speed `next_speed` there,
-    /// 0 = stop), passing both within `radius` [m]. Returns {"speed": m/s, "time": s (both
+    /// 0 = stop), passing both within `radius` [m]; `previous` (last tick's speed for this
+    /// gate) is kept unless another saves more than 10 ms. Returns {"speed": m/s, "time": s (both
     /// legs), "passing_velocity": (x, y) m/s in the heading frame, "feasible": bool,
     /// "evaluations": int}. Changes nothing.
-    #[pyo3(signature = (position, velocity, gate, next_gate, next_speed=0.0, radius=0.5, yaw=0.0))]
+    #[pyo3(signature = (position, velocity, gate, next_gate, next_speed=0.0, radius=0.5, yaw=0.0, previous=None))]
     #[allow(clippy::too_many_arguments)]
     fn passing_speed<'py>(
         &self,
@@ -197,6 +198,7 @@ impl Controller {
         #[pyo3(from_py_with = crate::errors::real)] next_speed: f64,
         #[pyo3(from_py_with = crate::errors::real)] radius: f64,
         #[pyo3(from_py_with = crate::errors::real)] yaw: f64,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] previous: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let p = vec3("position", position)?;
         let v = vec3("velocity", velocity)?;
@@ -204,7 +206,7 @@ impl Controller {
         let n = vec3("next_gate", next_gate)?;
         let r = core(
             self.inner
-                .passing_speed(p, v, g, n, next_speed, radius, yaw),
+                .passing_speed(p, v, g, n, next_speed, radius, yaw, previous),
         )?;
         let d = PyDict::new(py);
         d.set_item("speed", r.speed)?;

@@ -31,10 +31,11 @@ CONTROLLERS = ("bangbang", "bangbang-greedy", "pid")
 below; ``bangbang-greedy``: the same controller at the paper's fixed 2 m/s, switching 0.7 m
 before each gate (§6.4); ``pid``: the PID baseline, tuned per track (:func:`tune_pid`)."""
 
-RACING_LINE: dict[str, float] = {"switch_distance": 0.8, "inside": 0.6}
-"""The look-ahead runner's line: aim 0.6 radii inside each gate's centre (toward the inside of
-the turn) and start on the next gate 0.8 m before the current one. Chosen on the three built-in
-tracks in the own simulator (switch 0.6–1.0 m × inside 0.4–0.7, no gate missed)."""
+RACING_LINE: dict[str, float] = {"switch_distance": 1.0, "inside": 0.5}
+"""The look-ahead runner's line: aim half a radius inside each gate's centre (toward the inside
+of the turn) and start on the next gate 1 m before the current one. Chosen on the three
+built-in tracks in the own simulator (switch 0.6/0.8/1.0 m × inside 0.4–0.7: the best worst
+case with no gate missed)."""
 
 PID_GRID: dict[str, tuple[float, ...]] = {
     "kp_pos": (1.0, 2.0, 3.0, 4.5, 6.0),
@@ -51,9 +52,9 @@ PID_GRID_SMALL: dict[str, tuple[float, ...]] = {
 """The grid for slow simulators (RotorPy)."""
 
 
-def duration(track: Track, laps: int) -> float:
-    """Flight time that lets a slow racer (1.5 m/s average) finish [s]."""
-    return 5.0 + laps * track.length() / 1.5
+def duration(track: Track, laps: int, speed: float = 2.0) -> float:
+    """Flight time that lets a racer averaging `speed` [m/s] finish [s]."""
+    return 4.0 + laps * track.length() / speed
 
 
 @dataclass
@@ -241,7 +242,7 @@ def fly_se3_minsnap(track: Track, laps: int, rate: float = 250.0, tilt_deg: floa
         + [mv.Waypoint(track.gates[seq[-1]].position)],
         duration=duration(track, laps),
     )
-    rec, _ = rs.fly_se3_minsnap(m, math.radians(tilt_deg), rate=rate)
+    rec, _ = rs.fly_se3_minsnap(m, math.radians(tilt_deg), rate=rate, duration=duration(track, laps, 1.0))
     return rc.score(rec, track, laps, None, "se3-minsnap")
 
 

@@ -220,10 +220,12 @@ impl<T: Real> Controller<T> {
     /// let veh = Vehicle::new(0.42_f64, 0.56, 0.5236, 9.80665).unwrap();
     /// let ctrl = Controller::new(veh, ControllerConfig::default()).unwrap();
     /// let (p, v) = ([0.0, 0.0, 1.5], [0.0; 3]);
-    /// let on = ctrl.passing_speed(p, v, [3.0, 0.0, 1.5], [6.0, 0.0, 1.5], 0.0, 0.5, 0.0).unwrap();
-    /// let back = ctrl.passing_speed(p, v, [3.0, 0.0, 1.5], [0.0, 0.5, 1.5], 0.0, 0.5, 0.0).unwrap();
+    /// let on = ctrl.passing_speed(p, v, [3.0, 0.0, 1.5], [6.0, 0.0, 1.5], 0.0, 0.5, 0.0, None).unwrap();
+    /// let back = ctrl.passing_speed(p, v, [3.0, 0.0, 1.5], [0.0, 0.5, 1.5], 0.0, 0.5, 0.0, None).unwrap();
     /// assert!(on.speed > back.speed);
     /// ```
+    /// `previous` is the speed this returned on the last tick for the same gate (it is kept
+    /// unless another saves more than [`crate::lookahead::HYSTERESIS`]).
     #[allow(clippy::too_many_arguments)]
     pub fn passing_speed(
         &self,
@@ -234,6 +236,7 @@ impl<T: Real> Controller<T> {
         next_speed: T,
         radius: T,
         yaw: T,
+        previous: Option<T>,
     ) -> Result<Passing<T>> {
         validate_inputs(&position, &velocity, &gate, next_speed)?;
         for v in next_gate {
@@ -254,8 +257,14 @@ impl<T: Real> Controller<T> {
             to(gate, next_gate),
             next_speed,
             radius,
-        );
-        passing_speed(&problem, &models, &self.config.solver)
+        )
+        .with_previous(previous);
+        passing_speed(
+            &problem,
+            &models,
+            self.compensation.losses(),
+            &self.config.solver,
+        )
     }
 
     /// Forgets the current maneuver and the estimates (the next update starts a new flight).
