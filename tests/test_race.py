@@ -1,0 +1,197 @@
+"""Racing (issue 16): tracks, gate crossings, scoring, the look-ahead from Python, the
+periodic minimum-time lap and ``bbmpc race``."""
+
+from __future__ import annotations
+
+import json
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import bbmpc
+from bbmpc import race as rc
+from bbmpc import tracks
+from bbmpc.cli import main
+from bbmpc.experiments import race
+from bbmpc.pid import PidController, PidGains
+from bbmpc.presets import default_vehicle
+
+V = default_vehicle()
+
+
+def test_built_in_tracks():
+    for name in tracks.TRACKS:
+        t = tracks.get(name)
+        assert len(t.gates) >= 8
+        assert np.allclose(np.linalg.norm(t.normals, axis=1), 1.0)
+        assert t.length() > 10
+        assert t.sequence(3)[0] == t.sequence(3)[-1] == 0 and len(t.sequence(3)) == 3 * len(t.gates) + 1
+    z = tracks.get("gates").positions[:, 2]
+    assert z.max() - z.min() >= 1.0, "the gate track changes height"
+    # The circle's gates are passed counter-clockwise along the tangent.
+    c = tracks.get("circle")
+    for g, n in zip(c.gates, c.normals):
+        p = np.asarray(g.position)
+        assert abs(n @ p) < 1e-9 and np.cross(p, n)[2] > 0
+
+
+def test_user_track_from_toml(tmp_path):
+    f = tmp_path / "hairpin.toml"
+    f.write_text(
+        "radius = 0.7\nstart = [0, 0, 1.5]\n[[gate]]\nposition = [3, 0, 1.5]\n"
+        "[[gate]]\nposition = [3, 3, 2.0]\ndirection = [-1, 0, 0]\nradius = 0.4\n"
+        "[[gate]]\nposition = [0, 2, 1.5]\n"
+    )
+    t = tracks.get(str(f))
+    assert t.name == "hairpin" and len(t.gates) == 3
+    assert t.gates[0].radius == 0.7 and t.gates[1].radius == 0.4
+    assert np.allclose(t.normals[1], [-1, 0, 0]) and t.start_position == (0.0, 0.0, 1.5)
+    for text, words in [
+        ("[[gate]]\nposition = [1, 0, 0]\n", "at least 2 gates"),
+        ("[[gate]]\nposition = [1, 0, 0]\n[[gate]]\nplace = [0, 0, 0]\n", "gate[1]: unknown keys"),
+        ("[[gate]]\nposition = [1, 0, 0]\n[[gate]]\nposition = [1, 0, true]\n", "gate[1].position[2]"),
+        ("[[gate]]\nposition = [1, 0, 0]\n[[gate]]\nposition = [1, 0, 0]\n", "same place"),
+        ("[[gate]]\nposition = [1, 0, 0]\nradius = -1\n[[gate]]\nposition = [2, 0, 0]\n", "gate[0].radius"),
+        (
+            "[[gate]]\nposition = [1, 0, 0]\ndirection = [0, 0, 0]\n[[gate]]\nposition = [2, 0, 0]\n",
+            "direction",
+        ),
+        ("laps = 3\n", "unknown keys"),
+        ("[[gate]\n", "invalid TOML"),
+    ]:
+        f.write_text(text)
+        with pytest.raises(ValueError, match=words.replace("[", r"\[").replace("]", r"\]")):
+            tracks.load(f)
+    with pytest.raises(ValueError, match="unknown track"):
+        tracks.get("nürburgring")
+
+
+def test_a_crossing_counts_inside_the_disc_in_the_passing_direction():
+    g = tracks.Gate((0.0, 0.0, 1.0), radius=0.5)
+    n = np.array([1.0, 0.0, 0.0])
+    assert tracks.crossing(g, n, np.array([-0.1, 0.2, 1.0]), np.array([0.1, 0.2, 1.0])) == pytest.approx(0.2)
+    assert tracks.crossing(g, n, np.array([0.1, 0.2, 1.0]), np.array([-0.1, 0.2, 1.0])) is None  # backwards
+    assert tracks.crossing(g, n, np.array([-0.1, 0.9, 1.0]), np.array([0.1, 0.9, 1.0])) == pytest.approx(0.9)
+    assert tracks.crossing(g, n, np.array([-0.1, 9.0, 1.0]), np.array([0.1, 9.0, 1.0])) is None  # elsewhere
+
+
+def _circle_path(radius: float, speed: float, duration: float = 20.0, rate: float = 500.0) -> SimpleNamespace:
+    t = np.arange(0, duration, 1 / rate)
+    a = speed / radius * t
+    pos = np.column_stack([radius * np.cos(a), radius * np.sin(a), np.full_like(t, 1.5)])
+    return SimpleNamespace(time=t, position=pos)
+
+
+def test_score_of_a_known_path():
+    track = tracks.get("circle")
+    # A perfect circle through the gate centres: every gate, laps of 2πr/v.
+    res = rc.score(_circle_path(2.5, 4.0), track, 2)  # type: ignore[arg-type]
+    assert res.missed_gates == 0 and res.finished
+    assert res.lap_times == pytest.approx([2 * math.pi * 2.5 / 4.0] * 2, abs=1e-3)
+    # 0.7 m outside every gate: each crossing is a miss, the laps still count.
+    wide = rc.score(_circle_path(3.2, 4.0), track, 2)  # type: ignore[arg-type]
+    assert wide.missed_gates == 17 and wide.finished
+    # Too slow to finish: no lap time.
+    slow = rc.score(_circle_path(2.5, 0.5, duration=30.0), track, 2)  # type: ignore[arg-type]
+    assert slow.lap_time is None and slow.as_dict(3.5)["ratio_to_min_time"] is None
+
+
+def test_runner_arguments():
+    track = tracks.get("circle")
+    with pytest.raises(ValueError, match="passing_speed"):
+        rc.GateRunner(PidController(V), track)
+    for bad in [
+        {"speed": -1.0},
+        {"speed": "fast"},
+        {"inside": 1.5},
+        {"switch_distance": 0.0},
+        {"next_speed": -2},
+    ]:
+        with pytest.raises(ValueError):
+            rc.GateRunner(bbmpc.Controller(V), track, **bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="laps"):
+        rc.GateRunner(bbmpc.Controller(V), track, laps=0)
+    # The aim points lie inside the gates, toward the inside of the turn.
+    aims = np.array(rc.aim_points(track, 0.5))
+    assert np.allclose(np.linalg.norm(aims[:, :2], axis=1), 2.25)
+
+
+def test_passing_speed_from_python():
+    c = bbmpc.Controller(V)
+    p, v = [0.0, 0.0, 1.5], [0.0, 0.0, 0.0]
+    on = c.passing_speed(p, v, [3, 0, 1.5], [6, 0, 1.5])
+    back = c.passing_speed(p, v, [3, 0, 1.5], [0, 0.5, 1.5])
+    assert on["feasible"] and back["feasible"] and on["speed"] > back["speed"] + 2.0
+    assert on["evaluations"] <= 33 and len(on["passing_velocity"]) == 2
+    # Last tick's choice is kept unless another is clearly faster.
+    again = c.passing_speed(p, v, [3, 0, 1.5], [0, 0.5, 1.5], previous=back["speed"])
+    assert again["speed"] == back["speed"]
+    for bad in [dict(radius=0.0), dict(next_speed=-1.0), dict(radius=math.nan)]:
+        with pytest.raises(bbmpc.BbmpcError):
+            c.passing_speed(p, v, [3, 0, 1.5], [6, 0, 1.5], **bad)
+    with pytest.raises(bbmpc.BbmpcError, match="next_gate"):
+        c.passing_speed(p, v, [3, 0, 1.5], [math.inf, 0, 1.5])
+
+
+def test_min_time_lap_is_periodic_and_through_the_gates():
+    pytest.importorskip("casadi")
+    from bbmpc import reference
+
+    track = tracks.get("circle")
+    lap = reference.min_time_lap(V, track.positions, track.radii, track.normals, intervals=12)
+    assert 3.0 < lap.duration < 4.2
+    assert np.allclose(lap.position[0], lap.position[-1], atol=1e-6)
+    assert np.allclose(lap.velocity[0], lap.velocity[-1], atol=1e-6)
+    legs = np.cumsum([0.0, *lap.meta["legs"]])
+    for g, t in zip(track.gates, legs[:-1]):
+        i = int(np.argmin(np.abs(lap.time - t)))
+        assert np.linalg.norm(lap.position[i] - g.position) <= g.radius + 1e-6
+
+
+PID = race.PidTuning(PidGains(kp_pos=3.0, kp_vel=9.0), 1.4, math.nan, 0)
+
+
+def test_own_race_look_ahead_beats_greedy_and_passes_every_gate():
+    res = race.run(tracks.get("circle"), 3, "own", tuning=PID)
+    bb, greedy, pid = (res.results[k] for k in ("bangbang", "bangbang-greedy", "pid"))
+    assert bb.finished and bb.missed_gates == 0
+    assert bb.lap_time is not None and greedy.lap_time is not None
+    assert bb.lap_time < 0.93 * greedy.lap_time
+    assert pid.finished
+    if res.min_lap_time is not None:
+        assert bb.lap_time <= 1.25 * res.min_lap_time
+    j = res.as_json()
+    assert set(j) == {"track", "laps", "controllers"} and j["laps"] == 3 and j["track"] == "circle"
+    assert set(j["controllers"]) >= {"bangbang", "bangbang-greedy", "pid"}
+    for d in j["controllers"].values():
+        assert set(d) == {"lap_time", "missed_gates", "ratio_to_min_time"}
+
+
+def test_tune_pid_refines_around_the_grid_optimum():
+    # A smooth bowl with its minimum between grid points: the refinement finds it.
+    def fly(g: PidGains, switch: float) -> rc.RaceResult:
+        t = 4 + (g.kp_pos - 2.6) ** 2 + 0.1 * (g.kp_vel - 7.3) ** 2 + (switch - 1.1) ** 2
+        return rc.RaceResult("pid", 1, [], [t])
+
+    out = race.tune_pid(
+        fly, {"kp_pos": (1.0, 2.0, 3.0, 4.0), "kp_vel": (3.0, 6.0, 9.0), "switch_distance": (0.5, 1.0, 1.5)}
+    )
+    assert abs(out.gains.kp_pos - 2.6) < 0.12 and abs(out.gains.kp_vel - 7.3) < 0.6
+    assert abs(out.switch_distance - 1.1) < 0.1 and not out.grid_edges
+
+
+def test_cli_race_json_and_errors(tmp_path, capsys):
+    plot = tmp_path / "race.png"
+    args = ["race", "--track", "gates", "--laps", "1", "--pid-gains", "3", "9", "1.4", "--quiet"]
+    assert main([*args, "--json", "--plot", str(plot)]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["track"] == "gates" and d["laps"] == 1
+    assert d["controllers"]["bangbang"]["missed_gates"] == 0
+    assert plot.stat().st_size > 10_000
+    assert main(["race", "--track", str(tmp_path / "none.toml")]) == 2
+    assert "cannot read" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        main(["race", "--laps", "0"])
+    assert e.value.code == 2
