@@ -79,7 +79,32 @@ int main(void) {
     expect("stale header", bbmpc_controller_update(&copy, p, v, t, 0.0f, 0.0f, &cmd), BBMPC_ERROR_UNINITIALIZED);
     expect("reset of garbage", bbmpc_controller_reset(&copy), BBMPC_ERROR_UNINITIALIZED);
 
+    /* The look-ahead: a straight on is passed faster than a hairpin; bad input writes nothing. */
+    {
+        const float here[3] = {0.0f, 0.0f, 1.5f}, rest[3] = {0.0f, 0.0f, 0.0f}, gate[3] = {3.0f, 0.0f, 1.5f};
+        const float on[3] = {6.0f, 0.0f, 1.5f}, back[3] = {0.0f, 0.5f, 1.5f};
+        float fast = -1.0f, slow = -1.0f, untouched = -1.0f;
+        expect("passing speed, straight",
+               bbmpc_controller_passing_speed(&ctrl, here, rest, gate, on, 0.0f, 0.5f, 0.0f, NAN, &fast), BBMPC_OK);
+        expect("passing speed, hairpin",
+               bbmpc_controller_passing_speed(&ctrl, here, rest, gate, back, 0.0f, 0.5f, 0.0f, NAN, &slow), BBMPC_OK);
+        if (!(fast > slow + 2.0f)) {
+            fprintf(stderr, "FAIL passing speeds: straight %g, hairpin %g\n", fast, slow);
+            ++failures;
+        }
+        expect("passing speed, zero radius",
+               bbmpc_controller_passing_speed(&ctrl, here, rest, gate, on, 0.0f, 0.0f, 0.0f, NAN, &untouched),
+               BBMPC_ERROR_NOT_POSITIVE);
+        expect("passing speed, NULL gate",
+               bbmpc_controller_passing_speed(&ctrl, here, rest, NULL, on, 0.0f, 0.5f, 0.0f, NAN, &untouched),
+               BBMPC_ERROR_NULL_POINTER);
+        if (untouched != -1.0f) {
+            fprintf(stderr, "FAIL a refused passing speed wrote its output\n");
+            ++failures;
+        }
+    }
+
     if (failures) return 1;
-    printf("C ABI error paths: all %d checks hold (sizeof(BbmpcController) = %u B)\n", 16, (unsigned)sizeof ctrl);
+    printf("C ABI error paths: all %d checks hold (sizeof(BbmpcController) = %u B)\n", 20, (unsigned)sizeof ctrl);
     return 0;
 }

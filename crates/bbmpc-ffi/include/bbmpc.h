@@ -260,6 +260,28 @@ int32_t bbmpc_controller_update(BbmpcController *ctrl,
                                 BbmpcCommand *out);
 
 /**
+ * The look-ahead passing speed [m/s] for the fly-through target `gate` (pass it to
+ * `bbmpc_controller_update` as `target_speed`): the speed that minimises this leg's and the
+ * next leg's predicted time to `next_gate` (desired speed `next_speed` there, 0 = stop),
+ * passing both within `radius` [m]. `previous` is the value this returned on the last tick
+ * for the same gate (kept unless another saves 10 ms), or NaN for none. Writes `out_speed`
+ * only on success; reads the controller, changes nothing.
+ *
+ * # Safety
+ * Pointers must be NULL or valid (3 floats each; one float for `out_speed`).
+ */
+int32_t bbmpc_controller_passing_speed(BbmpcController *ctrl,
+                                       const float *position,
+                                       const float *velocity,
+                                       const float *gate,
+                                       const float *next_gate,
+                                       float next_speed,
+                                       float radius,
+                                       float yaw,
+                                       float previous,
+                                       float *out_speed);
+
+/**
  * Writes what the estimator believes to `out`; `BBMPC_ERROR_OUT_OF_RANGE` (and `out`
  * untouched) when the controller was initialised with `estimation = 0`.
  *

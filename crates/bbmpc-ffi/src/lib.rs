@@ -334,6 +334,52 @@ pub unsafe extern "C" fn bbmpc_controller_update(
     }
 }
 
+/// The look-ahead passing speed [m/s] for the fly-through target `gate` (pass it to
+/// `bbmpc_controller_update` as `target_speed`): the speed that minimises this leg's and the
+/// next leg's predicted time to `next_gate` (desired speed `next_speed` there, 0 = stop),
+/// passing both within `radius` [m]. `previous` is the value this returned on the last tick
+/// for the same gate (kept unless another saves 10 ms), or NaN for none. Writes `out_speed`
+/// only on success; reads the controller, changes nothing.
+///
+/// # Safety
+/// Pointers must be NULL or valid (3 floats each; one float for `out_speed`).
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn bbmpc_controller_passing_speed(
+    ctrl: *mut BbmpcController,
+    position: *const f32,
+    velocity: *const f32,
+    gate: *const f32,
+    next_gate: *const f32,
+    next_speed: f32,
+    radius: f32,
+    yaw: f32,
+    previous: f32,
+    out_speed: *mut f32,
+) -> i32 {
+    let c = match inner(ctrl) {
+        Ok(c) => c,
+        Err(s) => return s,
+    };
+    let (Some(p), Some(v), Some(g), Some(n), Some(out)) = (
+        read3(position),
+        read3(velocity),
+        read3(gate),
+        read3(next_gate),
+        out_speed.as_mut(),
+    ) else {
+        return BBMPC_ERROR_NULL_POINTER;
+    };
+    let previous = (!previous.is_nan()).then_some(previous);
+    match c.passing_speed(p, v, g, n, next_speed, radius, yaw, previous) {
+        Ok(r) => {
+            *out = r.speed;
+            BBMPC_OK
+        }
+        Err(e) => status(e),
+    }
+}
+
 /// Writes what the estimator believes to `out`; `BBMPC_ERROR_OUT_OF_RANGE` (and `out`
 /// untouched) when the controller was initialised with `estimation = 0`.
 ///
