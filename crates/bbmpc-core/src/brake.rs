@@ -69,6 +69,16 @@ fn brake_checked<T: Real>(
         exact,
         iterations,
     };
+    if u < -c::<T>(AWAY_SPEED) {
+        // Moving away from the target (it was crossed, or the axis was pushed back): the
+        // least overshoot is full tilt toward it until the motion reverses; the next ticks
+        // brake onto the target again. (Coasting here let a non-critical axis that crossed
+        // its target at 3 m/s drift 2 m on in RotorPy's wind.)
+        let stop = time_to_speed(-u, T::zero(), -(a_max + dn), k).unwrap_or(T::zero());
+        let back = braking_distance(-u, T::zero(), a_max + dn, k).unwrap_or(T::zero()) + d;
+        let eta = stop + (c::<T>(2.0) * back / a_max).sqrt();
+        return Ok(done(-a_max, eta, false, 0));
+    }
     if u <= vd {
         // Already at or below the desired speed: no braking needed; just cancel the
         // disturbance along the motion.
@@ -130,6 +140,10 @@ fn brake_checked<T: Real>(
 fn coast<T: Real>(d: T, u: T) -> T {
     (d / u).min(c(1e6))
 }
+
+/// Moving away from the target faster than this [m/s] is reversed at full tilt (slower is
+/// noise around a stop, left to the normal braking).
+const AWAY_SPEED: f64 = 0.1;
 
 /// Stop-point error [m] of a braking command that never stops the vehicle: far enough past
 /// any target to order correctly, small enough for f32.

@@ -338,3 +338,22 @@ fn subnormal_speeds_brake_to_a_finite_eta() {
         }
     }
 }
+
+#[test]
+fn moving_away_from_the_target_reverses_at_full_tilt() {
+    // A non-critical axis that crossed its target at 3 m/s (RotorPy, 1 m/s wind): braking
+    // must turn it back at full tilt, not coast on drag (which let it drift 2 m on).
+    use bbmpc_core::{brake_accel, AxisModel, AxisProblem, Solver};
+    let solver = Solver::new(1e-9, 100);
+    for d in [0.0, 1.0, -1.0] {
+        let model = AxisModel::new(5.66_f64, 1.33).with_disturbance(d);
+        for (e, v) in [(-0.5, 3.0), (0.5, -3.0), (-0.01, 0.2)] {
+            let b = brake_accel(&AxisProblem::new(e, v, 0.0), &model, &solver).unwrap();
+            assert_eq!(b.accel, 5.66 * e.signum(), "e {e} v {v} d {d}");
+            assert!(!b.exact && b.eta.is_finite() && b.eta > 0.0);
+        }
+        // Slower than 0.1 m/s away is noise around a stop: no full reversal.
+        let b = brake_accel(&AxisProblem::new(-0.01, 0.05, 0.0), &model, &solver).unwrap();
+        assert!(b.accel.abs() < 5.66, "d {d}: {b:?}");
+    }
+}

@@ -39,7 +39,7 @@ case with no gate missed)."""
 
 PID_GRID: dict[str, tuple[float, ...]] = {
     "kp_pos": (1.0, 2.0, 3.0, 4.5, 6.0),
-    "kp_vel": (2.0, 4.0, 8.0, 14.0, 20.0),
+    "kp_vel": (2.0, 4.0, 8.0, 14.0, 20.0, 28.0),
     "switch_distance": (0.5, 0.9, 1.3, 1.7, 2.1),
 }
 """The PID's coarse grid: its gains and its switch distance (a PID chasing the next gate
@@ -71,15 +71,21 @@ def _race_cost(res: rc.RaceResult) -> float:
     return res.lap_time if res.lap_time is not None and res.missed_gates == 0 else math.inf
 
 
+REFINE_STARTS = 3
+"""The refinement starts from this many of the best coarse points (lap times are a rugged
+function of the gains: one start found a 2.6 % slower local optimum on the circle)."""
+
+
 def tune_pid(
     fly: Callable[[PidGains, float], rc.RaceResult],
     grid: dict[str, tuple[float, ...]] = PID_GRID,
     progress: Callable[[Iterable[Any]], Iterable[Any]] = lambda x: x,
 ) -> PidTuning:
     """The fastest PID over `grid` (gains and switch distance; a race with a missed gate does
-    not count), then a refinement on a finer grid around it (a third of the coarse spacing,
-    twice). If the refined optimum sits at the coarse grid's edge it is reported in
-    ``grid_edges``."""
+    not count), then a refinement around each of the :data:`REFINE_STARTS` best coarse points:
+    two rounds of the 27 neighbours at ±15 % then ±7.5 % of the gains and ±0.15 then ±0.075 m
+    of the switch distance, each round re-centred on the best so far. If the final optimum sits
+    at the coarse grid's edge it is reported in ``grid_edges``."""
     keys = ("kp_pos", "kp_vel", "switch_distance")
 
     def cost(p: tuple[float, float, float]) -> float:
@@ -89,28 +95,24 @@ def tune_pid(
     coarse = [(a, b, c) for a in grid["kp_pos"] for b in grid["kp_vel"] for c in grid["switch_distance"]]
     for p in progress(coarse):
         seen[p] = cost(p)
+    starts = sorted(seen, key=lambda p: seen[p])[:REFINE_STARTS]
+    for best in starts:
+        for gain_step, switch_step in ((0.15, 0.15), (0.075, 0.075)):
+            around = [
+                (
+                    round(best[0] * (1 + a * gain_step), 4),
+                    round(best[1] * (1 + b * gain_step), 4),
+                    round(max(best[2] + c * switch_step, 0.05), 4),
+                )
+                for a in (-1, 0, 1)
+                for b in (-1, 0, 1)
+                for c in (-1, 0, 1)
+            ]
+            for p in around:
+                if p not in seen:
+                    seen[p] = cost(p)
+            best = min(around, key=lambda p: seen[p])
     best = min(seen, key=lambda p: seen[p])
-    steps = [
-        float(np.min(np.diff(sorted(grid[k])))) / 3.0 if len(grid[k]) > 1 else 0.1 * grid[k][0] for k in keys
-    ]
-    for _ in range(2):
-
-        def moved(
-            i: int, d: int, best: tuple[float, float, float] = best, steps: list[float] = steps
-        ) -> float:
-            return round(max(best[i] + d * steps[i], 0.05), 4)
-
-        around = [
-            (moved(0, a), moved(1, b), moved(2, c))
-            for a in (-1, 0, 1)
-            for b in (-1, 0, 1)
-            for c in (-1, 0, 1)
-        ]
-        for p in around:
-            if p not in seen:
-                seen[p] = cost(p)
-        best = min(seen, key=lambda p: seen[p])
-        steps = [s / 2 for s in steps]
     edges = [k for i, k in enumerate(keys) if best[i] <= min(grid[k]) or best[i] >= max(grid[k])]
     return PidTuning(PidGains(kp_pos=best[0], kp_vel=best[1]), best[2], seen[best], len(seen), edges)
 
