@@ -80,6 +80,7 @@ def tune_pid(
     fly: Callable[[PidGains, float], rc.RaceResult],
     grid: dict[str, tuple[float, ...]] = PID_GRID,
     progress: Callable[[Iterable[Any]], Iterable[Any]] = lambda x: x,
+    starts: int = REFINE_STARTS,
 ) -> PidTuning:
     """The fastest PID over `grid` (gains and switch distance; a race with a missed gate does
     not count), then a refinement around each of the :data:`REFINE_STARTS` best coarse points:
@@ -95,8 +96,7 @@ def tune_pid(
     coarse = [(a, b, c) for a in grid["kp_pos"] for b in grid["kp_vel"] for c in grid["switch_distance"]]
     for p in progress(coarse):
         seen[p] = cost(p)
-    starts = sorted(seen, key=lambda p: seen[p])[:REFINE_STARTS]
-    for best in starts:
+    for best in sorted(seen, key=lambda p: seen[p])[:starts]:
         for gain_step, switch_step in ((0.15, 0.15), (0.075, 0.075)):
             around = [
                 (
@@ -163,6 +163,8 @@ class Sim:
     grid: dict[str, tuple[float, ...]]
     thrust_to_weight: float = 2.5
     attitude_rate: float = 6.0
+    refine_starts: int = REFINE_STARTS
+    """Refinement starts of the PID tuning (1 in the slow simulators)."""
 
 
 def own_sim(config: SimConfig | None = None) -> Sim:
@@ -198,6 +200,7 @@ def rotorpy_sim(rate: float = 250.0, tilt_deg: float = 30.0) -> Sim:
         lambda g: PidController(veh, g, dt=dt),
         lambda r, m: rs.fly(r, m, rate=rate),
         PID_GRID_SMALL,
+        refine_starts=1,
     )
 
 
@@ -215,6 +218,7 @@ def crazyflow_sim(tilt_deg: float = 30.0) -> Sim:
         lambda g: PidController(veh, g, dt=1.0 / cs.RATE),
         lambda r, m: cs.fly(r, m),
         PID_GRID_SMALL,
+        refine_starts=1,
     )
 
 
@@ -321,7 +325,10 @@ def run(
     )
     if "pid" in names and tuning is None:
         tuning = tune_pid(
-            lambda g, d: fly(s, "pid", track, laps, PidTuning(g, d, math.nan, 0)), s.grid, progress
+            lambda g, d: fly(s, "pid", track, laps, PidTuning(g, d, math.nan, 0)),
+            s.grid,
+            progress,
+            s.refine_starts,
         )
     results = {kind: fly(s, kind, track, laps, tuning) for kind in names}
     return Race(track, laps, sim, results, min_time_lap(track, s), tuning)
