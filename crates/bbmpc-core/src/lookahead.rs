@@ -309,7 +309,14 @@ pub fn passing_speed<T: Real>(
     let mut best = candidate(problem, T::zero(), models, losses, solver)?;
     let mut best_i = 0u32;
     for i in 1..GRID {
-        let cand = candidate(problem, step * c(f64::from(i)), models, losses, solver)?;
+        // (`min`: in subnormal arithmetic `top / 15 · 15` can round above `top`.)
+        let cand = candidate(
+            problem,
+            (step * c(f64::from(i))).min(top),
+            models,
+            losses,
+            solver,
+        )?;
         if cand.cost() < best.cost() {
             best = cand;
             best_i = i;
@@ -318,7 +325,10 @@ pub fn passing_speed<T: Real>(
     // Golden section on the bracket of grid neighbours around the best point.
     let lo_i = best_i.saturating_sub(1);
     let hi_i = (best_i + 1).min(GRID - 1);
-    let (mut lo, mut hi) = (step * c(f64::from(lo_i)), step * c(f64::from(hi_i)));
+    let (mut lo, mut hi) = (
+        (step * c(f64::from(lo_i))).min(top),
+        (step * c(f64::from(hi_i))).min(top),
+    );
     let r: T = c(0.618_033_988_749_894_9);
     let mut x1 = hi - r * (hi - lo);
     let mut x2 = lo + r * (hi - lo);
@@ -475,6 +485,26 @@ mod tests {
                 assert!(kept.speed == fresh.speed || kept.speed == prev);
             }
         }
+    }
+
+    #[test]
+    fn subnormal_models_stay_within_the_top_speed() {
+        // Found by the fuzz target: in subnormal arithmetic the last grid speed, top/15·15,
+        // rounded above the top speed.
+        let p = PassingProblem::new(
+            PerAxis::new(1.874554693e-314, 7.746817145780123e-304),
+            PerAxis::new(0.0, 7.46014145e-316),
+            PerAxis::new(6.63123685e-316, 2.481040258324024e-265),
+            3.785766995733679e-270,
+            1.0410273767365e-42,
+        )
+        .with_previous(Some(1.112536931041434e-308));
+        let m = PerAxis::new(
+            AxisModel::new(2.1925054874527865e-52, 1.95893733e-316),
+            AxisModel::new(6.67e-322, 0.011719688773155212).with_disturbance(3.16e-322),
+        );
+        let chosen = passing_speed(&p, &m, &none(), &Solver::default()).unwrap();
+        assert!(chosen.speed <= top_speed(&p.to_gate, &m));
     }
 
     #[test]
