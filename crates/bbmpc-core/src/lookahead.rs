@@ -503,7 +503,13 @@ mod tests {
             AxisModel::new(2.1925054874527865e-52, 1.95893733e-316),
             AxisModel::new(6.67e-322, 0.011719688773155212).with_disturbance(3.16e-322),
         );
-        let chosen = passing_speed(&p, &m, &none(), &Solver::default()).unwrap();
+        let loss = crate::LinearLoss {
+            dt: [1.0410273767365e-42, 2.99948681906607e-310],
+            dx: [7.41841230137653e-68, 1.0410273767909543e-42],
+            dv: [2.089117015449847e-53, 2.4238309771327874e-52],
+        };
+        let losses = PerAxis::splat(AxisLosses::symmetric(loss));
+        let chosen = passing_speed(&p, &m, &losses, &Solver::default()).unwrap();
         assert!(chosen.speed <= top_speed(&p.to_gate, &m));
     }
 
