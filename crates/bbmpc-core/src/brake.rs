@@ -141,9 +141,11 @@ fn coast<T: Real>(d: T, u: T) -> T {
     (d / u).min(c(1e6))
 }
 
-/// Moving away from the target faster than this [m/s] is reversed at full tilt (slower is
-/// noise around a stop, left to the normal braking).
-const AWAY_SPEED: f64 = 0.1;
+/// Moving away from the target faster than this [m/s] is reversed at full tilt. Slower is a
+/// stop's noise or a crosswind's push on an axis at its target, left to the normal braking
+/// (at 0.1 m/s a non-critical axis held against RotorPy's 1 m/s crosswind chattered and ended
+/// 5.7 cm off instead of 1.4 cm).
+const AWAY_SPEED: f64 = 0.5;
 
 /// Stop-point error [m] of a braking command that never stops the vehicle: far enough past
 /// any target to order correctly, small enough for f32.

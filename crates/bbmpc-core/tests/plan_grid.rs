@@ -347,13 +347,13 @@ fn moving_away_from_the_target_reverses_at_full_tilt() {
     let solver = Solver::new(1e-9, 100);
     for d in [0.0, 1.0, -1.0] {
         let model = AxisModel::new(5.66_f64, 1.33).with_disturbance(d);
-        for (e, v) in [(-0.5, 3.0), (0.5, -3.0), (-0.01, 0.2)] {
+        for (e, v) in [(-0.5, 3.0), (0.5, -3.0), (-0.01, 0.6)] {
             let b = brake_accel(&AxisProblem::new(e, v, 0.0), &model, &solver).unwrap();
             assert_eq!(b.accel, 5.66 * e.signum(), "e {e} v {v} d {d}");
             assert!(!b.exact && b.eta.is_finite() && b.eta > 0.0);
         }
-        // Slower than 0.1 m/s away is noise around a stop: no full reversal.
-        let b = brake_accel(&AxisProblem::new(-0.01, 0.05, 0.0), &model, &solver).unwrap();
+        // Slower than 0.5 m/s away is noise around a stop or a crosswind's push: no reversal.
+        let b = brake_accel(&AxisProblem::new(-0.01, 0.3, 0.0), &model, &solver).unwrap();
         assert!(b.accel.abs() < 5.66, "d {d}: {b:?}");
     }
 }
