@@ -681,7 +681,11 @@ def cmd_offmodel(a: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     n = len(offmodel.CONTROLLERS) * a.n
     suite = offmodel.run(
-        a.n, a.seed, pid_gains=gains, progress=lambda j: _progress(j, not a.quiet, total=n, desc="flights")
+        a.n,
+        a.seed,
+        pid_gains=gains,
+        progress=lambda j: _progress(j, not a.quiet, total=n, desc="flights"),
+        arrival_margin=a.arrival_margin,
     )
     summary = suite.summary()
     if a.json:
@@ -942,6 +946,11 @@ def build_parser() -> OneLineErrors:
         nargs=2,
         metavar=("KP_POS", "KP_VEL"),
         help="PID gains (default: tuned by grid and refinement first, ~1 min)",
+    )
+    om.add_argument(
+        "--arrival-margin",
+        type=bounded(float, 0, 10, "m"),
+        help="aim-short margin of the bang-bang controllers [m] (default the core's 0.03)",
     )
     om.set_defaults(func=cmd_offmodel)
 

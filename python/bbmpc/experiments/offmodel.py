@@ -93,14 +93,17 @@ def maneuver(spec: OffModelSpec) -> mv.Maneuver:
     return mv.Maneuver(f"offmodel-{spec.seed}", start, [mv.Waypoint(target)], duration=DURATION)
 
 
-def controller(kind: str, veh: Vehicle, pid_gains: PidGains | None = None) -> Any:
-    """A controller told only the nominal model."""
+def controller(
+    kind: str, veh: Vehicle, pid_gains: PidGains | None = None, arrival_margin: float | None = None
+) -> Any:
+    """A controller told only the nominal model (`arrival_margin` [m]: the bang-bang
+    controllers' aim-short margin, default the core's 0.03 m)."""
     dt = 1.0 / NOMINAL.control_rate
     model = RateLimitedTransition(NOMINAL.attitude_rate_limit, NOMINAL.attitude_time_constant)
     if kind == "bangbang-adaptive":
-        return Controller(veh, transition=model, dt=dt, **ADAPTIVE)
+        return Controller(veh, transition=model, dt=dt, arrival_margin=arrival_margin, **ADAPTIVE)
     if kind == "bangbang-comp":
-        return Controller(veh, transition=model, dt=dt, estimation=False)
+        return Controller(veh, transition=model, dt=dt, estimation=False, arrival_margin=arrival_margin)
     if kind == "pid":
         return PidController(veh, pid_gains, dt=dt)
     raise ValueError(f"unknown controller {kind!r}; known: {', '.join(CONTROLLERS)}")
@@ -114,12 +117,15 @@ def optimum_time(spec: OffModelSpec, veh: Vehicle) -> float:
     return float(plan_axis(0.0, 0.0, critical, 0.0, veh, tolerance=1e-6).eta)
 
 
-def fly(seed: int, kind: str, pid_gains: PidGains | None = None) -> dict[str, Any]:
+def fly(
+    seed: int, kind: str, pid_gains: PidGains | None = None, arrival_margin: float | None = None
+) -> dict[str, Any]:
     """One drawn flight with one controller: its spec and metrics."""
     spec = draw(seed)
     veh = default_vehicle()
     m = maneuver(spec)
-    rec = Simulator(veh, plant(spec, veh)).fly(controller(kind, veh, pid_gains), m, yaw=spec.yaw)
+    ctrl = controller(kind, veh, pid_gains, arrival_margin)
+    rec = Simulator(veh, plant(spec, veh)).fly(ctrl, m, yaw=spec.yaw)
     met = arrival_metrics(rec.time, rec.position, rec.velocity, m.start, m.target.position)
     return {
         "seed": seed,
@@ -176,9 +182,10 @@ def run(
     controllers: Sequence[str] = CONTROLLERS,
     pid_gains: PidGains | None = None,
     progress: Callable[[Iterable[Any]], Iterable[Any]] = lambda x: x,
+    arrival_margin: float | None = None,
 ) -> Suite:
     """Flies seeds base_seed … base_seed+n−1 with each controller."""
     if n < 1:
         raise ValueError(f"n must be >= 1, got {n}")
     jobs = [(s, k) for s in range(base_seed, base_seed + n) for k in controllers]
-    return Suite([fly(s, k, pid_gains) for s, k in progress(jobs)])
+    return Suite([fly(s, k, pid_gains, arrival_margin) for s, k in progress(jobs)])
