@@ -85,6 +85,45 @@ def _legs(start: Sequence[float], waypoints: Sequence[Sequence[float]]) -> list[
     return pts
 
 
+def _full_dynamics(ca: Any, k: float, g: float, dx: float = 0.0, dy: float = 0.0) -> Any:
+    """The full model's ẋ = f(x, u): x = [px, py, pz, vx, vy, vz, pitch, roll], u = [thrust/m,
+    pitch rate, roll rate], linear drag, a constant horizontal disturbance (dx, dy)."""
+
+    def f(x: Any, u: Any) -> Any:
+        th, ph = x[6], x[7]
+        a = ca.vertcat(
+            u[0] * ca.cos(ph) * ca.sin(th) - k * x[3] + dx,
+            u[0] * ca.sin(ph) - k * x[4] + dy,
+            u[0] * ca.cos(ph) * ca.cos(th) - g - k * x[5],
+        )
+        return ca.vertcat(x[3], x[4], x[5], a, u[1], u[2])
+
+    return f
+
+
+def _shoot(opti: Any, f: Any, X: Any, U: Any, duration: Any, intervals: int) -> None:
+    """Multiple shooting: one RK4 step per interval ties X[:, i+1] to X[:, i] under U[:, i]."""
+    h = duration / intervals
+    for i in range(intervals):
+        x, u = X[:, i], U[:, i]
+        k1 = f(x, u)
+        k2 = f(x + h / 2 * k1, u)
+        k3 = f(x + h / 2 * k2, u)
+        k4 = f(x + h * k3, u)
+        opti.subject_to(X[:, i + 1] == x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
+
+
+def _solve(opti: Any, what: str, tol: float) -> tuple[Any, float]:
+    """IPOPT, quiet; the solution and the solve time [s]."""
+    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "max_iter": 3000, "tol": tol, "sb": "yes"})
+    t0 = time.perf_counter()
+    try:
+        sol = opti.solve()
+    except RuntimeError as e:
+        raise RuntimeError(f"{what} failed: {e}") from e
+    return sol, time.perf_counter() - t0
+
+
 def min_time(
     vehicle: Vehicle,
     start: Sequence[float],
@@ -117,20 +156,13 @@ def min_time(
     full = model == "full"
     nx, nu = (8, 3) if full else (4, 2)
 
-    def f(x: Any, u: Any) -> Any:
-        if full:
-            # x = [px, py, pz, vx, vy, vz, pitch, roll]; u = [thrust/m, pitch rate, roll rate]
-            th, ph = x[6], x[7]
-            a = ca.vertcat(
-                u[0] * ca.cos(ph) * ca.sin(th) - k * x[3] + dx,
-                u[0] * ca.sin(ph) - k * x[4] + dy,
-                u[0] * ca.cos(ph) * ca.cos(th) - g - k * x[5],
-            )
-            return ca.vertcat(x[3], x[4], x[5], a, u[1], u[2])
+    def simplified(x: Any, u: Any) -> Any:
         # x = [px, py, vx, vy]; u = [tan(pitch), tan(roll)] (Eq. 3, 5: 1/cosθ = sqrt(1+tan²θ))
         return ca.vertcat(
             x[2], x[3], g * u[0] - k * x[2] + dx, g * u[1] * ca.sqrt(1 + u[0] ** 2) - k * x[3] + dy
         )
+
+    f = _full_dynamics(ca, k, g, dx, dy) if full else simplified
 
     opti = ca.Opti()
     legs = len(pts) - 1
@@ -139,14 +171,7 @@ def min_time(
     U = [opti.variable(nu, intervals) for _ in range(legs)]
     opti.minimize(ca.sum1(T))
     for j in range(legs):
-        h = T[j] / intervals
-        for i in range(intervals):
-            x, u = X[j][:, i], U[j][:, i]
-            k1 = f(x, u)
-            k2 = f(x + h / 2 * k1, u)
-            k3 = f(x + h / 2 * k2, u)
-            k4 = f(x + h * k3, u)
-            opti.subject_to(X[j][:, i + 1] == x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
+        _shoot(opti, f, X[j], U[j], T[j], intervals)
         opti.subject_to(opti.bounded(0.05, T[j], 60.0))
         pos = slice(0, 3) if full else slice(0, 2)
         dims = 3 if full else 2
@@ -186,15 +211,7 @@ def min_time(
         opti.set_initial(X[j], guess)
         if full:
             opti.set_initial(U[j][0, :], g)
-    opti.solver(
-        "ipopt", {"print_time": False}, {"print_level": 0, "max_iter": 3000, "tol": 1e-9, "sb": "yes"}
-    )
-    t0 = time.perf_counter()
-    try:
-        sol = opti.solve()
-    except RuntimeError as e:
-        raise RuntimeError(f"minimum-time solve ({model}) failed: {e}") from e
-    solve_time = time.perf_counter() - t0
+    sol, solve_time = _solve(opti, f"minimum-time solve ({model})", 1e-9)
     times, P, V, A = [], [], [], []
     t_off = 0.0
     for j in range(legs):
@@ -254,15 +271,7 @@ def min_time_lap(
         raise ValueError("intervals must be >= 4")
     k, g = vehicle.drag_rate, vehicle.g
     nx = 8
-
-    def f(x: Any, u: Any) -> Any:
-        th, ph = x[6], x[7]
-        a = ca.vertcat(
-            u[0] * ca.cos(ph) * ca.sin(th) - k * x[3],
-            u[0] * ca.sin(ph) - k * x[4],
-            u[0] * ca.cos(ph) * ca.cos(th) - g - k * x[5],
-        )
-        return ca.vertcat(x[3], x[4], x[5], a, u[1], u[2])
+    f = _full_dynamics(ca, k, g)
 
     opti = ca.Opti()
     T = opti.variable(n)
@@ -272,14 +281,7 @@ def min_time_lap(
     zs = [p[2] for p in pts]
     lo, hi = min(zs) - altitude_band, max(zs) + altitude_band
     for j in range(n):
-        h = T[j] / intervals
-        for i in range(intervals):
-            x, u = X[j][:, i], U[j][:, i]
-            k1 = f(x, u)
-            k2 = f(x + h / 2 * k1, u)
-            k3 = f(x + h / 2 * k2, u)
-            k4 = f(x + h * k3, u)
-            opti.subject_to(X[j][:, i + 1] == x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
+        _shoot(opti, f, X[j], U[j], T[j], intervals)
         opti.subject_to(opti.bounded(0.05, T[j], 60.0))
         # Gate j at the start of leg j; the next leg starts where this one ends (the last
         # leg's end is the first's start: a periodic lap).
@@ -303,15 +305,7 @@ def min_time_lap(
         guess[3:6] = ((b - a) / max(d, 1e-9) * 3.0)[:, None]
         opti.set_initial(X[j], guess)
         opti.set_initial(U[j][0, :], g)
-    opti.solver(
-        "ipopt", {"print_time": False}, {"print_level": 0, "max_iter": 3000, "tol": 1e-8, "sb": "yes"}
-    )
-    t0 = time.perf_counter()
-    try:
-        sol = opti.solve()
-    except RuntimeError as e:
-        raise RuntimeError(f"minimum-time lap solve failed: {e}") from e
-    solve_time = time.perf_counter() - t0
+    sol, solve_time = _solve(opti, "minimum-time lap solve", 1e-8)
     times, P, V, A = [], [], [], []
     t_off = 0.0
     for j in range(n):
