@@ -213,7 +213,9 @@ impl<T: Real> Controller<T> {
     /// next leg's predicted time to `next_gate` (where the desired speed is `next_speed`;
     /// 0 stops there) while passing both within `radius` [m], planned with the same
     /// models as the flight (the estimates, if on). World frame, z up; `yaw` the heading.
-    /// See [`crate::lookahead`]. Reads the controller, changes nothing.
+    /// `previous` is the speed this returned on the last tick for the same gate (it is kept
+    /// unless another saves more than [`crate::lookahead::HYSTERESIS`]). See
+    /// [`crate::lookahead`]. Reads the controller, changes nothing.
     ///
     /// ```
     /// use bbmpc_core::{Controller, ControllerConfig, Vehicle};
@@ -224,8 +226,6 @@ impl<T: Real> Controller<T> {
     /// let back = ctrl.passing_speed(p, v, [3.0, 0.0, 1.5], [0.0, 0.5, 1.5], 0.0, 0.5, 0.0, None).unwrap();
     /// assert!(on.speed > back.speed);
     /// ```
-    /// `previous` is the speed this returned on the last tick for the same gate (it is kept
-    /// unless another saves more than [`crate::lookahead::HYSTERESIS`]).
     #[allow(clippy::too_many_arguments)]
     pub fn passing_speed(
         &self,
@@ -238,10 +238,13 @@ impl<T: Real> Controller<T> {
         yaw: T,
         previous: Option<T>,
     ) -> Result<Passing<T>> {
-        validate_inputs(&position, &velocity, &gate, next_speed)?;
-        for v in next_gate {
-            finite("next_gate", v)?;
+        for (field, p) in [("gate", gate), ("next_gate", next_gate)] {
+            for v in p {
+                finite(field, v)?;
+            }
         }
+        // (next_speed is checked, under its own name, with the problem.)
+        validate_inputs(&position, &velocity, &gate, T::zero())?;
         let yaw = bounded("yaw", yaw, c(MAX_YAW), "|yaw| <= 1e3 rad")?;
         let heading = self.state.heading.at(yaw);
         let belief = self.belief(self.estimates(), &heading);
