@@ -133,6 +133,10 @@ def test_passing_speed_from_python():
             c.passing_speed(p, v, [3, 0, 1.5], [6, 0, 1.5], **bad)
     with pytest.raises(bbmpc.BbmpcError, match="next_gate"):
         c.passing_speed(p, v, [3, 0, 1.5], [math.inf, 0, 1.5])
+    with pytest.raises(bbmpc.BbmpcError, match="^gate"):
+        c.passing_speed(p, v, [3, 0, math.nan], [6, 0, 1.5])
+    with pytest.raises(bbmpc.BbmpcError, match="next_speed"):
+        c.passing_speed(p, v, [3, 0, 1.5], [6, 0, 1.5], next_speed=-1.0)
 
 
 def test_min_time_lap_is_periodic_and_through_the_gates():
