@@ -16,7 +16,7 @@ from bbmpc.attitude import track, track_second_order
 from bbmpc.maneuvers import Maneuver
 from bbmpc.pid import PidCommand, PidGains
 from bbmpc.record import FlightRecord, phase_code
-from bbmpc.sim import PositionController, Simulator, noise_seed_of
+from bbmpc.sim import PositionController, Simulator, noise_seed_of, takes_attitude
 
 
 def fly_python(
@@ -86,7 +86,9 @@ def fly_python(
             vm = [v[j] + cfg.velocity_noise * z[i, 3 + j] for j in range(3)]
         else:
             pm, vm = p, v
-        out = controller.update(pm, vm, target.position, target.speed, yaw)
+        # The native loop passes the measured attitude to a bbmpc.Controller (only).
+        extra = {"attitude": (pitch, roll)} if takes_attitude(controller) else {}
+        out = controller.update(pm, vm, target.position, target.speed, yaw, **extra)
         cmd = (float(out.pitch), float(out.roll), float(out.thrust))
         if not all(math.isfinite(c) for c in cmd):
             raise ValueError(f"controller returned a non-finite command {cmd} at t={t:.4f}s")

@@ -1,7 +1,8 @@
 //! The online estimator under arbitrary measurements: a controller with estimation on (first-
 //! or second-order attitude model) fed arbitrary velocities and positions. Its estimates must
 //! stay finite and within their bounds (|d| ≤ 0.9·a_max, k within ×4 of the model's, hover
-//! thrust positive) whatever it is fed, and a failed update must leave them unchanged.
+//! thrust positive, |attitude delay| ≤ its limit) whatever it is fed, measured attitudes
+//! included, and a failed update must leave them unchanged.
 #![no_main]
 use bbmpc_core::{
     Controller, ControllerConfig, EstimatorConfig, RateLimitedTransition, SecondOrderTransition,
@@ -30,7 +31,12 @@ fuzz_target!(|data: &[u8]| {
         let before = ctrl.estimates();
         let p = [next(), next(), next()];
         let v = [next(), next(), next()];
-        let ok = ctrl.update(p, v, [2.0, 0.0, 1.5], 0.0, 0.0).is_ok();
+        let attitude = [next(), next()];
+        let ok = if next() > 0.0 {
+            ctrl.update_with_attitude(p, v, attitude, [2.0, 0.0, 1.5], 0.0, 0.0).is_ok()
+        } else {
+            ctrl.update(p, v, [2.0, 0.0, 1.5], 0.0, 0.0).is_ok()
+        };
         let e = ctrl.estimates().unwrap_or_else(|| unreachable!());
         if !ok {
             assert_eq!(Some(e), before, "a failed update changed the estimates");
@@ -40,5 +46,7 @@ fuzz_target!(|data: &[u8]| {
         let k0 = veh.drag_rate();
         assert!(e.drag_rate.is_finite() && e.drag_rate >= k0 / 4.0 - 1e-12 && e.drag_rate <= k0 * 4.0 + 1e-12, "{e:?}");
         assert!(e.hover_thrust.is_finite() && e.hover_thrust > 0.0, "{e:?}");
+        let limit = EstimatorConfig::<f64>::default().delay_limit;
+        assert!(e.attitude_delay.is_finite() && e.attitude_delay.abs() <= limit, "{e:?}");
     }
 });

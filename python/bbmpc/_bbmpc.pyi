@@ -156,9 +156,16 @@ class Controller:
         velocity_noise: float | None = None,
         estimate_drag: bool | None = None,
         overspeed_brake: float | None = None,
+        delay_limit: float | None = None,
     ) -> Self: ...
     def update(
-        self, position: _Vec3, velocity: _Vec3, target: _Vec3, target_speed: float = 0.0, yaw: float = 0.0
+        self,
+        position: _Vec3,
+        velocity: _Vec3,
+        target: _Vec3,
+        target_speed: float = 0.0,
+        yaw: float = 0.0,
+        attitude: tuple[float, float] | None = None,
     ) -> Command: ...
     def passing_speed(
         self,

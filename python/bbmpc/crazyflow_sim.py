@@ -29,6 +29,7 @@ import numpy as np
 
 from .maneuvers import Maneuver
 from .record import FlightRecord, phase_code
+from .sim import takes_attitude
 
 RATE = 500.0
 """Crazyflow's dynamics and attitude-controller rate [Hz], and the controller's here."""
@@ -150,7 +151,10 @@ def fly(
         p, v, att = w.state()
         wp, _ = maneuver.advance(wp, p)
         target = maneuver.waypoints[wp]
-        cmd = controller.update(p, v, target.position, target.speed, yaw)
+        # The measured attitude, as the controller sees it (the tilt gain divided back out:
+        # the commands are scaled by 1/gain on the way in).
+        extra = {"attitude": (att[1] / gain, att[0] / gain)} if takes_attitude(controller) else {}
+        cmd = controller.update(p, v, target.position, target.speed, yaw, **extra)
         pitch, roll, thrust = float(cmd.pitch), float(cmd.roll), float(cmd.thrust)
         if not all(math.isfinite(x) for x in (pitch, roll, thrust)):
             raise ValueError(f"controller returned a non-finite command at t={i / RATE:.3f} s")

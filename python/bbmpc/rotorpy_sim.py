@@ -28,6 +28,7 @@ import numpy as np
 from .attitude import step_response
 from .maneuvers import Maneuver
 from .record import FlightRecord, phase_code
+from .sim import takes_attitude
 
 VEHICLES = ("hummingbird", "crazyflie")
 
@@ -95,7 +96,11 @@ class RotorPyController:
             target, speed = w.position, w.speed
         else:
             target, speed = tuple(np.asarray((flat_output or {})["x"], float)), 0.0
-        cmd = self.controller.update(p, v, target, speed, self.yaw)
+        extra = {}
+        if takes_attitude(self.controller):
+            pitch, roll, _ = quat_to_tilt(state["q"])
+            extra["attitude"] = (pitch, roll)
+        cmd = self.controller.update(p, v, target, speed, self.yaw, **extra)
         self.last = cmd
         q = tilt_to_quat(cmd.pitch, cmd.roll, self.yaw)
         return {

@@ -226,3 +226,10 @@ def native_controller(controller: Any) -> Controller | Pid | None:
         return controller
     inner = getattr(controller, "native", None)
     return inner if isinstance(inner, (Controller, Pid)) else None
+
+
+def takes_attitude(controller: Any) -> bool:
+    """Whether `controller` is (or wraps) a :class:`bbmpc.Controller`, whose ``update`` takes
+    the measured ``attitude`` (pitch, roll) [rad] in the heading frame: the simulators pass it,
+    and with estimation on the controller learns its attitude loop's delay from it."""
+    return isinstance(native_controller(controller), Controller)

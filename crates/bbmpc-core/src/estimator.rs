@@ -24,6 +24,7 @@
 //!
 //! Fixed size, no allocation, no loops beyond the fixed 5×5 algebra.
 
+use crate::attitude_delay::AttitudeDelay;
 use crate::error::{finite, Error, Result};
 use crate::tilt::{Heading, Tilt};
 use crate::transition::AttitudeModel;
@@ -55,6 +56,9 @@ pub struct EstimatorConfig<T> {
     pub disturbance_limit: T,
     /// How long the expected attitude must have settled before d and k learn [s].
     pub settle_time: T,
+    /// Bound on the learnt attitude delay beyond the model [s] ([`crate::attitude_delay`]);
+    /// 0 = not learnt.
+    pub delay_limit: T,
 }
 
 impl<T: Real> Default for EstimatorConfig<T> {
@@ -69,6 +73,7 @@ impl<T: Real> Default for EstimatorConfig<T> {
             drag_prior: c(0.3),
             disturbance_limit: c(0.6),
             settle_time: c(0.1),
+            delay_limit: c(0.1),
         }
     }
 }
@@ -94,6 +99,13 @@ impl<T: Real> EstimatorConfig<T> {
         ] {
             crate::error::in_range(field, v, 0.0, 1e3, "0 <= value <= 1e3")?;
         }
+        crate::error::in_range(
+            "estimator.delay_limit",
+            self.delay_limit,
+            0.0,
+            0.5,
+            "0 <= delay_limit <= 0.5 s",
+        )?;
         let lim = finite("estimator.disturbance_limit", self.disturbance_limit)?;
         if !(lim > T::zero() && lim <= c(0.9)) {
             return Err(Error::OutOfRange {
@@ -119,6 +131,8 @@ pub struct Estimates<T> {
     pub vertical_disturbance: T,
     /// The collective thrust that hovers this vehicle [N], from the vertical error.
     pub hover_thrust: T,
+    /// How much later than its model the attitude loop acts [s] (negative: earlier).
+    pub attitude_delay: T,
     /// Ticks on which d and k learnt (not frozen).
     pub updates: u32,
 }
@@ -169,6 +183,8 @@ pub struct Estimator<T> {
     /// How long the expected attitude has been settled [s].
     settled_for: T,
     updates: u32,
+    /// The attitude loop's delay beyond the model, learnt from each transient.
+    delay: AttitudeDelay<T>,
     /// Per-tick attitude model: the lag's fraction (1 − e^{−Δ/τ}) and the rate bound (r·Δ).
     lag: T,
     max_step: T,
@@ -231,6 +247,7 @@ impl<T: Real> Estimator<T> {
             accel: [T::zero(); 2],
             settled_for: T::zero(),
             updates: 0,
+            delay: AttitudeDelay::new(config.delay_limit, vehicle.max_pitch),
             lag,
             max_step,
             config,
@@ -249,6 +266,7 @@ impl<T: Real> Estimator<T> {
             disturbance_std: [self.p[(2, 2)].sqrt(), self.p[(3, 3)].sqrt()],
             vertical_disturbance: self.z[1],
             hover_thrust: self.hover_thrust(),
+            attitude_delay: self.delay.delay(),
             updates: self.updates,
         }
     }
@@ -266,11 +284,13 @@ impl<T: Real> Estimator<T> {
     }
 
     /// One tick: predicts across `dt` [s] with the expected acceleration, then corrects with
-    /// the measured world-frame velocity `v` [m/s] (z up).
+    /// the measured world-frame velocity `v` [m/s] (z up). With the measured `attitude`
+    /// (pitch, roll [rad] in the heading frame of the last command) it also learns the
+    /// attitude loop's delay beyond the model ([`crate::attitude_delay`]).
     // Kept out of line: its 5×5 temporaries would otherwise enlarge the caller's stack frame
     // (the controller's update) by ~800 B whether or not estimation is on.
     #[inline(never)]
-    pub fn observe(&mut self, v: [T; 3], dt: T) {
+    pub fn observe(&mut self, v: [T; 3], attitude: Option<[T; 2]>, dt: T) {
         let cfg = self.config;
         let r = cfg.velocity_noise * cfg.velocity_noise;
         let [vx, vy, vz] = v;
@@ -283,16 +303,21 @@ impl<T: Real> Estimator<T> {
             self.started = true;
             return;
         }
-        let before = (self.x, self.p, self.z, self.pz);
+        let before = (self.x, self.p, self.z, self.pz, self.delay);
+        let learning = self.learning();
         self.predict(dt);
         self.correct([vx, vy], r);
         self.vertical(vz, r, dt);
         self.bound();
+        if let Some(measured) = attitude {
+            self.delay.observe(!learning, self.attitude, measured, dt);
+        }
         let finite = self.x.iter().chain(self.p.iter()).all(|x| x.is_finite())
-            && self.z.iter().chain(self.pz.iter()).all(|x| x.is_finite());
+            && self.z.iter().chain(self.pz.iter()).all(|x| x.is_finite())
+            && self.delay.delay().is_finite();
         if !finite {
             // Numerically lost (never seen): keep the last good belief.
-            (self.x, self.p, self.z, self.pz) = before;
+            (self.x, self.p, self.z, self.pz, self.delay) = before;
         }
     }
 
@@ -502,7 +527,7 @@ mod tests {
                 v[1] + vel_noise * noise(2 * i as u64 + 1),
                 0.0,
             ];
-            est.observe(z, dt);
+            est.observe(z, None, dt);
             let pitch = if t < 0.3 {
                 0.0
             } else if t < 1.2 {
@@ -559,7 +584,7 @@ mod tests {
         let heading = Heading::new(0.0);
         let updates_at = |est: &mut Estimator<f64>, ticks: u32, az: f64| {
             for _ in 0..ticks {
-                est.observe([0.0; 3], dt);
+                est.observe([0.0; 3], None, dt);
                 est.command(&veh, &level, az, &heading, dt);
             }
             est.estimates().updates
@@ -587,7 +612,7 @@ mod tests {
         for i in 0..5000u64 {
             // Velocities jumping by ±1000 m/s, alternating, with a steady command.
             let v = if i % 2 == 0 { 1.0e3 } else { -1.0e3 };
-            est.observe([v, -v, v], dt);
+            est.observe([v, -v, v], None, dt);
             est.command(
                 &veh,
                 &Tilt::from_angles(0.1, -0.1),

@@ -38,6 +38,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod attitude_delay;
 pub mod axis;
 pub mod brake;
 pub mod controller;

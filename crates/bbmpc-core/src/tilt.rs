@@ -141,6 +141,14 @@ impl<T: Real> TiltMap<T> {
     }
 
     /// Angle and tangent for tangent `tan`, within the limit (the limit itself exactly).
+    /// 1/cos of the tilt on `axis` that produces `accel` [m/s²] alone (clamped to the limit):
+    /// for pitch, Eq. 5's factor on the roll acceleration.
+    #[inline]
+    pub fn sec_for(&self, axis: AxisId, accel: T) -> T {
+        let tan = (accel / self.g).abs().min(self.tan_max[axis]);
+        secant(tan)
+    }
+
     fn clamped(&self, axis: AxisId, tan: T) -> (T, T) {
         let (max, tan_max) = (self.max[axis], self.tan_max[axis]);
         if tan >= tan_max {

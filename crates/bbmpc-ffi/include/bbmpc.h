@@ -63,7 +63,7 @@
 /**
  * Size of [`BbmpcController`]'s storage in 64-bit words.
  */
-#define BBMPC_CONTROLLER_STORAGE_WORDS 170
+#define BBMPC_CONTROLLER_STORAGE_WORDS 180
 
 /**
  * Controller settings; fill with `bbmpc_config_default` and change what you need.
@@ -214,6 +214,10 @@ typedef struct {
    * Collective thrust that hovers the vehicle [N].
    */
   float hover_thrust;
+  /**
+   * How much later than its model the attitude loop acts [s] (negative: earlier).
+   */
+  float attitude_delay;
   /**
    * Ticks on which the estimates learnt.
    */

@@ -32,7 +32,7 @@ pub const BBMPC_ERROR_TARGET_SPEED_UNREACHABLE: i32 = 7;
 pub const BBMPC_ERROR_UNINITIALIZED: i32 = 8;
 
 /// Size of [`BbmpcController`]'s storage in 64-bit words.
-pub const BBMPC_CONTROLLER_STORAGE_WORDS: usize = 170;
+pub const BBMPC_CONTROLLER_STORAGE_WORDS: usize = 180;
 const MAGIC: u32 = 0xB8B8_4D50;
 
 /// Opaque, caller-owned controller storage (place it anywhere: static, stack, struct).
@@ -113,6 +113,8 @@ pub struct BbmpcEstimates {
     pub vertical_disturbance: f32,
     /// Collective thrust that hovers the vehicle [N].
     pub hover_thrust: f32,
+    /// How much later than its model the attitude loop acts [s] (negative: earlier).
+    pub attitude_delay: f32,
     /// Ticks on which the estimates learnt.
     pub updates: u32,
 }
@@ -404,6 +406,7 @@ pub unsafe extern "C" fn bbmpc_controller_estimates(
                 drag_rate: e.drag_rate,
                 vertical_disturbance: e.vertical_disturbance,
                 hover_thrust: e.hover_thrust,
+                attitude_delay: e.attitude_delay,
                 updates: e.updates,
             };
             BBMPC_OK

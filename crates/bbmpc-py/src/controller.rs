@@ -1,6 +1,6 @@
 //! `Controller`, `Command`: the bang-bang MPC, one `update` per tick.
 
-use crate::errors::{core, err, vec3};
+use crate::errors::{core, err, vec2, vec3};
 use crate::transition;
 use crate::vehicle::Vehicle;
 use bbmpc_core as core_;
@@ -81,7 +81,8 @@ impl Controller {
     #[pyo3(signature = (vehicle, *, transition=None, dt=None, tolerance=None, max_iterations=None,
         axis_hysteresis=None, capture_radius=None, arrival_margin=None, hold_gains=None,
         altitude_gains=None, altitude_ki=None, max_thrust=None, root_finder=None, latency=None,
-        estimation=None, velocity_noise=None, estimate_drag=None, overspeed_brake=None))]
+        estimation=None, velocity_noise=None, estimate_drag=None, overspeed_brake=None,
+        delay_limit=None))]
     #[allow(clippy::too_many_arguments)] // one keyword per setting, as Python users expect
     fn new(
         vehicle: &Vehicle,
@@ -102,6 +103,7 @@ impl Controller {
         #[pyo3(from_py_with = crate::errors::real_or_none)] velocity_noise: Option<f64>,
         #[pyo3(from_py_with = crate::errors::flag_or_none)] estimate_drag: Option<bool>,
         #[pyo3(from_py_with = crate::errors::real_or_none)] overspeed_brake: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] delay_limit: Option<f64>,
     ) -> PyResult<Self> {
         let d = core_::ControllerConfig::<f64>::default();
         let hold = hold_gains.map_or(d.hold, |(kp, kd, ki)| core_::HoldGains {
@@ -133,6 +135,7 @@ impl Controller {
                 let e = core_::EstimatorConfig {
                     enabled: estimation.unwrap_or(d.estimator.enabled),
                     velocity_noise: velocity_noise.unwrap_or(d.estimator.velocity_noise),
+                    delay_limit: delay_limit.unwrap_or(d.estimator.delay_limit),
                     ..d.estimator
                 };
                 match estimate_drag {
@@ -153,8 +156,10 @@ impl Controller {
     }
 
     /// One tick: world-frame position [m], velocity [m/s], target [m] (z up), desired speed
-    /// toward the target on arrival [m/s], heading yaw [rad].
-    #[pyo3(signature = (position, velocity, target, target_speed=0.0, yaw=0.0))]
+    /// toward the target on arrival [m/s], heading yaw [rad]; optionally the measured
+    /// `attitude` (pitch, roll) [rad] in the heading frame, from which the estimator learns the
+    /// attitude loop's delay.
+    #[pyo3(signature = (position, velocity, target, target_speed=0.0, yaw=0.0, attitude=None))]
     fn update(
         &mut self,
         position: &Bound<'_, PyAny>,
@@ -162,11 +167,21 @@ impl Controller {
         target: &Bound<'_, PyAny>,
         #[pyo3(from_py_with = crate::errors::real)] target_speed: f64,
         #[pyo3(from_py_with = crate::errors::real)] yaw: f64,
+        attitude: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Command> {
         let p = vec3("position", position)?;
         let v = vec3("velocity", velocity)?;
         let t = vec3("target", target)?;
-        let c = core(self.inner.update(p, v, t, target_speed, yaw))?;
+        let c = match attitude {
+            None => core(self.inner.update(p, v, t, target_speed, yaw))?,
+            Some(a) => {
+                let a = vec2("attitude", a)?;
+                core(
+                    self.inner
+                        .update_with_attitude(p, v, a, t, target_speed, yaw),
+                )?
+            }
+        };
         Ok(Command {
             pitch: c.pitch,
             roll: c.roll,
@@ -246,7 +261,8 @@ impl Controller {
 
     /// The estimator's belief, or None with estimation off: {"disturbance": (dx, dy) [m/s²]
     /// in the world frame, "disturbance_std": (σx, σy), "drag_rate": k [1/s],
-    /// "vertical_disturbance": d_z [m/s²], "hover_thrust" [N], "updates": n}.
+    /// "vertical_disturbance": d_z [m/s²], "hover_thrust" [N], "attitude_delay": how much
+    /// later than its model the attitude loop acts [s], "updates": n}.
     #[getter]
     fn estimates<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
         let Some(e) = self.inner.estimates() else {
@@ -261,6 +277,7 @@ impl Controller {
         d.set_item("drag_rate", e.drag_rate)?;
         d.set_item("vertical_disturbance", e.vertical_disturbance)?;
         d.set_item("hover_thrust", e.hover_thrust)?;
+        d.set_item("attitude_delay", e.attitude_delay)?;
         d.set_item("updates", e.updates)?;
         Ok(Some(d))
     }

@@ -34,17 +34,26 @@ pub fn err(message: impl Into<String>) -> PyErr {
 
 /// A 3-vector argument (any sequence of 3 floats).
 pub fn vec3(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
+    vector(name, v)
+}
+
+/// A sequence of 2 floats (e.g. pitch and roll), with a message naming `name`.
+pub fn vec2(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
+    vector(name, v)
+}
+
+fn vector<const N: usize>(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; N]> {
     let items: Vec<Bound<'_, PyAny>> = v
         .try_iter()
         .and_then(|it| it.collect())
-        .map_err(|_| err(format!("{name}: expected a sequence of 3 floats")))?;
-    if items.len() != 3 {
+        .map_err(|_| err(format!("{name}: expected a sequence of {N} floats")))?;
+    if items.len() != N {
         return Err(err(format!(
-            "{name}: expected 3 components, got {}",
+            "{name}: expected {N} components, got {}",
             items.len()
         )));
     }
-    let mut out = [0.0; 3];
+    let mut out = [0.0; N];
     for (i, (slot, item)) in out.iter_mut().zip(&items).enumerate() {
         *slot = real(item).map_err(|e| err(format!("{name}[{i}]: {}", e.value(v.py()))))?;
     }

@@ -134,10 +134,12 @@ impl sim::PositionController for PyController<'_, '_> {
         &mut self,
         p: [f64; 3],
         v: [f64; 3],
+        _attitude: [f64; 2],
         t: [f64; 3],
         s: f64,
         yaw: f64,
     ) -> Result<sim::Output, sim::SimError> {
+        // Python controllers keep the documented five-argument `update`.
         self.call(p, v, t, s, yaw).map_err(|e| {
             let msg = e.to_string();
             self.error.get_or_insert(e);

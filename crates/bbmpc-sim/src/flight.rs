@@ -26,12 +26,13 @@ pub struct Output {
 
 /// Anything the simulator can fly.
 pub trait PositionController {
-    /// One tick: measured position [m], velocity [m/s], target [m], desired speed on arrival
-    /// [m/s], heading [rad].
+    /// One tick: measured position [m], velocity [m/s], attitude (pitch, roll [rad] in the
+    /// heading frame), target [m], desired speed on arrival [m/s], heading [rad].
     fn update(
         &mut self,
         position: [f64; 3],
         velocity: [f64; 3],
+        attitude: [f64; 2],
         target: [f64; 3],
         target_speed: f64,
         yaw: f64,
@@ -46,11 +47,13 @@ impl PositionController for bbmpc_core::Controller<f64> {
         &mut self,
         p: [f64; 3],
         v: [f64; 3],
+        attitude: [f64; 2],
         t: [f64; 3],
         speed: f64,
         yaw: f64,
     ) -> Result<Output, SimError> {
-        let c = bbmpc_core::Controller::update(self, p, v, t, speed, yaw)
+        let c = self
+            .update_with_attitude(p, v, attitude, t, speed, yaw)
             .map_err(SimError::Controller)?;
         let phase = match c.phase {
             bbmpc_core::Phase::Accelerate => 0,
@@ -76,6 +79,7 @@ impl PositionController for Pid {
         &mut self,
         p: [f64; 3],
         v: [f64; 3],
+        _attitude: [f64; 2],
         t: [f64; 3],
         speed: f64,
         yaw: f64,
@@ -207,7 +211,10 @@ pub fn fly<C: PositionController + ?Sized>(
         } else {
             (p, v)
         };
-        let out = controller.update(pm, vm, target.position, target.speed, spec.yaw)?;
+        // The attitude is measured exactly (an attitude estimator is far better than the
+        // position's 2 cm).
+        let attitude = [plant.pitch, plant.roll];
+        let out = controller.update(pm, vm, attitude, target.position, target.speed, spec.yaw)?;
         let cmd = [out.pitch, out.roll, out.thrust];
         if !cmd.iter().all(|c| c.is_finite()) {
             return Err(SimError::NonFiniteCommand {

@@ -156,9 +156,25 @@ impl<T: Real> Controller<T> {
         let full_brake = -model.accel_max * st.direction;
         if st.phase == Phase::Accelerate {
             let hint = st.warm_switch[crit].map(|t| t - cfg.dt);
-            let losses = self.compensation.for_axis(crit);
+            let adjusted = self.compensation.for_axis_at(crit, model.drag_rate);
+            let losses = adjusted
+                .as_ref()
+                .unwrap_or(self.compensation.for_axis(crit));
+            // Roll brakes at the pitch the non-critical axis will brake at (Eq. 5: a diagonal
+            // move against a crosswind accelerates at 29° of pitch and brakes at 10°, 10 %
+            // less roll authority).
+            let planned = match crit {
+                AxisId::X => *model,
+                AxisId::Y => {
+                    // Full roll at zero pitch (with the lift), then at the braking pitch.
+                    let level = model.accel_max / st.last_sec_pitch;
+                    let lift = level / self.tilts.full_accel(AxisId::Y);
+                    let sec = self.tilts.sec_for(AxisId::X, st.nc_brake_accel / lift);
+                    braking_model(model, level * sec, aimed)
+                }
+            };
             let plan =
-                plan_with_valid_losses(&problem.with_hint(hint), model, losses, &cfg.solver)?;
+                plan_with_valid_losses(&problem.with_hint(hint), &planned, losses, &cfg.solver)?;
             st.warm_switch[crit] = (plan.status == PlanStatus::Nominal).then_some(plan.switch_time);
             *out = TickPlan {
                 eta: plan.eta,
@@ -220,7 +236,9 @@ impl<T: Real> Controller<T> {
         let cfg = &self.config;
         if tick.target_speed != T::zero() {
             let position_only = AxisProblem::new(tick.e[axis], tick.v[axis], T::zero());
-            return min_effort_accel(&position_only, out.eta, model);
+            let accel = min_effort_accel(&position_only, out.eta, model)?;
+            st.nc_brake_accel = accel;
+            return Ok(accel);
         }
         // Arrive at rest (beyond the paper's position-only constant angle).
         let problem = AxisProblem::new(self.aim(tick.e[axis], T::zero()), tick.v[axis], T::zero());
@@ -228,6 +246,7 @@ impl<T: Real> Controller<T> {
             let b = brake_accel(&problem.with_hint(st.warm_brake[axis]), model, &cfg.solver)?;
             st.warm_brake[axis] = b.exact.then_some(b.accel.abs());
             out.iterations += b.iterations;
+            st.nc_brake_accel = b.accel;
             return Ok(b.accel);
         }
         let hint = st.warm_switch[axis].map(|t| t - cfg.dt);
@@ -237,11 +256,30 @@ impl<T: Real> Controller<T> {
         // Flip early by the attitude loop's effective delay for this flip, then latch.
         let step = self.vehicle.pitch_for_accel(prof.accel).abs() * c(2.0);
         let lead = self.compensation.flip_delay(step, axis);
+        st.nc_brake_accel = prof.bias - prof.accel;
         if prof.switch_time > cfg.dt * c(SWITCH_WITHIN_TICKS) + lead {
             Ok(prof.bias + prof.accel)
         } else {
             st.nc_braking = true;
             Ok(prof.bias - prof.accel)
         }
+    }
+}
+
+/// The model a switch is planned with when the axis accelerates at `model.accel_max` toward
+/// `error`'s sign and brakes at `braking` [m/s²]. The plan is symmetric (±a' + d'), so that is
+/// a' = (a + braking)/2 with the disturbance shifted by (a − braking)/2 toward the target.
+fn braking_model<T: Real>(model: &AxisModel<T>, braking: T, error: T) -> AxisModel<T> {
+    let half = (model.accel_max - braking) * c(0.5);
+    if half == T::zero() {
+        return *model;
+    }
+    let accel_max = model.accel_max - half;
+    let toward = if error >= T::zero() { half } else { -half };
+    let bound = accel_max * c(super::MAX_DISTURBANCE_FRACTION);
+    AxisModel {
+        accel_max,
+        disturbance: (model.disturbance + toward).clamp(-bound, bound),
+        ..*model
     }
 }

@@ -20,7 +20,7 @@ use crate::lookahead::{passing_speed, Passing, PassingProblem};
 use crate::plan::{AxisModel, PlanStatus};
 use crate::prediction::{propagate, AxisState};
 use crate::tilt::{Heading, Tilt, TiltMap};
-use crate::transition::{AxisLosses, Compensation};
+use crate::transition::{AxisLosses, Compensation, LinearLoss};
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
 use axes::{hand_over, select_critical_axis, Tick, TickPlan};
@@ -93,7 +93,12 @@ impl<T: Real> Estimators<T> {
     /// Copies the active estimator into the spare, feeds it `velocity` and returns what it
     /// then believes. Out of line: the filter's temporaries stay out of the caller's frame.
     #[inline(never)]
-    fn observe_into_spare(&mut self, velocity: [T; 3], dt: T) -> Estimates<T> {
+    fn observe_into_spare(
+        &mut self,
+        velocity: [T; 3],
+        attitude: Option<[T; 2]>,
+        dt: T,
+    ) -> Estimates<T> {
         let spare = if self.second_active {
             self.first = self.second;
             &mut self.first
@@ -101,7 +106,7 @@ impl<T: Real> Estimators<T> {
             self.second = self.first;
             &mut self.second
         };
-        spare.observe(velocity, dt);
+        spare.observe(velocity, attitude, dt);
         spare.estimates()
     }
 
@@ -125,6 +130,8 @@ struct Belief<T> {
     drag_rate: T,
     /// The estimated vertical acceleration error d_z [m/s²] (None without estimation).
     vertical: Option<T>,
+    /// The attitude loop's learnt delay beyond the model [s], predicted across like latency.
+    delay: T,
 }
 
 /// The disturbance is kept this far inside the full-tilt acceleration of each axis, so a
@@ -135,6 +142,9 @@ const MAX_DISTURBANCE_FRACTION: f64 = 0.9;
 const MAX_POSITION: f64 = 1.0e5;
 /// Largest accepted |velocity| component [m/s].
 const MAX_VELOCITY: f64 = 1.0e3;
+/// Largest accepted |pitch| or |roll| of a measured attitude [rad] (a multirotor past 86° is
+/// not flying a position move).
+const MAX_ATTITUDE: f64 = 1.5;
 /// Largest accepted |yaw| [rad] (far beyond any wrap-around, short of losing precision).
 const MAX_YAW: f64 = 1.0e3;
 /// The desired speed is capped at this fraction of the terminal speed at full tilt, which
@@ -290,6 +300,58 @@ impl<T: Real> Controller<T> {
         target_speed: T,
         yaw: T,
     ) -> Result<Command<T>> {
+        self.tick(position, velocity, None, target, target_speed, yaw)
+    }
+
+    /// [`Controller::update`] with the measured `attitude`: (pitch, roll) [rad] in the heading
+    /// frame, as the attitude estimator has them now. With estimation on, the controller
+    /// learns from it how much later than its model the attitude loop acts
+    /// ([`crate::attitude_delay`]) and predicts across that delay too.
+    ///
+    /// ```
+    /// use bbmpc_core::{Controller, ControllerConfig, Vehicle};
+    /// let veh = Vehicle::new(0.42_f64, 0.56, 0.52, 9.80665).unwrap();
+    /// let mut config = ControllerConfig::default();
+    /// config.estimator.enabled = true;
+    /// let mut ctrl = Controller::new(veh, config).unwrap();
+    /// let cmd = ctrl
+    ///     .update_with_attitude([0.0; 3], [0.0; 3], [0.0, 0.0], [3.0, 0.0, 0.0], 0.0, 0.0)
+    ///     .unwrap();
+    /// assert!(cmd.pitch > 0.5);
+    /// // A measured attitude that is not an attitude is an error, and changes nothing.
+    /// assert!(ctrl.update_with_attitude([0.0; 3], [0.0; 3], [2.0, 0.0], [3.0, 0.0, 0.0], 0.0, 0.0).is_err());
+    /// ```
+    pub fn update_with_attitude(
+        &mut self,
+        position: [T; 3],
+        velocity: [T; 3],
+        attitude: [T; 2],
+        target: [T; 3],
+        target_speed: T,
+        yaw: T,
+    ) -> Result<Command<T>> {
+        for a in attitude {
+            bounded("attitude", a, c(MAX_ATTITUDE), "|pitch|, |roll| <= 1.5 rad")?;
+        }
+        self.tick(
+            position,
+            velocity,
+            Some(attitude),
+            target,
+            target_speed,
+            yaw,
+        )
+    }
+
+    fn tick(
+        &mut self,
+        position: [T; 3],
+        velocity: [T; 3],
+        attitude: Option<[T; 2]>,
+        target: [T; 3],
+        target_speed: T,
+        yaw: T,
+    ) -> Result<Command<T>> {
         let target_speed = validate_inputs(&position, &velocity, &target, target_speed)?;
         let yaw = bounded("yaw", yaw, c(MAX_YAW), "|yaw| <= 1e3 rad")?;
         let mut st = if !self.state.has_target || target != self.state.target {
@@ -301,7 +363,10 @@ impl<T: Real> Controller<T> {
         let estimating = self.config.estimator.enabled;
         // This tick's measurement first, into the spare estimator: an error below leaves the
         // active one (and the state) as they were, without a copy on the stack.
-        let spare = estimating.then(|| self.estimator.observe_into_spare(velocity, self.config.dt));
+        let spare = estimating.then(|| {
+            self.estimator
+                .observe_into_spare(velocity, attitude, self.config.dt)
+        });
         let belief = self.belief(spare, &st.heading);
         let (cmd, tilt) = self.step(&mut st, &belief, position, velocity, target_speed)?;
         let cmd = self.commit(st, cmd, &tilt)?;
@@ -341,6 +406,7 @@ impl<T: Real> Controller<T> {
                 disturbance: PerAxis::splat(T::zero()),
                 drag_rate: self.vehicle.drag_rate(),
                 vertical: None,
+                delay: T::zero(),
             };
         };
         let [dx, dy] = heading.to_heading(est.disturbance);
@@ -348,6 +414,7 @@ impl<T: Real> Controller<T> {
             disturbance: PerAxis::new(dx, dy),
             drag_rate: est.drag_rate,
             vertical: Some(est.vertical_disturbance),
+            delay: est.attitude_delay,
         }
     }
 
@@ -448,7 +515,7 @@ impl<T: Real> Controller<T> {
             .to_heading([st.target[0] - p[0], st.target[1] - p[1]]);
         let [vx, vy] = st.heading.to_heading([v[0], v[1]]);
         let (e, vh) = (PerAxis::new(ex, ey), PerAxis::new(vx, vy));
-        let latency = self.config.latency;
+        let latency = self.config.latency + belief.delay;
         if latency <= T::zero() {
             return (e, vh);
         }
@@ -536,6 +603,18 @@ fn validate_inputs<T: Real>(
 /// (the terminal speed, at most 100 m/s): parameters that pass their own ranges can still
 /// combine into losses no plan survives, and the error is better at construction than on
 /// every tick.
+/// Whether `loss` stays within 10 s, 1 km and 100 m/s from rest up to speed `fastest`.
+// Out of line: unrolled for every axis and direction it cost the firmware ~0.6 KB.
+#[inline(never)]
+fn loss_within<T: Real>(loss: &LinearLoss<T>, fastest: T) -> bool {
+    [T::zero(), fastest].into_iter().all(|v| {
+        let at = |k: [T; 2]| k[0] + k[1] * v;
+        at(loss.dt).abs() <= c(10.0)
+            && at(loss.dx).abs() <= c(1000.0)
+            && at(loss.dv).abs() <= c(100.0)
+    })
+}
+
 fn check_losses<T: Real>(vehicle: &Vehicle<T>, compensation: &Compensation<T>) -> Result<()> {
     let fastest = vehicle.terminal_speed().min(c(100.0));
     let bad = Error::OutOfRange {
@@ -544,16 +623,8 @@ fn check_losses<T: Real>(vehicle: &Vehicle<T>, compensation: &Compensation<T>) -
     };
     for axis in AxisId::ALL {
         let l = compensation.for_axis(axis);
-        for loss in [l.positive, l.negative] {
-            for v in [T::zero(), fastest] {
-                let at = |k: [T; 2]| k[0] + k[1] * v;
-                let ok = at(loss.dt).abs() <= c(10.0)
-                    && at(loss.dx).abs() <= c(1000.0)
-                    && at(loss.dv).abs() <= c(100.0);
-                if !ok {
-                    return Err(bad);
-                }
-            }
+        if !(loss_within(&l.positive, fastest) && loss_within(&l.negative, fastest)) {
+            return Err(bad);
         }
         if !(compensation.transition_time(axis).is_finite()
             && compensation.transition_time(axis) <= c(10.0))

@@ -49,6 +49,9 @@ pub(crate) struct State<T> {
     pub z_integral: T,
     /// 1/cos of the last commanded pitch (Eq. 5's roll authority at that pitch).
     pub last_sec_pitch: T,
+    /// The acceleration the non-critical axis will brake at (last tick's profile) [m/s²]:
+    /// with pitch non-critical, its secant is the roll axis' braking authority (Eq. 5).
+    pub nc_brake_accel: T,
     /// The heading frame of the last tick (its trigonometry reused while the yaw holds).
     pub heading: Heading<T>,
     /// Horizontal acceleration of the last command in the heading frame [m/s²].
@@ -74,6 +77,7 @@ impl<T: Real> State<T> {
             integral: PerAxis::splat(T::zero()),
             z_integral: T::zero(),
             last_sec_pitch: T::one(),
+            nc_brake_accel: T::zero(),
             heading: Heading::north(),
             last_accel: PerAxis::splat(T::zero()),
         }

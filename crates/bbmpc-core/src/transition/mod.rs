@@ -219,6 +219,7 @@ impl<T: Real> Transition<T> {
             transition_time,
             full_flip,
             attitude: self.attitude_model(),
+            drag_rate: vehicle.drag_rate(),
             online: match *self {
                 Transition::Online {
                     duration,
@@ -378,6 +379,8 @@ pub struct Compensation<T> {
     full_flip: PerAxis<T>,
     /// The attitude model, where one is known.
     attitude: Option<AttitudeModel<T>>,
+    /// The drag rate the losses were compiled at [1/s].
+    drag_rate: T,
     online: Option<OnlineEstimator<T>>,
 }
 
@@ -385,6 +388,27 @@ impl<T: Real> Compensation<T> {
     /// The losses of `axis` (with [`Transition::Online`], the current estimates).
     pub fn for_axis(&self, axis: AxisId) -> &AxisLosses<T> {
         &self.losses[axis]
+    }
+
+    /// The losses of `axis` for a vehicle whose drag rate is `k` [1/s] (the estimate), if
+    /// they differ from [`Compensation::for_axis`]'s. A modelled loop's losses are compiled at
+    /// the vehicle's drag rate; what the switch speed v loses to drag over the rotation,
+    /// φ1(k, Δt)·v of distance and (e^{−kΔt} − 1)·v of speed, is most of the loss at speed,
+    /// so those terms follow `k` (off-model with 25 % less drag a 4 m/s switch otherwise kept
+    /// 0.3 m/s the plan did not expect and overshot by 8 cm). Measured losses (regression,
+    /// online) do not change.
+    pub fn for_axis_at(&self, axis: AxisId, k: T) -> Option<AxisLosses<T>> {
+        if self.attitude.is_none() || k == self.drag_rate {
+            return None;
+        }
+        let mut losses = self.losses[axis];
+        // One flip duration for both directions (a modelled loop is symmetric).
+        let decay = -(-(k * losses.positive.dt[0])).exp_m1();
+        for l in [&mut losses.positive, &mut losses.negative] {
+            l.dx[1] = decay / k;
+            l.dv[1] = -decay;
+        }
+        Some(losses)
     }
 
     /// The losses of both axes.

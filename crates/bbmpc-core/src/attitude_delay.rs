@@ -1,0 +1,178 @@
+//! How much later than its model the attitude loop really acts: an effective delay δ [s],
+//! learnt from the measured attitude over each transient (a flip, a move's first tilt).
+//!
+//! If the attitude lags the expected one by δ, `θ(t) = θ_model(t − δ)`, then over a transient
+//! in which the expected attitude changes by Δθ the measured one falls behind by
+//! `∫(θ − θ_model) dt = −δ·Δθ`. Each transient is one least-squares sample over both axes,
+//!
+//! ```text
+//! δ_i = −Σ_axes Δθ·∫(θ − θ_model) dt / Σ_axes Δθ²
+//! ```
+//!
+//! and samples are averaged with their weights Σ Δθ² against a prior of δ = 0, with bounded
+//! memory. The delay seen this way holds the transport latency, a slower or faster loop and
+//! a rate limit, whatever the model got wrong about them. (From the velocity alone δ is
+//! confounded with the wind and drag the estimator has not learnt yet at a move's first tilt:
+//! tried, its error was ~10 ms, as large as the delays.)
+//!
+//! The controller predicts its measured state across δ beside the configured latency, so a
+//! flip that will start late is commanded early: a slower attitude loop plus unknown latency
+//! made the braking flip ~50 ms late off-model and overshot by 0.2 m.
+
+use crate::{c, Real};
+
+/// Transients whose Σ Δθ² is below this fraction of the full tilt squared carry too little
+/// signal (hold corrections, noise).
+const MIN_WEIGHT: f64 = 0.1;
+/// Weight of the prior δ = 0, in full tilts (a little: the first sample decides).
+const PRIOR_WEIGHT: f64 = 0.02;
+/// Memory: the accumulated weight is capped at this many full tilts, so a changed vehicle (a
+/// new battery, a payload) is relearnt within a few moves.
+const MAX_WEIGHT: f64 = 8.0;
+
+/// A transient being recorded (heading frame, pitch then roll).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Window<T> {
+    /// ∫(θ − θ_model) dt [rad·s].
+    residual: [T; 2],
+    /// The expected attitude when it began [rad].
+    start: [T; 2],
+}
+
+/// The delay learner (see the module docs). Fixed size; no loops beyond the two axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeDelay<T> {
+    /// Bound on |δ| [s]; 0 disables learning (δ stays 0).
+    limit: T,
+    /// Full tilt squared [rad²]: the unit of the weights.
+    unit: T,
+    delay: T,
+    weight: T,
+    window: Option<Window<T>>,
+    /// The expected attitude of the previous tick (a window's starting point).
+    last_expected: [T; 2],
+}
+
+impl<T: Real> AttitudeDelay<T> {
+    /// A learner bounded to |δ| ≤ `limit` [s] (0: off) for a vehicle tilting at most
+    /// `max_tilt` [rad].
+    pub fn new(limit: T, max_tilt: T) -> Self {
+        let unit = max_tilt * max_tilt;
+        AttitudeDelay {
+            limit,
+            unit,
+            delay: T::zero(),
+            weight: unit * c(PRIOR_WEIGHT),
+            window: None,
+            last_expected: [T::zero(); 2],
+        }
+    }
+
+    /// The current estimate [s].
+    pub fn delay(&self) -> T {
+        self.delay
+    }
+
+    /// One tick: `transient` whether the expected attitude is moving (or just settled),
+    /// `expected` the model's attitude for this tick and `measured` the vehicle's [rad]
+    /// (pitch, roll in the heading frame), `dt` the tick [s].
+    pub fn observe(&mut self, transient: bool, expected: [T; 2], measured: [T; 2], dt: T) {
+        let previous = core::mem::replace(&mut self.last_expected, expected);
+        if self.limit <= T::zero() {
+            return;
+        }
+        if !transient {
+            if let Some(w) = self.window.take() {
+                self.learn(&w, previous);
+            }
+            return;
+        }
+        let w = self.window.get_or_insert(Window {
+            residual: [T::zero(); 2],
+            start: previous,
+        });
+        for ((r, m), e) in w.residual.iter_mut().zip(measured).zip(expected) {
+            *r += dt * (m - e);
+        }
+    }
+
+    /// Folds a finished transient, which settled at the expected attitude `end`, into the
+    /// estimate if it excited the delay enough.
+    fn learn(&mut self, w: &Window<T>, end: [T; 2]) {
+        let (mut num, mut weight) = (T::zero(), T::zero());
+        for ((e, s), r) in end.iter().zip(&w.start).zip(&w.residual) {
+            let change = *e - *s;
+            num -= change * *r;
+            weight += change * change;
+        }
+        // Too little signal, or not a number: nothing learnt.
+        if !weight.is_finite() || weight < self.unit * c(MIN_WEIGHT) {
+            return;
+        }
+        let sample = (num / weight).clamp(-self.limit, self.limit);
+        let total = self.weight + weight;
+        let delay = (self.delay * self.weight + sample * weight) / total;
+        if delay.is_finite() {
+            self.delay = delay.clamp(-self.limit, self.limit);
+            self.weight = total.min(self.unit * c(MAX_WEIGHT));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Steps the expected attitude through a first-order law toward `cmd` and the "measured"
+    /// one through the same law `lag` seconds later; returns the learner after `ticks`.
+    fn fly(learner: &mut AttitudeDelay<f64>, cmd: [f64; 2], lag: f64, ticks: usize) {
+        let dt = 1.0 / 512.0;
+        let shift = (lag / dt).round() as usize;
+        // The last 64 expected attitudes, newest at `n % 64` (no_std: no Vec).
+        let mut history = [learner.last_expected; 64];
+        let mut expected = learner.last_expected;
+        for n in 0..ticks {
+            for i in 0..2 {
+                expected[i] += (cmd[i] - expected[i]) * (dt / 0.04);
+            }
+            history[n % 64] = expected;
+            let measured = history[(n + 64 - shift.min(63)) % 64];
+            let transient = (0..2).any(|i| (cmd[i] - expected[i]).abs() > 0.01);
+            learner.observe(transient, expected, measured, dt);
+        }
+    }
+
+    #[test]
+    fn learns_a_pure_delay_from_one_tilt() {
+        let mut d = AttitudeDelay::new(0.1, 0.52);
+        fly(&mut d, [0.5, 0.2], 0.02, 512);
+        assert!((d.delay() - 0.02).abs() < 0.002, "{}", d.delay());
+    }
+
+    #[test]
+    fn off_learns_nothing_and_bounds_hold() {
+        let mut off = AttitudeDelay::new(0.0, 0.52);
+        fly(&mut off, [0.5, 0.0], 0.03, 512);
+        assert_eq!(off.delay(), 0.0);
+        let mut bounded = AttitudeDelay::new(0.01, 0.52);
+        fly(&mut bounded, [0.5, 0.0], 0.05, 512);
+        assert!(bounded.delay() <= 0.01 + 1e-12, "{}", bounded.delay());
+    }
+
+    #[test]
+    fn small_transients_carry_no_weight() {
+        let mut d = AttitudeDelay::new(0.1, 0.52);
+        fly(&mut d, [0.05, 0.0], 0.05, 512);
+        assert_eq!(d.delay(), 0.0);
+    }
+
+    #[test]
+    fn non_finite_measurements_leave_the_estimate() {
+        let mut d = AttitudeDelay::new(0.1, 0.52);
+        fly(&mut d, [0.5, 0.0], 0.02, 512);
+        let before = d.delay();
+        d.observe(true, [0.0, 0.0], [f64::NAN, 0.0], 1.0 / 512.0);
+        d.observe(false, [0.5, 0.0], [0.5, 0.0], 1.0 / 512.0);
+        assert_eq!(d.delay(), before);
+    }
+}
