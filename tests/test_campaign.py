@@ -36,10 +36,30 @@ def test_campaign_on_a_process_pool():
 def test_estimation_fixes_a_gust_and_light_plant_failure():
     """Seed 151 (a ≥ 0.9 m/s gust on a plant 20–30 % lighter than the model) fails without
     estimation; with it the flight succeeds. Both report the stop's rest-target overshoot."""
-    plain, adaptive = campaign.fly(151), campaign.fly(151, estimation=True)
+    plain, adaptive = campaign.fly(151, estimation=False), campaign.fly(151)
     assert not plain["success"] and adaptive["success"]
     for f in (plain, adaptive):
         assert 0.0 <= f["rest_overshoot"] < 1.0
+
+
+def test_a_fast_roll_fly_through_on_a_light_plant_flies():
+    """Seed 7 (a 2.6 m/s fly-through, a plant 30 % lighter): planning the roll axis' braking at
+    the pitch it will brake at once made its plan refuse the fly-through speed as above the
+    terminal speed (a controller error, a crash row). Only stops plan that way now."""
+    f = campaign.fly(7, estimation=True)
+    assert not f["crash"] and f["error"] == "" and f["success"]
+
+
+def test_the_rest_overshoot_bound_is_below_every_flown_stop():
+    """The least possible overshoot from the switch to the rest waypoint is never above what
+    the controller flew (the gust it leaves out is at most 1 m/s: 2 cm of slack), and a fast
+    switch 0.7 m out cannot stop in time."""
+    flights = [campaign.fly(s, estimation=True) for s in range(40)]
+    stops = [f for f in flights if f["rest_overshoot"] == f["rest_overshoot"]]
+    assert len(stops) >= 30
+    for f in stops:
+        assert 0.0 <= f["rest_overshoot_bound"] <= f["rest_overshoot"] + 0.02, f
+    assert max(f["rest_overshoot_bound"] for f in stops) > 0.2
 
 
 @pytest.mark.parametrize("executor", ["thread", "dask", "ray"])
@@ -139,7 +159,7 @@ def test_killed_campaign_resumes_to_the_uninterrupted_csv(tmp_path):
 
 
 def test_a_crashing_flight_is_a_row_not_a_broken_file(monkeypatch):
-    def broken(seed, estimation=False):
+    def broken(seed, estimation=True):
         if seed == 3:
             raise RuntimeError("boom")
         return {"seed": seed, "success": True, "crash": False, "error": ""}

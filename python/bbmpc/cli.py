@@ -629,6 +629,7 @@ def cmd_campaign(a: argparse.Namespace) -> int:
         "arrival_ratio_p5_p50_p95": res.percentiles("arrival_ratio"),
         "overshoot_p5_p50_p95": res.percentiles("overshoot"),
         "rest_overshoot_p5_p50_p95": res.percentiles("rest_overshoot"),
+        "rest_overshoot_bound_p5_p50_p95": res.percentiles("rest_overshoot_bound"),
         "failing_seeds": res.failing_seeds,
         "wall_time_s": el,
     }
@@ -642,8 +643,12 @@ def cmd_campaign(a: argparse.Namespace) -> int:
         ar, ov = summary["arrival_ratio_p5_p50_p95"], summary["overshoot_p5_p50_p95"]
         print(f"arrival / analytic optimum: p5 {ar[0]:.2f}, median {ar[1]:.2f}, p95 {ar[2]:.2f}")
         print(f"overshoot [m]: p5 {ov[0]:.3f}, median {ov[1]:.3f}, p95 {ov[2]:.3f}")
-        ro = summary["rest_overshoot_p5_p50_p95"]
+        ro, rb = summary["rest_overshoot_p5_p50_p95"], summary["rest_overshoot_bound_p5_p50_p95"]
         print(f"rest-target overshoot [m]: p5 {ro[0]:.3f}, median {ro[1]:.3f}, p95 {ro[2]:.3f}")
+        print(
+            f"  least possible from the switch to rest [m]: p5 {rb[0]:.3f}, median {rb[1]:.3f}, "
+            f"p95 {rb[2]:.3f}"
+        )
         fs = res.failing_seeds
         print(f"failing seeds ({len(fs)}): {fs[:50]}{' ...' if len(fs) > 50 else ''}")
         if fs:
@@ -916,7 +921,12 @@ def build_parser() -> OneLineErrors:
         help="continue the --csv file of an interrupted campaign: skip the seeds it holds",
     )
     mc.add_argument(
-        "--estimation", action="store_true", help="estimate wind, drag and hover thrust (default off)"
+        "--estimation",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="fly the adaptive controller: estimate wind, drag, hover thrust and the attitude "
+        "delay, brake through a target crossed too fast (default on; --no-estimation: the "
+        "model-based controller alone)",
     )
     mc.add_argument(
         "--executor",

@@ -168,8 +168,7 @@ class Simulator:
         # From the seed: the gust's direction and phase, and the seed of the native noise
         # generator (numpy's normals would cost more than the flight's physics).
         rng = np.random.default_rng(cfg.seed)
-        gust_direction = float(rng.uniform(0, 2 * math.pi))
-        gust_phase = float(rng.uniform(0, 2 * math.pi))
+        gust_direction, gust_phase = gust_angles(rng)
         noise_seed = noise_seed_of(rng)
         plant = {
             "physics_dt": h,
@@ -210,6 +209,13 @@ class Simulator:
         }
         times = np.arange(n_ticks) / cfg.control_rate
         return FlightRecord(time=times, meta=meta, **out)
+
+
+def gust_angles(rng: np.random.Generator) -> tuple[float, float]:
+    """The gust's direction and phase [rad], the first two draws of a flight's
+    ``SimConfig.seed`` generator: the gust blows along (cos, sin) of the direction with speed
+    ``gust_amplitude·sin(2π·gust_frequency·t + phase)``."""
+    return float(rng.uniform(0, 2 * math.pi)), float(rng.uniform(0, 2 * math.pi))
 
 
 def noise_seed_of(rng: np.random.Generator) -> int:

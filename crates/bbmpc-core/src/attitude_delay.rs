@@ -26,6 +26,8 @@ use crate::{c, Real};
 const MIN_WEIGHT: f64 = 0.1;
 /// Weight of the prior δ = 0, in full tilts (a little: the first sample decides).
 const PRIOR_WEIGHT: f64 = 0.02;
+/// A transient longer than this [s] is not a flip (commands that keep changing): dropped.
+const MAX_WINDOW: f64 = 1.0;
 /// Memory: the accumulated weight is capped at this many full tilts, so a changed vehicle (a
 /// new battery, a payload) is relearnt within a few moves.
 const MAX_WEIGHT: f64 = 8.0;
@@ -33,10 +35,14 @@ const MAX_WEIGHT: f64 = 8.0;
 /// A transient being recorded (heading frame, pitch then roll).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Window<T> {
-    /// ∫(θ − θ_model) dt [rad·s].
-    residual: [T; 2],
-    /// The expected attitude when it began [rad].
-    start: [T; 2],
+    /// The expected and the measured attitude when it began [rad].
+    start_expected: [T; 2],
+    start_measured: [T; 2],
+    /// ∫(θ − θ_start) dt of each [rad·s].
+    expected_area: [T; 2],
+    measured_area: [T; 2],
+    /// How long the transient has lasted [s].
+    age: T,
 }
 
 /// The delay learner (see the module docs). Fixed size; no loops beyond the two axes.
@@ -46,25 +52,35 @@ pub struct AttitudeDelay<T> {
     limit: T,
     /// Full tilt squared [rad²]: the unit of the weights.
     unit: T,
+    /// The delay the model already has but the expected attitude leaves out [s].
+    known: T,
+    /// The learnt delay beyond `known` [s].
     delay: T,
     weight: T,
     window: Option<Window<T>>,
-    /// The expected attitude of the previous tick (a window's starting point).
+    /// The expected and measured attitude of the previous tick (a window's starting point).
     last_expected: [T; 2],
+    last_measured: [T; 2],
+    /// Whether `last_*` hold a tick yet.
+    primed: bool,
 }
 
 impl<T: Real> AttitudeDelay<T> {
     /// A learner bounded to |δ| ≤ `limit` [s] (0: off) for a vehicle tilting at most
-    /// `max_tilt` [rad].
-    pub fn new(limit: T, max_tilt: T) -> Self {
+    /// `max_tilt` [rad], whose expected attitudes leave out a pure delay `known` [s] that the
+    /// model has (and the compensation counts): δ is what the loop lags beyond it.
+    pub fn new(limit: T, max_tilt: T, known: T) -> Self {
         let unit = max_tilt * max_tilt;
         AttitudeDelay {
             limit,
             unit,
+            known,
             delay: T::zero(),
             weight: unit * c(PRIOR_WEIGHT),
             window: None,
             last_expected: [T::zero(); 2],
+            last_measured: [T::zero(); 2],
+            primed: false,
         }
     }
 
@@ -75,41 +91,67 @@ impl<T: Real> AttitudeDelay<T> {
 
     /// One tick: `transient` whether the expected attitude is moving (or just settled),
     /// `expected` the model's attitude for this tick and `measured` the vehicle's [rad]
-    /// (pitch, roll in the heading frame), `dt` the tick [s].
+    /// (pitch, roll in the heading frame), `dt` the tick [s]. A transient's sample is taken
+    /// when the model's attitude has settled (the estimator's settle time after it): a slower
+    /// loop's last, slow approach is left out, as it matters less the larger the flip (the
+    /// lag term r·τ²/(2Δθ) of a rate-limited loop's mean delay halves from a move's first
+    /// tilt to a full reversal; measured on the off-model suite: overshoot max 0.035 m
+    /// instead of 0.13 m when that tail was waited for).
     pub fn observe(&mut self, transient: bool, expected: [T; 2], measured: [T; 2], dt: T) {
         let previous = core::mem::replace(&mut self.last_expected, expected);
-        if self.limit <= T::zero() {
+        let previous_measured = core::mem::replace(&mut self.last_measured, measured);
+        // The first tick only records where the attitudes are (a window's starting point).
+        if self.limit <= T::zero() || !core::mem::replace(&mut self.primed, true) {
             return;
         }
         if !transient {
             if let Some(w) = self.window.take() {
-                self.learn(&w, previous);
+                if w.age <= c(MAX_WINDOW) {
+                    self.learn(&w, previous);
+                }
             }
             return;
         }
         let w = self.window.get_or_insert(Window {
-            residual: [T::zero(); 2],
-            start: previous,
+            start_expected: previous,
+            start_measured: previous_measured,
+            expected_area: [T::zero(); 2],
+            measured_area: [T::zero(); 2],
+            age: T::zero(),
         });
-        for ((r, m), e) in w.residual.iter_mut().zip(measured).zip(expected) {
-            *r += dt * (m - e);
+        for (area, (now, start)) in w
+            .expected_area
+            .iter_mut()
+            .zip(expected.iter().zip(&w.start_expected))
+        {
+            *area += dt * (*now - *start);
         }
+        for (area, (now, start)) in w
+            .measured_area
+            .iter_mut()
+            .zip(measured.iter().zip(&w.start_measured))
+        {
+            *area += dt * (*now - *start);
+        }
+        w.age += dt;
     }
 
-    /// Folds a finished transient, which settled at the expected attitude `end`, into the
-    /// estimate if it excited the delay enough.
+    /// Folds a finished transient, whose expected attitude settled at `end`, into the
+    /// estimate if it excited the delay enough. Both responses count from where they were
+    /// when it began, so a steady bias of the attitude estimate is not taken for a delay.
     fn learn(&mut self, w: &Window<T>, end: [T; 2]) {
         let (mut num, mut weight) = (T::zero(), T::zero());
-        for ((e, s), r) in end.iter().zip(&w.start).zip(&w.residual) {
-            let change = *e - *s;
-            num -= change * *r;
+        for (i, e) in end.iter().enumerate() {
+            let change = *e - w.start_expected[i];
+            let residual = w.measured_area[i] - w.expected_area[i];
+            num -= change * residual;
             weight += change * change;
         }
         // Too little signal, or not a number: nothing learnt.
         if !weight.is_finite() || weight < self.unit * c(MIN_WEIGHT) {
             return;
         }
-        let sample = (num / weight).clamp(-self.limit, self.limit);
+        let sample = (num / weight - self.known).clamp(-self.limit, self.limit);
         let total = self.weight + weight;
         let delay = (self.delay * self.weight + sample * weight) / total;
         if delay.is_finite() {
@@ -132,6 +174,8 @@ mod tests {
         let mut history = [learner.last_expected; 64];
         let mut expected = learner.last_expected;
         for n in 0..ticks {
+            // Level for the first 8 ticks, then the step.
+            let cmd = if n < 8 { [0.0; 2] } else { cmd };
             for i in 0..2 {
                 expected[i] += (cmd[i] - expected[i]) * (dt / 0.04);
             }
@@ -144,31 +188,59 @@ mod tests {
 
     #[test]
     fn learns_a_pure_delay_from_one_tilt() {
-        let mut d = AttitudeDelay::new(0.1, 0.52);
+        let mut d = AttitudeDelay::new(0.1, 0.52, 0.0);
         fly(&mut d, [0.5, 0.2], 0.02, 512);
         assert!((d.delay() - 0.02).abs() < 0.002, "{}", d.delay());
     }
 
     #[test]
+    fn a_delay_the_model_knows_is_not_learnt_again() {
+        let mut d = AttitudeDelay::new(0.1, 0.52, 0.015);
+        fly(&mut d, [0.5, 0.2], 0.02, 512);
+        assert!((d.delay() - 0.005).abs() < 0.002, "{}", d.delay());
+    }
+
+    #[test]
+    fn a_bias_of_the_attitude_estimate_is_not_a_delay() {
+        let dt = 1.0 / 512.0;
+        let mut d = AttitudeDelay::new(0.1, 0.52, 0.0);
+        let mut expected = [0.0f64; 2];
+        for n in 0..512 {
+            let cmd = if n < 8 { 0.0 } else { 0.5 };
+            for e in expected.iter_mut() {
+                *e += (cmd - *e) * (dt / 0.04);
+            }
+            let measured = expected.map(|e| e + 0.02);
+            d.observe(
+                n >= 8 && (0.5 - expected[0]).abs() > 0.01,
+                expected,
+                measured,
+                dt,
+            );
+        }
+        assert!(d.delay().abs() < 1e-9, "{}", d.delay());
+    }
+
+    #[test]
     fn off_learns_nothing_and_bounds_hold() {
-        let mut off = AttitudeDelay::new(0.0, 0.52);
+        let mut off = AttitudeDelay::new(0.0, 0.52, 0.0);
         fly(&mut off, [0.5, 0.0], 0.03, 512);
         assert_eq!(off.delay(), 0.0);
-        let mut bounded = AttitudeDelay::new(0.01, 0.52);
+        let mut bounded = AttitudeDelay::new(0.01, 0.52, 0.0);
         fly(&mut bounded, [0.5, 0.0], 0.05, 512);
         assert!(bounded.delay() <= 0.01 + 1e-12, "{}", bounded.delay());
     }
 
     #[test]
     fn small_transients_carry_no_weight() {
-        let mut d = AttitudeDelay::new(0.1, 0.52);
+        let mut d = AttitudeDelay::new(0.1, 0.52, 0.0);
         fly(&mut d, [0.05, 0.0], 0.05, 512);
         assert_eq!(d.delay(), 0.0);
     }
 
     #[test]
     fn non_finite_measurements_leave_the_estimate() {
-        let mut d = AttitudeDelay::new(0.1, 0.52);
+        let mut d = AttitudeDelay::new(0.1, 0.52, 0.0);
         fly(&mut d, [0.5, 0.0], 0.02, 512);
         let before = d.delay();
         d.observe(true, [0.0, 0.0], [f64::NAN, 0.0], 1.0 / 512.0);

@@ -233,6 +233,12 @@ impl<T: Real> Estimator<T> {
         };
         let k0 = vehicle.drag_rate();
         let a_max = vehicle.pitch_accel(vehicle.max_pitch);
+        // The expected attitude below leaves out the second-order model's pure delay, which
+        // the compensation already counts: the delay learner starts from it.
+        let model_delay = match attitude {
+            Some(AttitudeModel::SecondOrder(m)) => m.delay,
+            _ => T::zero(),
+        };
         Estimator {
             x: Vec5::from([T::zero(), T::zero(), T::zero(), T::zero(), k0]),
             p: Mat5::zeros(),
@@ -247,7 +253,7 @@ impl<T: Real> Estimator<T> {
             accel: [T::zero(); 2],
             settled_for: T::zero(),
             updates: 0,
-            delay: AttitudeDelay::new(config.delay_limit, vehicle.max_pitch),
+            delay: AttitudeDelay::new(config.delay_limit, vehicle.max_pitch, model_delay),
             lag,
             max_step,
             config,
@@ -301,6 +307,9 @@ impl<T: Real> Estimator<T> {
             self.z = Vector2::new(vz, T::zero());
             self.pz = Matrix2::new(r, T::zero(), T::zero(), sd * sd);
             self.started = true;
+            if let Some(measured) = attitude {
+                self.delay.observe(false, self.attitude, measured, dt);
+            }
             return;
         }
         let before = (self.x, self.p, self.z, self.pz, self.delay);

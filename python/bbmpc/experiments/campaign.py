@@ -10,8 +10,12 @@ Each flight is drawn from its seed alone (so any failure replays with ``bbmpc ca
   position noise σ ≤ 1 cm and velocity noise σ ≤ 5 cm/s, a gust of up to 1 m/s, and a
   thrust-to-weight ratio of 1.3–2.5 (1.15 is the least that holds altitude at 30°).
 
-The rest-target overshoot is how far the vehicle runs past the target, along the direction it
-came from, once the rest waypoint is active (the stop after the fly-through).
+The rest-target overshoot is how far the vehicle runs past the target, horizontally along the
+direction it came from, once the rest waypoint is active (the stop after the fly-through; the
+vertical axis is not planned). Beside it, the
+least any controller could overshoot from that moment (:func:`rest_overshoot_bound`): the
+switch comes 0.7 m before the target at the fly-through speed or faster, often too close to
+stop.
 
 Success: within 0.15 m of the target at the end and over the whole last second, never a
 tilt command beyond the limit, never a non-finite command or a controller error. The arrival
@@ -37,7 +41,9 @@ from .. import maneuvers as mv
 from .._bbmpc import Controller, RateLimitedTransition, Vehicle, plan_axis
 from ..metrics import along_track
 from ..presets import default_vehicle
-from ..sim import SimConfig, Simulator
+from ..record import FlightRecord
+from ..sim import SimConfig, Simulator, gust_angles
+from .common import ADAPTIVE
 
 SUCCESS_RADIUS = 0.15
 
@@ -91,9 +97,61 @@ def optimum_time(spec: FlightSpec, veh: Vehicle) -> float:
     return float(plan.eta)
 
 
-def fly(seed: int, estimation: bool = False) -> dict[str, Any]:
-    """Fly one drawn flight with the compensated bang-bang controller (with online estimation
-    of wind, drag and hover thrust if `estimation`); a result dict."""
+def rest_overshoot_bound(
+    rec: FlightRecord, i0: int, target: np.ndarray, spec: FlightSpec, sim: SimConfig, veh: Vehicle
+) -> float:
+    """The least overshoot past `target` [m], horizontally along the approach at tick `i0`,
+    that any controller could fly from the true state of `rec` at `i0` with the vertical
+    motion the flight had.
+
+    The plant is the campaign's (first-order rate-limited attitude loop, the flight's latency,
+    drag and gust): the commands already sent keep acting for the latency, then both axes
+    command full tilt against the approach. That is the least overshoot because each axis'
+    attitude (and with it its acceleration, pitch's secant included, Eq. 3–5) is monotone in
+    its command, so full braking keeps the position along the approach lowest at every
+    instant. Holding altitude, a tilt θ accelerates by g·tanθ: a flight still climbing at the
+    switch has more (g + a_z) and can beat the bound by a few centimetres.
+    """
+    dt = 1.0 / sim.control_rate
+    g, tilt = veh.g, veh.max_pitch
+    k = veh.drag_coefficient * spec.drag_scale / (veh.mass * spec.mass_scale)
+    u = target[:2] - rec.position[i0, :2]
+    norm = math.hypot(float(u[0]), float(u[1]))
+    if norm < 1e-9:
+        return 0.0
+    u = u / norm
+    lag = -math.expm1(-dt / sim.attitude_time_constant) if sim.attitude_time_constant > 0 else 1.0
+    step = sim.attitude_rate_limit * dt if sim.attitude_rate_limit > 0 else math.inf
+    late = int(round(spec.latency * sim.control_rate))
+    brake = [-math.copysign(tilt, float(u[0])), -math.copysign(tilt, float(u[1]))]
+    pitch, roll = float(rec.attitude[i0, 1]), float(rec.attitude[i0, 0])
+    x = float((rec.position[i0, :2] - target[:2]) @ u)
+    vx, vy = float(rec.velocity[i0, 0]), float(rec.velocity[i0, 1])
+    direction, phase = gust_angles(np.random.default_rng(sim.seed))
+    gust_axis = (math.cos(direction), math.sin(direction))
+    t0 = float(rec.time[i0])
+    worst = x
+    for j in range(int(10.0 / dt)):  # 10 s: far beyond any stop from the campaign's speeds
+        past = i0 - late + j
+        cmd = (rec.command[past, 0], rec.command[past, 1]) if j < late and past >= 0 else brake
+        pitch += max(-step, min(step, (cmd[0] - pitch) * lag))
+        roll += max(-step, min(step, (cmd[1] - roll) * lag))
+        ax, ay = g * math.tan(pitch), g * math.tan(roll) / math.cos(pitch)
+        gust = sim.gust_amplitude * math.sin(2 * math.pi * sim.gust_frequency * (t0 + j * dt) + phase)
+        vx += dt * (ax - k * (vx - gust * gust_axis[0]))
+        vy += dt * (ay - k * (vy - gust * gust_axis[1]))
+        x += dt * (vx * u[0] + vy * u[1])
+        worst = max(worst, x)
+        if vx * u[0] + vy * u[1] < 0.0:
+            break
+    return max(0.0, worst)
+
+
+def fly(seed: int, estimation: bool = True) -> dict[str, Any]:
+    """Fly one drawn flight with the compensated bang-bang controller, adaptive
+    (``experiments.common.ADAPTIVE``: online estimation of wind, drag, hover thrust and the
+    attitude delay, full braking through a target crossed too fast) unless `estimation` is
+    off; a result dict."""
     spec = draw(seed)
     veh = default_vehicle()
     sim = SimConfig(
@@ -114,7 +172,7 @@ def fly(seed: int, estimation: bool = False) -> dict[str, Any]:
     ctrl = Controller(
         veh,
         transition=RateLimitedTransition(sim.attitude_rate_limit, sim.attitude_time_constant),
-        estimation=estimation,
+        **(ADAPTIVE if estimation else {}),
     )
     out: dict[str, Any] = {
         "seed": seed,
@@ -131,6 +189,7 @@ def fly(seed: int, estimation: bool = False) -> dict[str, Any]:
             "arrival_ratio": float("nan"),
             "overshoot": float("nan"),
             "rest_overshoot": float("nan"),
+            "rest_overshoot_bound": float("nan"),
             "max_tilt": float("nan"),
         }
     target = np.asarray(spec.target)
@@ -145,16 +204,17 @@ def fly(seed: int, estimation: bool = False) -> dict[str, Any]:
     overshoot = max(0.0, float(along.max() - length))
     ok = bool(d[last].max() <= SUCCESS_RADIUS and tilt <= veh.max_pitch + 1e-9 and finite)
     # The stop: once the rest waypoint is active, how far the vehicle runs past the target
-    # along the direction it approached it from.
+    # horizontally along the direction it approached it from, and the least it could.
     rest = np.flatnonzero(rec.waypoint == len(m.waypoints) - 1)
-    rest_overshoot = float("nan")
+    rest_overshoot = bound = float("nan")
     if rest.size:
         i0 = int(rest[0])
-        approach = target - rec.position[i0]
+        approach = target[:2] - rec.position[i0, :2]
         norm = math.sqrt(float(approach @ approach))
         if norm > 1e-9:
-            past = (rec.position[i0:] - target) @ (approach / norm)
+            past = (rec.position[i0:, :2] - target[:2]) @ (approach / norm)
             rest_overshoot = max(0.0, float(past.max()))
+        bound = rest_overshoot_bound(rec, i0, target, spec, sim, veh)
     return out | {
         "success": ok,
         "crash": not finite,
@@ -162,6 +222,7 @@ def fly(seed: int, estimation: bool = False) -> dict[str, Any]:
         "arrival_ratio": arrival / optimum_time(spec, veh),
         "overshoot": overshoot,
         "rest_overshoot": rest_overshoot,
+        "rest_overshoot_bound": bound,
         "max_tilt": tilt,
         "final_error": float(d[-1]),
     }
@@ -224,13 +285,14 @@ COLUMNS = (
     "arrival_ratio",
     "overshoot",
     "rest_overshoot",
+    "rest_overshoot_bound",
     "max_tilt",
     "final_error",
 )
 """The fixed columns of a campaign row (and of ``--csv``), whatever the flight did."""
 
 
-def fly_chunk(seeds: list[int], estimation: bool = False) -> list[dict[str, Any]]:
+def fly_chunk(seeds: list[int], estimation: bool = True) -> list[dict[str, Any]]:
     """Fly several seeds in one task; every row has exactly ``COLUMNS``. A flight that raises
     (a bug, not a controller error: those are rows already) is a failed row with its error,
     so one flight never loses its chunk."""
@@ -366,7 +428,7 @@ def run(
     base_seed: int = 0,
     chunksize: int | None = None,
     progress: Callable[[Iterable[Any], int], Iterable[Any]] | None = None,
-    estimation: bool = False,
+    estimation: bool = True,
     workers: int | None = None,
     seeds: Iterable[int] | None = None,
     on_rows: Callable[[list[dict[str, Any]]], None] | None = None,

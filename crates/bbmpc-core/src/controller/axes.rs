@@ -162,16 +162,16 @@ impl<T: Real> Controller<T> {
                 .unwrap_or(self.compensation.for_axis(crit));
             // Roll brakes at the pitch the non-critical axis will brake at (Eq. 5: a diagonal
             // move against a crosswind accelerates at 29° of pitch and brakes at 10°, 10 %
-            // less roll authority).
+            // less roll authority). For stops: a fly-through keeps its speed and its pitch.
             let planned = match crit {
-                AxisId::X => *model,
-                AxisId::Y => {
+                AxisId::Y if tick.vd == T::zero() => {
                     // Full roll at zero pitch (with the lift), then at the braking pitch.
                     let level = model.accel_max / st.last_sec_pitch;
                     let lift = level / self.tilts.full_accel(AxisId::Y);
                     let sec = self.tilts.sec_for(AxisId::X, st.nc_brake_accel / lift);
                     braking_model(model, level * sec, aimed)
                 }
+                _ => *model,
             };
             let plan =
                 plan_with_valid_losses(&problem.with_hint(hint), &planned, losses, &cfg.solver)?;

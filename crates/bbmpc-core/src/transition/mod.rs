@@ -369,6 +369,10 @@ impl<T: Real> Transition<T> {
     }
 }
 
+/// The band of drag rates, relative to the model's, in which a modelled loop's compiled
+/// losses stand (see [`Compensation::for_axis_at`]).
+const DRAG_BAND: f64 = 0.1;
+
 /// A [`Transition`] compiled for one vehicle (see [`Transition::compile`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Compensation<T> {
@@ -398,9 +402,15 @@ impl<T: Real> Compensation<T> {
     /// 0.3 m/s the plan did not expect and overshot by 8 cm). Measured losses (regression,
     /// online) do not change.
     pub fn for_axis_at(&self, axis: AxisId, k: T) -> Option<AxisLosses<T>> {
-        if self.attitude.is_none() || k == self.drag_rate {
+        // Within the estimator's usual error of the model's drag rate (in an independent
+        // simulator whose drag is not linear, 5 %) the model's losses stand; beyond it the
+        // estimate counts, less that band (continuous in k).
+        let band = self.drag_rate * c(DRAG_BAND);
+        let off = k - self.drag_rate;
+        if self.attitude.is_none() || off.abs() <= band {
             return None;
         }
+        let k = if off > T::zero() { k - band } else { k + band };
         let mut losses = self.losses[axis];
         // One flip duration for both directions (a modelled loop is symmetric).
         let decay = -(-(k * losses.positive.dt[0])).exp_m1();
