@@ -691,6 +691,7 @@ def cmd_offmodel(a: argparse.Namespace) -> int:
         pid_gains=gains,
         progress=lambda j: _progress(j, not a.quiet, total=n, desc="flights"),
         arrival_margin=a.arrival_margin,
+        delay_limit=a.delay_limit,
     )
     summary = suite.summary()
     if a.json:
@@ -961,6 +962,12 @@ def build_parser() -> OneLineErrors:
         "--arrival-margin",
         type=bounded(float, 0, 10, "m"),
         help="aim-short margin of the bang-bang controllers [m] (default the core's 0.03)",
+    )
+    om.add_argument(
+        "--delay-limit",
+        type=bounded(float, 0, 0.5, "s"),
+        help="bound on the adaptive controller's learnt attitude delay [s]; 0: not learnt "
+        "(default the core's 0.1)",
     )
     om.set_defaults(func=cmd_offmodel)
 

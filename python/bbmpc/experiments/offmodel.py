@@ -94,14 +94,21 @@ def maneuver(spec: OffModelSpec) -> mv.Maneuver:
 
 
 def controller(
-    kind: str, veh: Vehicle, pid_gains: PidGains | None = None, arrival_margin: float | None = None
+    kind: str,
+    veh: Vehicle,
+    pid_gains: PidGains | None = None,
+    arrival_margin: float | None = None,
+    delay_limit: float | None = None,
 ) -> Any:
     """A controller told only the nominal model (`arrival_margin` [m]: the bang-bang
-    controllers' aim-short margin, default the core's 0.03 m)."""
+    controllers' aim-short margin, default the core's 0.03 m; `delay_limit` [s]: the adaptive
+    one's bound on the learnt attitude delay, 0 = not learnt, default the core's 0.1 s)."""
     dt = 1.0 / NOMINAL.control_rate
     model = RateLimitedTransition(NOMINAL.attitude_rate_limit, NOMINAL.attitude_time_constant)
     if kind == "bangbang-adaptive":
-        return Controller(veh, transition=model, dt=dt, arrival_margin=arrival_margin, **ADAPTIVE)
+        return Controller(
+            veh, transition=model, dt=dt, arrival_margin=arrival_margin, delay_limit=delay_limit, **ADAPTIVE
+        )
     if kind == "bangbang-comp":
         return Controller(veh, transition=model, dt=dt, estimation=False, arrival_margin=arrival_margin)
     if kind == "pid":
@@ -118,13 +125,17 @@ def optimum_time(spec: OffModelSpec, veh: Vehicle) -> float:
 
 
 def fly(
-    seed: int, kind: str, pid_gains: PidGains | None = None, arrival_margin: float | None = None
+    seed: int,
+    kind: str,
+    pid_gains: PidGains | None = None,
+    arrival_margin: float | None = None,
+    delay_limit: float | None = None,
 ) -> dict[str, Any]:
     """One drawn flight with one controller: its spec and metrics."""
     spec = draw(seed)
     veh = default_vehicle()
     m = maneuver(spec)
-    ctrl = controller(kind, veh, pid_gains, arrival_margin)
+    ctrl = controller(kind, veh, pid_gains, arrival_margin, delay_limit)
     rec = Simulator(veh, plant(spec, veh)).fly(ctrl, m, yaw=spec.yaw)
     met = arrival_metrics(rec.time, rec.position, rec.velocity, m.start, m.target.position)
     return {
@@ -183,9 +194,10 @@ def run(
     pid_gains: PidGains | None = None,
     progress: Callable[[Iterable[Any]], Iterable[Any]] = lambda x: x,
     arrival_margin: float | None = None,
+    delay_limit: float | None = None,
 ) -> Suite:
     """Flies seeds base_seed … base_seed+n−1 with each controller."""
     if n < 1:
         raise ValueError(f"n must be >= 1, got {n}")
     jobs = [(s, k) for s in range(base_seed, base_seed + n) for k in controllers]
-    return Suite([fly(s, k, pid_gains, arrival_margin) for s, k in progress(jobs)])
+    return Suite([fly(s, k, pid_gains, arrival_margin, delay_limit) for s, k in progress(jobs)])
