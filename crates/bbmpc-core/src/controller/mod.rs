@@ -480,8 +480,14 @@ impl<T: Real> Controller<T> {
             let mut acc = PerAxis::splat(T::zero());
             acc[crit] = self.critical_accel(st, crit, &tick, &model[crit], &mut out)?;
             let nc = crit.other();
-            // The non-critical roll axis is planned at zero pitch.
-            let nc_model = self.axis_model(nc, T::one(), lift, belief);
+            // The non-critical roll axis is planned at zero pitch; once braking, it brakes
+            // with the roll authority of the pitch it flies (Eq. 5).
+            let sec = if st.nc_braking {
+                st.last_sec_pitch
+            } else {
+                T::one()
+            };
+            let nc_model = self.axis_model(nc, sec, lift, belief);
             acc[nc] = self.non_critical_accel(st, nc, &tick, &nc_model, &mut out)?;
             acc
         };
