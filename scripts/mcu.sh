@@ -36,12 +36,13 @@ RUSTC=/usr/bin/rustc RUSTC_BOOTSTRAP=1 /usr/bin/cargo build --quiet --release -Z
     --target thumbv7em-none-eabihf --manifest-path crates/bbmpc-ffi/Cargo.toml --target-dir "$out/rust"
 rust_lib="$out/rust/thumbv7em-none-eabihf/release/libbbmpc_ffi.a"
 # The firmware library: bbmpc and the compiler_builtins it needs, merged into one object whose
-# only global symbols are the six bbmpc_* functions. Rust's staticlib also carries
+# only global symbols are the seven bbmpc_* functions. Rust's staticlib also carries
 # compiler_builtins' memcpy/memset/memmove/strlen and soft-float helpers as (weak) globals,
 # which would otherwise replace newlib's or an RTOS's for the whole firmware.
 lib_mcu="$out/libbbmpc_m4f.a"
 exports=(bbmpc_config_default bbmpc_controller_init bbmpc_controller_update
-         bbmpc_controller_estimates bbmpc_controller_reset bbmpc_status_message)
+         bbmpc_controller_update_attitude bbmpc_controller_estimates bbmpc_controller_reset
+         bbmpc_status_message)
 arm-none-eabi-ld -r --whole-archive "$rust_lib" -o "$out/bbmpc_m4f.o"
 # (Also drops the embedded LLVM bitcode, which confuses binutils' LTO plugin.)
 arm-none-eabi-objcopy $(printf -- '--keep-global-symbol=%s ' "${exports[@]}") \

@@ -11,9 +11,10 @@
 #include "bbmpc.h"
 
 static const BbmpcVehicle vehicle = {0.42f, 0.56f, 0.5235988f, 0.5235988f, 9.80665f};
-static int failures = 0;
+static int failures = 0, checks = 0;
 
 static void expect(const char *what, int32_t got, int32_t want) {
+    ++checks;
     if (got != want) {
         fprintf(stderr, "FAIL %s: got %d (%s), want %d (%s)\n", what, got, bbmpc_status_message(got), want,
                 bbmpc_status_message(want));
@@ -62,6 +63,7 @@ int main(void) {
     memcpy(&copy, &ctrl, sizeof ctrl);
     BbmpcConfig bad = cfg; bad.dt = -1.0f;
     expect("failed re-init", init_with(&ctrl, vehicle, bad), BBMPC_ERROR_OUT_OF_RANGE);
+    ++checks;
     if (memcmp(&copy, &ctrl, sizeof ctrl) != 0) {
         fprintf(stderr, "FAIL a failed re-init changed the controller\n");
         ++failures;
@@ -79,6 +81,55 @@ int main(void) {
     expect("stale header", bbmpc_controller_update(&copy, p, v, t, 0.0f, 0.0f, &cmd), BBMPC_ERROR_UNINITIALIZED);
     expect("reset of garbage", bbmpc_controller_reset(&copy), BBMPC_ERROR_UNINITIALIZED);
 
+    /* The measured attitude: NULL and out-of-range attitudes are refused and change nothing;
+     * with estimation on, a slower attitude loop is learnt as a positive delay. */
+    {
+        const float level[2] = {0.0f, 0.0f}, wild[2] = {2.0f, 0.0f};
+        memcpy(&copy, &ctrl, sizeof ctrl);
+        expect("attitude NULL", bbmpc_controller_update_attitude(&ctrl, p, v, NULL, t, 0.0f, 0.0f, &cmd),
+               BBMPC_ERROR_NULL_POINTER);
+        expect("attitude 2 rad", bbmpc_controller_update_attitude(&ctrl, p, v, wild, t, 0.0f, 0.0f, &cmd),
+               BBMPC_ERROR_OUT_OF_RANGE);
+        ++checks;
+        if (memcmp(&copy, &ctrl, sizeof ctrl) != 0) {
+            fprintf(stderr, "FAIL a refused attitude changed the controller\n");
+            ++failures;
+        }
+        expect("attitude", bbmpc_controller_update_attitude(&ctrl, p, v, level, t, 0.0f, 0.0f, &cmd), BBMPC_OK);
+        /* A 1 s flight whose attitude follows the command 30 ms late (a pure delay). */
+        static BbmpcController learner;
+        BbmpcConfig est = cfg;
+        est.estimation = 1;
+        expect("init adaptive", init_with(&learner, vehicle, est), BBMPC_OK);
+        float hist[32][2] = {{0.0f, 0.0f}}, pos[3] = {0.0f, 0.0f, 1.5f}, vel[3] = {0.0f, 0.0f, 0.0f};
+        const float far[3] = {4.0f, 0.0f, 1.5f};
+        float model[2] = {0.0f, 0.0f};
+        const float lag = 1.0f - expf(-est.dt / 0.04f), step = 6.0f * est.dt;
+        int32_t s = BBMPC_OK;
+        for (int i = 0; i < 512 && s == BBMPC_OK; ++i) {
+            const int late = (int)(0.03f / est.dt + 0.5f);
+            const float *att = i >= late ? hist[(i - late) % 32] : level;
+            s = bbmpc_controller_update_attitude(&learner, pos, vel, att, far, 0.0f, 0.0f, &cmd);
+            const float c[2] = {cmd.pitch, cmd.roll};
+            for (int j = 0; j < 2; ++j) {
+                float d = (c[j] - model[j]) * lag;
+                model[j] += d > step ? step : (d < -step ? -step : d);
+                hist[i % 32][j] = model[j];
+            }
+            const float a = 9.80665f * tanf(hist[(i + 32 - late) % 32][0]) - 1.3333f * vel[0];
+            pos[0] += est.dt * vel[0];
+            vel[0] += est.dt * a;
+        }
+        expect("adaptive flight", s, BBMPC_OK);
+        BbmpcEstimates e;
+        expect("estimates", bbmpc_controller_estimates(&learner, &e), BBMPC_OK);
+        ++checks;
+        if (!(e.attitude_delay > 0.02f && e.attitude_delay < 0.04f)) {
+            fprintf(stderr, "FAIL learnt attitude delay %g s, want ~0.03 s\n", e.attitude_delay);
+            ++failures;
+        }
+    }
+
     /* The look-ahead: a straight on is passed faster than a hairpin; bad input writes nothing. */
     {
         const float here[3] = {0.0f, 0.0f, 1.5f}, rest[3] = {0.0f, 0.0f, 0.0f}, gate[3] = {3.0f, 0.0f, 1.5f};
@@ -88,6 +139,7 @@ int main(void) {
                bbmpc_controller_passing_speed(&ctrl, here, rest, gate, on, 0.0f, 0.5f, 0.0f, NAN, &fast), BBMPC_OK);
         expect("passing speed, hairpin",
                bbmpc_controller_passing_speed(&ctrl, here, rest, gate, back, 0.0f, 0.5f, 0.0f, NAN, &slow), BBMPC_OK);
+        ++checks;
         if (!(fast > slow + 2.0f)) {
             fprintf(stderr, "FAIL passing speeds: straight %g, hairpin %g\n", fast, slow);
             ++failures;
@@ -98,6 +150,7 @@ int main(void) {
         expect("passing speed, NULL gate",
                bbmpc_controller_passing_speed(&ctrl, here, rest, NULL, on, 0.0f, 0.5f, 0.0f, NAN, &untouched),
                BBMPC_ERROR_NULL_POINTER);
+        ++checks;
         if (untouched != -1.0f) {
             fprintf(stderr, "FAIL a refused passing speed wrote its output\n");
             ++failures;
@@ -105,6 +158,6 @@ int main(void) {
     }
 
     if (failures) return 1;
-    printf("C ABI error paths: all %d checks hold (sizeof(BbmpcController) = %u B)\n", 20, (unsigned)sizeof ctrl);
+    printf("C ABI error paths: all %d checks hold (sizeof(BbmpcController) = %u B)\n", checks, (unsigned)sizeof ctrl);
     return 0;
 }

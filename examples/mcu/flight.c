@@ -81,7 +81,10 @@ void flight_run(int estimation, FlightResult *result, FlightCost *cost) {
         const float *target = targets[tick / TICKS_PER_MOVE];
         BbmpcCommand cmd;
         const uint32_t start = flight_clock();
-        s = bbmpc_controller_update(&ctrl, p, v, target, 0.0f, 0.0f, &cmd);
+        /* The adaptive flight feeds back the measured attitude (heading frame: yaw is 0). */
+        const float attitude[2] = {pitch, roll};
+        s = estimation ? bbmpc_controller_update_attitude(&ctrl, p, v, attitude, target, 0.0f, 0.0f, &cmd)
+                       : bbmpc_controller_update(&ctrl, p, v, target, 0.0f, 0.0f, &cmd);
         const uint32_t end = flight_clock();
         if (s != BBMPC_OK) {
             result->status = s;

@@ -35,12 +35,14 @@ const MAX_WEIGHT: f64 = 8.0;
 /// A transient being recorded (heading frame, pitch then roll).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Window<T> {
-    /// The expected and the measured attitude when it began [rad].
-    start_expected: [T; 2],
-    start_measured: [T; 2],
-    /// ∫(θ − θ_start) dt of each [rad·s].
-    expected_area: [T; 2],
-    measured_area: [T; 2],
+    /// Whether a transient is being recorded.
+    open: bool,
+    /// The expected attitude when it began [rad].
+    start: [T; 2],
+    /// Measured minus expected attitude when it began [rad].
+    offset: [T; 2],
+    /// ∫(θ − θ_model) dt since [rad·s].
+    residual: [T; 2],
     /// How long the transient has lasted [s].
     age: T,
 }
@@ -57,7 +59,7 @@ pub struct AttitudeDelay<T> {
     /// The learnt delay beyond `known` [s].
     delay: T,
     weight: T,
-    window: Option<Window<T>>,
+    window: Window<T>,
     /// The expected and measured attitude of the previous tick (a window's starting point).
     last_expected: [T; 2],
     last_measured: [T; 2],
@@ -77,7 +79,13 @@ impl<T: Real> AttitudeDelay<T> {
             known,
             delay: T::zero(),
             weight: unit * c(PRIOR_WEIGHT),
-            window: None,
+            window: Window {
+                open: false,
+                start: [T::zero(); 2],
+                offset: [T::zero(); 2],
+                residual: [T::zero(); 2],
+                age: T::zero(),
+            },
             last_expected: [T::zero(); 2],
             last_measured: [T::zero(); 2],
             primed: false,
@@ -104,34 +112,27 @@ impl<T: Real> AttitudeDelay<T> {
         if self.limit <= T::zero() || !core::mem::replace(&mut self.primed, true) {
             return;
         }
+        let w = &mut self.window;
         if !transient {
-            if let Some(w) = self.window.take() {
-                if w.age <= c(MAX_WINDOW) {
-                    self.learn(&w, previous);
-                }
+            if w.open && w.age <= c(MAX_WINDOW) {
+                let done = *w;
+                self.learn(&done, previous);
             }
+            self.window.open = false;
             return;
         }
-        let w = self.window.get_or_insert(Window {
-            start_expected: previous,
-            start_measured: previous_measured,
-            expected_area: [T::zero(); 2],
-            measured_area: [T::zero(); 2],
-            age: T::zero(),
-        });
-        for (area, (now, start)) in w
-            .expected_area
-            .iter_mut()
-            .zip(expected.iter().zip(&w.start_expected))
-        {
-            *area += dt * (*now - *start);
+        if !w.open {
+            w.open = true;
+            w.start = previous;
+            w.offset = [
+                previous_measured[0] - previous[0],
+                previous_measured[1] - previous[1],
+            ];
+            w.residual = [T::zero(); 2];
+            w.age = T::zero();
         }
-        for (area, (now, start)) in w
-            .measured_area
-            .iter_mut()
-            .zip(measured.iter().zip(&w.start_measured))
-        {
-            *area += dt * (*now - *start);
+        for (r, (m, e)) in w.residual.iter_mut().zip(measured.iter().zip(&expected)) {
+            *r += dt * (*m - *e);
         }
         w.age += dt;
     }
@@ -142,8 +143,9 @@ impl<T: Real> AttitudeDelay<T> {
     fn learn(&mut self, w: &Window<T>, end: [T; 2]) {
         let (mut num, mut weight) = (T::zero(), T::zero());
         for (i, e) in end.iter().enumerate() {
-            let change = *e - w.start_expected[i];
-            let residual = w.measured_area[i] - w.expected_area[i];
+            let change = *e - w.start[i];
+            // ∫((θ − θ₀) − (θ_model − θ_model,0)) dt.
+            let residual = w.residual[i] - w.offset[i] * w.age;
             num -= change * residual;
             weight += change * change;
         }

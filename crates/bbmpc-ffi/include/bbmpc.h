@@ -264,6 +264,26 @@ int32_t bbmpc_controller_update(BbmpcController *ctrl,
                                 BbmpcCommand *out);
 
 /**
+ * `bbmpc_controller_update` with the measured `attitude`: 2 floats, pitch and roll [rad] in
+ * the heading frame (positive pitch tilts toward +x, positive roll toward +y; from NED:
+ * `pitch = −pitch_ned`, `roll = −roll_ned`). With estimation on, the controller learns how
+ * much later than its model the attitude loop acts and predicts across that delay
+ * (`BbmpcEstimates.attitude_delay`). An attitude beyond ±1.5 rad is
+ * `BBMPC_ERROR_OUT_OF_RANGE` and changes nothing.
+ *
+ * # Safety
+ * Pointers must be NULL or valid (3 floats each, 2 for `attitude`; one `BbmpcCommand`).
+ */
+int32_t bbmpc_controller_update_attitude(BbmpcController *ctrl,
+                                         const float *position,
+                                         const float *velocity,
+                                         const float *attitude,
+                                         const float *target,
+                                         float target_speed,
+                                         float yaw,
+                                         BbmpcCommand *out);
+
+/**
  * The look-ahead passing speed [m/s] for the fly-through target `gate` (pass it to
  * `bbmpc_controller_update` as `target_speed`): the speed that minimises this leg's and the
  * next leg's predicted time to `next_gate` (desired speed `next_speed` there, 0 = stop),

@@ -300,6 +300,68 @@ pub unsafe extern "C" fn bbmpc_controller_update(
     yaw: f32,
     out: *mut BbmpcCommand,
 ) -> i32 {
+    update(
+        ctrl,
+        position,
+        velocity,
+        None,
+        target,
+        target_speed,
+        yaw,
+        out,
+    )
+}
+
+/// `bbmpc_controller_update` with the measured `attitude`: 2 floats, pitch and roll [rad] in
+/// the heading frame (positive pitch tilts toward +x, positive roll toward +y; from NED:
+/// `pitch = −pitch_ned`, `roll = −roll_ned`). With estimation on, the controller learns how
+/// much later than its model the attitude loop acts and predicts across that delay
+/// (`BbmpcEstimates.attitude_delay`). An attitude beyond ±1.5 rad is
+/// `BBMPC_ERROR_OUT_OF_RANGE` and changes nothing.
+///
+/// # Safety
+/// Pointers must be NULL or valid (3 floats each, 2 for `attitude`; one `BbmpcCommand`).
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn bbmpc_controller_update_attitude(
+    ctrl: *mut BbmpcController,
+    position: *const f32,
+    velocity: *const f32,
+    attitude: *const f32,
+    target: *const f32,
+    target_speed: f32,
+    yaw: f32,
+    out: *mut BbmpcCommand,
+) -> i32 {
+    if attitude.is_null() {
+        return BBMPC_ERROR_NULL_POINTER;
+    }
+    let measured = [*attitude, *attitude.add(1)];
+    update(
+        ctrl,
+        position,
+        velocity,
+        Some(measured),
+        target,
+        target_speed,
+        yaw,
+        out,
+    )
+}
+
+/// Both update entries: out of line, so firmware holds one copy of the tick.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn update(
+    ctrl: *mut BbmpcController,
+    position: *const f32,
+    velocity: *const f32,
+    attitude: Option<[f32; 2]>,
+    target: *const f32,
+    target_speed: f32,
+    yaw: f32,
+    out: *mut BbmpcCommand,
+) -> i32 {
     let c = match inner(ctrl) {
         Ok(c) => c,
         Err(s) => return s,
@@ -312,7 +374,7 @@ pub unsafe extern "C" fn bbmpc_controller_update(
     ) else {
         return BBMPC_ERROR_NULL_POINTER;
     };
-    match c.update(p, v, t, target_speed, yaw) {
+    match c.update_measured(p, v, attitude, t, target_speed, yaw) {
         Ok(cmd) => {
             *out = BbmpcCommand {
                 pitch: cmd.pitch,

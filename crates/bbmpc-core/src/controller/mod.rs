@@ -300,7 +300,7 @@ impl<T: Real> Controller<T> {
         target_speed: T,
         yaw: T,
     ) -> Result<Command<T>> {
-        self.tick(position, velocity, None, target, target_speed, yaw)
+        self.update_measured(position, velocity, None, target, target_speed, yaw)
     }
 
     /// [`Controller::update`] with the measured `attitude`: (pitch, roll) [rad] in the heading
@@ -330,10 +330,7 @@ impl<T: Real> Controller<T> {
         target_speed: T,
         yaw: T,
     ) -> Result<Command<T>> {
-        for a in attitude {
-            bounded("attitude", a, c(MAX_ATTITUDE), "|pitch|, |roll| <= 1.5 rad")?;
-        }
-        self.tick(
+        self.update_measured(
             position,
             velocity,
             Some(attitude),
@@ -343,7 +340,10 @@ impl<T: Real> Controller<T> {
         )
     }
 
-    fn tick(
+    /// [`Controller::update`] or [`Controller::update_with_attitude`], as the attitude is
+    /// measured or not: one entry for bindings that offer both (one copy of the tick in
+    /// firmware).
+    pub fn update_measured(
         &mut self,
         position: [T; 3],
         velocity: [T; 3],
@@ -352,6 +352,14 @@ impl<T: Real> Controller<T> {
         target_speed: T,
         yaw: T,
     ) -> Result<Command<T>> {
+        for a in attitude.iter().flatten() {
+            bounded(
+                "attitude",
+                *a,
+                c(MAX_ATTITUDE),
+                "|pitch|, |roll| <= 1.5 rad",
+            )?;
+        }
         let target_speed = validate_inputs(&position, &velocity, &target, target_speed)?;
         let yaw = bounded("yaw", yaw, c(MAX_YAW), "|yaw| <= 1e3 rad")?;
         let mut st = if !self.state.has_target || target != self.state.target {

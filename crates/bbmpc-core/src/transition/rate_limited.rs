@@ -44,6 +44,15 @@ impl<T: Real> RateLimitedTransition<T> {
         Ok(())
     }
 
+    /// The integrands of [`RateLimitedTransition::loss`] at time `s` of the flip, `left`
+    /// before its end: (e^{−k·left}·a(s), φ1(k, left)·a(s)). Out of line: unrolled over the
+    /// 16 quadrature nodes it cost the firmware ~2 KB (the losses are computed once, at init).
+    #[inline(never)]
+    fn weighted(&self, step: T, to_tilt: T, accel_scale: T, k: T, left: T, s: T) -> (T, T) {
+        let acc = accel_scale * (self.error_at(step, s) - to_tilt).tan_native();
+        ((-(k * left)).exp() * acc, phi1(k, left) * acc)
+    }
+
     /// Tilt error θ − θ_cmd at time `s` after a step of size `step` (> 0) in the command.
     fn error_at(&self, step: T, s: T) -> T {
         let (r, tau) = (self.max_rate, self.time_constant);
@@ -98,7 +107,6 @@ impl<T: Real> RateLimitedTransition<T> {
         }
         let (t1, _) = self.ramp(step);
         let total = self.duration(step);
-        let accel = |s: T| accel_scale * (self.error_at(step, s) - to_tilt).tan_native();
         // V = ∫ e^{−k(T−s)} a(s) ds, X = ∫ φ1(T−s) a(s) ds over [0, T], piecewise.
         let mut v_a = T::zero();
         let mut x_a = T::zero();
@@ -111,10 +119,9 @@ impl<T: Real> RateLimitedTransition<T> {
             for &(node, weight) in GL8.iter() {
                 for sign in [-1.0, 1.0] {
                     let s = mid + half * c(sign * node);
-                    let w = half * c(weight);
-                    let acc = accel(s);
-                    v_a += w * (-(k * (total - s))).exp() * acc;
-                    x_a += w * phi1(k, total - s) * acc;
+                    let (v, x) = self.weighted(step, to_tilt, accel_scale, k, total - s, s);
+                    v_a += half * c::<T>(weight) * v;
+                    x_a += half * c::<T>(weight) * x;
                 }
             }
         }
