@@ -140,7 +140,6 @@ impl<T: Real> TiltMap<T> {
         }
     }
 
-    /// Angle and tangent for tangent `tan`, within the limit (the limit itself exactly).
     /// 1/cos of the tilt on `axis` that produces `accel` [m/s²] alone (clamped to the limit):
     /// for pitch, Eq. 5's factor on the roll acceleration.
     #[inline]
@@ -149,6 +148,7 @@ impl<T: Real> TiltMap<T> {
         secant(tan)
     }
 
+    /// Angle and tangent for tangent `tan`, within the limit (the limit itself exactly).
     fn clamped(&self, axis: AxisId, tan: T) -> (T, T) {
         let (max, tan_max) = (self.max[axis], self.tan_max[axis]);
         if tan >= tan_max {

@@ -617,18 +617,6 @@ fn validate_inputs<T: Real>(
 /// (the terminal speed, at most 100 m/s): parameters that pass their own ranges can still
 /// combine into losses no plan survives, and the error is better at construction than on
 /// every tick.
-/// Whether `loss` stays within 10 s, 1 km and 100 m/s from rest up to speed `fastest`.
-// Out of line: unrolled for every axis and direction it cost the firmware ~0.6 KB.
-#[inline(never)]
-fn loss_within<T: Real>(loss: &LinearLoss<T>, fastest: T) -> bool {
-    [T::zero(), fastest].into_iter().all(|v| {
-        let at = |k: [T; 2]| k[0] + k[1] * v;
-        at(loss.dt).abs() <= c(10.0)
-            && at(loss.dx).abs() <= c(1000.0)
-            && at(loss.dv).abs() <= c(100.0)
-    })
-}
-
 fn check_losses<T: Real>(vehicle: &Vehicle<T>, compensation: &Compensation<T>) -> Result<()> {
     let fastest = vehicle.terminal_speed().min(c(100.0));
     let bad = Error::OutOfRange {
@@ -647,6 +635,18 @@ fn check_losses<T: Real>(vehicle: &Vehicle<T>, compensation: &Compensation<T>) -
         }
     }
     Ok(())
+}
+
+/// Whether `loss` stays within 10 s, 1 km and 100 m/s from rest up to speed `fastest`.
+// Out of line: unrolled for every axis and direction it cost the firmware ~0.6 KB.
+#[inline(never)]
+fn loss_within<T: Real>(loss: &LinearLoss<T>, fastest: T) -> bool {
+    [T::zero(), fastest].into_iter().all(|v| {
+        let at = |k: [T; 2]| k[0] + k[1] * v;
+        at(loss.dt).abs() <= c(10.0)
+            && at(loss.dx).abs() <= c(1000.0)
+            && at(loss.dv).abs() <= c(100.0)
+    })
 }
 
 #[cfg(test)]
