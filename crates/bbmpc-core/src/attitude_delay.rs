@@ -3,10 +3,12 @@
 //!
 //! If the attitude lags the expected one by δ, `θ(t) = θ_model(t − δ)`, then over a transient
 //! in which the expected attitude changes by Δθ the measured one falls behind by
-//! `∫(θ − θ_model) dt = −δ·Δθ`. Each transient is one least-squares sample over both axes,
+//! `∫((θ − θ₀) − (θ_model − θ_model,0)) dt = −δ·Δθ`, both counted from where they were when
+//! it began (so a steady bias of the attitude estimate is no delay). Each transient is one
+//! least-squares sample over both axes,
 //!
 //! ```text
-//! δ_i = −Σ_axes Δθ·∫(θ − θ_model) dt / Σ_axes Δθ²
+//! δ_i = −Σ_axes Δθ·∫((θ − θ₀) − (θ_model − θ_model,0)) dt / Σ_axes Δθ²
 //! ```
 //!
 //! and samples are averaged with their weights Σ Δθ² against a prior of δ = 0, with bounded
@@ -103,8 +105,8 @@ impl<T: Real> AttitudeDelay<T> {
     /// when the model's attitude has settled (the estimator's settle time after it): a slower
     /// loop's last, slow approach is left out, as it matters less the larger the flip (the
     /// lag term r·τ²/(2Δθ) of a rate-limited loop's mean delay halves from a move's first
-    /// tilt to a full reversal; measured on the off-model suite: overshoot max 0.035 m
-    /// instead of 0.13 m when that tail was waited for).
+    /// tilt to a full reversal; `bbmpc offmodel -n 50`: overshoot max 0.056 m, 0.13 m when
+    /// that tail was waited for).
     pub fn observe(&mut self, transient: bool, expected: [T; 2], measured: [T; 2], dt: T) {
         let previous = core::mem::replace(&mut self.last_expected, expected);
         let previous_measured = core::mem::replace(&mut self.last_measured, measured);

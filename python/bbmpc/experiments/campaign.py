@@ -113,7 +113,7 @@ def rest_overshoot_bound(
     switch has more (g + a_z) and can beat the bound by a few centimetres.
     """
     dt = 1.0 / sim.control_rate
-    g, tilt = veh.g, veh.max_pitch
+    g = veh.g
     k = veh.drag_coefficient * spec.drag_scale / (veh.mass * spec.mass_scale)
     u = target[:2] - rec.position[i0, :2]
     norm = math.hypot(float(u[0]), float(u[1]))
@@ -123,7 +123,7 @@ def rest_overshoot_bound(
     lag = -math.expm1(-dt / sim.attitude_time_constant) if sim.attitude_time_constant > 0 else 1.0
     step = sim.attitude_rate_limit * dt if sim.attitude_rate_limit > 0 else math.inf
     late = int(round(spec.latency * sim.control_rate))
-    brake = [-math.copysign(tilt, float(u[0])), -math.copysign(tilt, float(u[1]))]
+    brake = [-math.copysign(veh.max_pitch, float(u[0])), -math.copysign(veh.max_roll, float(u[1]))]
     pitch, roll = float(rec.attitude[i0, 1]), float(rec.attitude[i0, 0])
     x = float((rec.position[i0, :2] - target[:2]) @ u)
     vx, vy = float(rec.velocity[i0, 0]), float(rec.velocity[i0, 1])
