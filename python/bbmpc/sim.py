@@ -8,7 +8,9 @@ Plant (world frame, z up):
 * attitude (the inner INDI loop of the paper's flights): each of roll and pitch tracks its
   command as ``θ̇ = clamp((θ_cmd − θ)/τ, −r, r)``. ``τ = 0`` removes the lag, ``r = 0`` the rate
   limit; with both zero the attitude equals the command and the simulator reproduces the
-  instantaneous-attitude model of the controller exactly.
+  instantaneous-attitude model of the controller exactly. ``attitude_coupled=True`` turns the
+  tilt as one rotation instead (the thrust direction along a great circle, the law acting on
+  the rotation angle), as SO(3)/quaternion attitude controllers (PX4, RotorPy) do.
 
 Between attitude updates the acceleration is constant, so each physics step propagates the
 translation in closed form (exact for linear drag) with the core's own prediction (one
@@ -77,6 +79,11 @@ class SimConfig:
     the rate limit above) instead of the first-order lag."""
     attitude_damping: float = 0.7
     """ζ of the second-order attitude loop."""
+    attitude_coupled: bool = False
+    """True: the loop turns the tilt as one rotation, as an SO(3)/quaternion attitude
+    controller does — the thrust direction turns toward the commanded one along their great
+    circle, the lag and rate limit (or the second-order law) acting on the rotation angle, so a
+    flip of both axes takes as long as the whole rotation. False: each angle on its own."""
     latency: float = 0.0
     """Command latency [s], rounded to physics steps."""
     position_noise: float = 0.0
@@ -121,6 +128,8 @@ class SimConfig:
             "gust_frequency",
         ):
             nonneg(n, getattr(self, n))
+        if not isinstance(self.attitude_coupled, bool):
+            raise ValueError(f"SimConfig.attitude_coupled must be True or False, got {self.attitude_coupled!r}")
         if len(self.wind) != 3 or not all(math.isfinite(w) for w in self.wind):
             raise ValueError(f"SimConfig.wind must be 3 finite speeds [m/s], got {self.wind!r}")
         if self.plant_mass is not None:
@@ -181,6 +190,7 @@ class Simulator:
             "attitude_rate_limit": cfg.attitude_rate_limit,
             "attitude_natural_frequency": cfg.attitude_natural_frequency,
             "attitude_damping": cfg.attitude_damping,
+            "attitude_coupled": bool(cfg.attitude_coupled),
             "latency_steps": round(cfg.latency / h),
             "wind": tuple(float(w) for w in cfg.wind),
             "gust_amplitude": cfg.gust_amplitude,

@@ -59,7 +59,9 @@ pub use brake::{brake_accel, BrakePlan};
 pub use controller::{Command, Controller, ControllerConfig, HoldGains, Phase};
 pub use error::{Error, Result};
 pub use estimator::{Estimates, Estimator, EstimatorConfig};
-pub use min_effort::{min_effort_accel, min_effort_profile, EffortProfile};
+pub use min_effort::{
+    min_effort_accel, min_effort_profile, synchronised_profile, EffortProfile, SyncedProfile,
+};
 pub use plan::{plan_axis, AxisModel, AxisPlan, AxisProblem, PlanStatus};
 pub use prediction::{braking_distance, predict, propagate, time_to_speed, AxisState, Propagator};
 pub use solver::{Bracket, Method, Root, Solver};

@@ -158,3 +158,77 @@ fn warm_switch<T: Real, F: FnMut(T) -> T>(
     }
     Ok(None)
 }
+
+/// A non-critical profile that flips together with the critical axis (see
+/// [`synchronised_profile`]): the command `first` until the switch, then `second` [m/s²].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SyncedProfile<T> {
+    /// Command before the switch [m/s²] (within ±`accel_max`).
+    pub first: T,
+    /// Command after the switch [m/s²] (within ±`accel_max`).
+    pub second: T,
+    /// True if either command had to be clamped to the limit.
+    pub saturated: bool,
+}
+
+/// Beyond the paper: the non-critical profile that switches at the critical axis' switch
+/// `switch_time` [s] and arrives with the target speed (0: at rest) at `problem.error` [m] at
+/// `eta` [s]. The tilt vector then flips once, as one rotation, instead of in two rotations
+/// of the two axes at different times: an SO(3) attitude loop turns a one-axis flip made
+/// while the other axis is tilted through a yaw-heavy rotation (RotorPy: the roll rises from
+/// 20° to 32° during a pitch flip), while a flip of both axes at once turns about a level axis.
+/// For a given switch the end state is linear in the two commands, so they come from one 2×2
+/// solve (no search). From rest and without a disturbance the two commands are the critical
+/// axis' ±a scaled by the ratio of the errors: the move is a straight line.
+/// `None` when the switch is (almost) now or at the arrival: the system is singular there and
+/// [`min_effort_profile`] applies.
+///
+/// ```
+/// use bbmpc_core::{propagate, synchronised_profile, AxisModel, AxisProblem, AxisState};
+/// let model = AxisModel::new(10.0_f64, 1.33);
+/// let p = synchronised_profile(&AxisProblem::new(2.0, 0.0, 0.0), 1.1, 1.9, &model)
+///     .unwrap()
+///     .unwrap();
+/// let s1 = propagate(AxisState::new(0.0, 0.0), p.first, 1.33, 1.1);
+/// let s2 = propagate(s1, p.second, 1.33, 0.8);
+/// assert!((s2.position - 2.0).abs() < 1e-9 && s2.velocity.abs() < 1e-9);
+/// ```
+pub fn synchronised_profile<T: Real>(
+    problem: &AxisProblem<T>,
+    switch_time: T,
+    eta: T,
+    model: &AxisModel<T>,
+) -> Result<Option<SyncedProfile<T>>> {
+    let x = check(problem, model)?;
+    let (k, accel_max) = (x.k, x.accel_max);
+    let t = eta_floor(eta)?;
+    let ts = finite("switch_time", switch_time)?;
+    // Within a millisecond of either end one command has no time to act.
+    let edge: T = c(1e-3);
+    if !(ts > edge && ts < t - edge) {
+        return Ok(None);
+    }
+    let vt = if x.target_speed > T::zero() {
+        x.target_speed * x.error.signum()
+    } else {
+        T::zero()
+    };
+    let zero = AxisState::new(T::zero(), T::zero());
+    let free = propagate(AxisState::new(T::zero(), x.velocity), T::zero(), k, t);
+    let (dx, dv) = (x.error - free.position, vt - free.velocity);
+    // End state per unit net acceleration before and after the switch.
+    let u1 = propagate(propagate(zero, T::one(), k, ts), T::zero(), k, t - ts);
+    let u2 = propagate(zero, T::one(), k, t - ts);
+    let det = u1.position * u2.velocity - u2.position * u1.velocity;
+    let n1 = (dx * u2.velocity - u2.position * dv) / det;
+    let n2 = (u1.position * dv - u1.velocity * dx) / det;
+    if !(n1.is_finite() && n2.is_finite()) {
+        return Ok(None);
+    }
+    let (first, second) = (n1 - x.disturbance, n2 - x.disturbance);
+    Ok(Some(SyncedProfile {
+        first: first.clamp(-accel_max, accel_max),
+        second: second.clamp(-accel_max, accel_max),
+        saturated: first.abs() > accel_max || second.abs() > accel_max,
+    }))
+}

@@ -146,6 +146,8 @@ fn build<T: Real>(d: &Draw) -> Option<Controller<T>> {
         altitude_ki: f(d.gains[6]),
         max_thrust: f(d.max_thrust),
         transition,
+        // Half the drawn configurations model a coupled attitude loop.
+        coupled_tilt: d.iterations % 2 == 0,
         estimator: EstimatorConfig {
             enabled: d.estimation,
             ..d0.estimator

@@ -113,6 +113,7 @@ impl Controller {
             ..d.hold
         });
         let (altitude_kp, altitude_kd) = altitude_gains.unwrap_or((d.altitude_kp, d.altitude_kd));
+        let (transition_mode, coupled_tilt) = transition::from_py(transition)?;
         let config = core_::ControllerConfig {
             dt: dt.unwrap_or(d.dt),
             solver: core_::Solver {
@@ -129,7 +130,8 @@ impl Controller {
             altitude_kd,
             altitude_ki: altitude_ki.unwrap_or(d.altitude_ki),
             max_thrust: max_thrust.unwrap_or(d.max_thrust),
-            transition: transition::from_py(transition)?,
+            transition: transition_mode,
+            coupled_tilt,
             latency: latency.unwrap_or(d.latency),
             estimator: {
                 let e = core_::EstimatorConfig {

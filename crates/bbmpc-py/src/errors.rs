@@ -155,7 +155,7 @@ pub fn flag_or_none(obj: &Bound<'_, PyAny>) -> PyResult<Option<bool>> {
 }
 
 /// True or False (Python or numpy).
-fn flag(obj: &Bound<'_, PyAny>) -> PyResult<bool> {
+pub fn flag(obj: &Bound<'_, PyAny>) -> PyResult<bool> {
     let name = type_name(obj);
     if obj.is_instance_of::<PyBool>() || name == "bool" || name == "bool_" {
         obj.is_truthy()

@@ -108,7 +108,7 @@ pub fn plan_axis(
         core_::AxisId::Y => core_::AxisModel::roll(veh, 0.0),
     }
     .with_disturbance(disturbance);
-    let compensation = transition::from_py(transition)?.compile(veh);
+    let compensation = transition::from_py(transition)?.0.compile(veh);
     let solver = core_::Solver {
         tolerance,
         max_iterations,

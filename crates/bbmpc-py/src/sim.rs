@@ -183,6 +183,12 @@ fn plant_config(d: &Bound<'_, PyDict>) -> PyResult<sim::PlantConfig> {
         attitude_rate_limit: field(d, "attitude_rate_limit")?,
         attitude_natural_frequency: field(d, "attitude_natural_frequency")?,
         attitude_damping: field(d, "attitude_damping")?,
+        attitude_coupled: d
+            .get_item("attitude_coupled")?
+            .map(|v| v.extract::<bool>())
+            .transpose()
+            .map_err(|_| err("plant: attitude_coupled must be a bool"))?
+            .unwrap_or(false),
         latency_steps: count(d, "latency_steps")?,
         wind: vec3("wind", &wind)?,
         gust_amplitude: field(d, "gust_amplitude")?,

@@ -7,10 +7,13 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 /// Compensation from the inner loop's rate limit [rad/s] and time constant [s] (0 disables each).
+/// `coupled=True`: the loop turns the tilt as one rotation, the rate limit bounding the whole
+/// rotation (SO(3)/quaternion attitude controllers).
 #[pyclass(module = "bbmpc._bbmpc", frozen, from_py_object)]
 #[derive(Clone, Copy)]
 pub struct RateLimitedTransition {
     inner: core_::RateLimitedTransition<f64>,
+    coupled: bool,
 }
 
 /// A flip's losses from +tilt to −tilt at `speed` as Python's (dt, dx, dv).
@@ -54,14 +57,23 @@ impl SecondOrderTransition {
 #[pymethods]
 impl RateLimitedTransition {
     #[new]
-    #[pyo3(signature = (max_rate, time_constant=0.0))]
-    fn new(max_rate: f64, time_constant: f64) -> PyResult<Self> {
+    #[pyo3(signature = (max_rate, time_constant=0.0, coupled=false))]
+    fn new(
+        max_rate: f64,
+        time_constant: f64,
+        #[pyo3(from_py_with = crate::errors::flag)] coupled: bool,
+    ) -> PyResult<Self> {
         let inner = core_::RateLimitedTransition {
             max_rate,
             time_constant,
         };
         core(inner.validate())?;
-        Ok(RateLimitedTransition { inner })
+        Ok(RateLimitedTransition { inner, coupled })
+    }
+    /// Whether the loop turns the tilt as one rotation.
+    #[getter]
+    fn coupled(&self) -> bool {
+        self.coupled
     }
     #[getter]
     fn max_rate(&self) -> f64 {
@@ -83,25 +95,42 @@ impl RateLimitedTransition {
     }
     fn __repr__(&self) -> String {
         format!(
-            "RateLimitedTransition(max_rate={}, time_constant={})",
-            self.inner.max_rate, self.inner.time_constant
+            "RateLimitedTransition(max_rate={}, time_constant={}{})",
+            self.inner.max_rate,
+            self.inner.time_constant,
+            coupled_repr(self.coupled)
         )
     }
 }
 
 /// Compensation from a second-order inner loop: natural frequency [rad/s], damping ratio,
-/// rate limit [rad/s] (0 = none) and pure delay [s].
+/// rate limit [rad/s] (0 = none) and pure delay [s]; `coupled` as for `RateLimitedTransition`.
 #[pyclass(module = "bbmpc._bbmpc", frozen, from_py_object)]
 #[derive(Clone, Copy)]
 pub struct SecondOrderTransition {
     inner: core_::transition::SecondOrderTransition<f64>,
+    coupled: bool,
+}
+
+fn coupled_repr(coupled: bool) -> &'static str {
+    if coupled {
+        ", coupled=True"
+    } else {
+        ""
+    }
 }
 
 #[pymethods]
 impl SecondOrderTransition {
     #[new]
-    #[pyo3(signature = (natural_frequency, damping, max_rate=0.0, delay=0.0))]
-    fn new(natural_frequency: f64, damping: f64, max_rate: f64, delay: f64) -> PyResult<Self> {
+    #[pyo3(signature = (natural_frequency, damping, max_rate=0.0, delay=0.0, coupled=false))]
+    fn new(
+        natural_frequency: f64,
+        damping: f64,
+        max_rate: f64,
+        delay: f64,
+        #[pyo3(from_py_with = crate::errors::flag)] coupled: bool,
+    ) -> PyResult<Self> {
         let inner = core_::transition::SecondOrderTransition {
             natural_frequency,
             damping,
@@ -109,7 +138,12 @@ impl SecondOrderTransition {
             delay,
         };
         core(inner.validate())?;
-        Ok(SecondOrderTransition { inner })
+        Ok(SecondOrderTransition { inner, coupled })
+    }
+    /// Whether the loop turns the tilt as one rotation.
+    #[getter]
+    fn coupled(&self) -> bool {
+        self.coupled
     }
     #[getter]
     fn natural_frequency(&self) -> f64 {
@@ -140,8 +174,12 @@ impl SecondOrderTransition {
     fn __repr__(&self) -> String {
         let m = &self.inner;
         format!(
-            "SecondOrderTransition(natural_frequency={}, damping={}, max_rate={}, delay={})",
-            m.natural_frequency, m.damping, m.max_rate, m.delay
+            "SecondOrderTransition(natural_frequency={}, damping={}, max_rate={}, delay={}{})",
+            m.natural_frequency,
+            m.damping,
+            m.max_rate,
+            m.delay,
+            coupled_repr(self.coupled)
         )
     }
 }
@@ -291,19 +329,20 @@ impl RegressionTransition {
     }
 }
 
-/// A Python transition argument (None or one of the three modes) as the core's `Transition`.
-pub fn from_py(transition: Option<&Bound<'_, PyAny>>) -> PyResult<core_::Transition<f64>> {
+/// A Python transition argument (None or one of the modes) as the core's `Transition`, and
+/// whether its loop turns the tilt as one rotation.
+pub fn from_py(transition: Option<&Bound<'_, PyAny>>) -> PyResult<(core_::Transition<f64>, bool)> {
     let Some(t) = transition else {
-        return Ok(core_::Transition::None);
+        return Ok((core_::Transition::None, false));
     };
     if let Ok(r) = t.extract::<RateLimitedTransition>() {
-        Ok(core_::Transition::RateLimited(r.inner))
+        Ok((core_::Transition::RateLimited(r.inner), r.coupled))
     } else if let Ok(r) = t.extract::<SecondOrderTransition>() {
-        Ok(core_::Transition::SecondOrder(r.inner))
+        Ok((core_::Transition::SecondOrder(r.inner), r.coupled))
     } else if let Ok(r) = t.extract::<RegressionTransition>() {
-        Ok(r.to_core())
+        Ok((r.to_core(), false))
     } else if let Ok(o) = t.extract::<OnlineTransition>() {
-        Ok(o.to_core())
+        Ok((o.to_core(), false))
     } else {
         Err(err(
             "transition: expected None, RateLimitedTransition, SecondOrderTransition, RegressionTransition or OnlineTransition",

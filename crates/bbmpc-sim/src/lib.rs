@@ -102,6 +102,7 @@ impl PlantConfig {
             attitude_rate_limit: 0.0,
             attitude_natural_frequency: 0.0,
             attitude_damping: 0.7,
+            attitude_coupled: false,
             latency_steps: 0,
             wind: [0.0; 3],
             gust_amplitude: 0.0,

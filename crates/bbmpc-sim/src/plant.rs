@@ -6,7 +6,7 @@
 //! translation in closed form with the core's own prediction (one implementation for the plant
 //! and the controller), using the mid-step attitude.
 
-use crate::attitude::{track_second_order, FirstOrder};
+use crate::attitude::{track_second_order, Coupled, FirstOrder};
 use crate::SimError;
 use bbmpc_core::{AxisState, Propagator};
 use std::collections::VecDeque;
@@ -35,6 +35,9 @@ pub struct PlantConfig {
     pub attitude_natural_frequency: f64,
     /// Damping ratio of the second-order loop.
     pub attitude_damping: f64,
+    /// The loop turns the tilt as one rotation (see [`crate::attitude::Coupled`]) instead of
+    /// each angle on its own.
+    pub attitude_coupled: bool,
     /// Command latency in physics steps.
     pub latency_steps: usize,
     /// Constant wind [m/s].
@@ -118,9 +121,13 @@ pub struct Plant {
     pub roll: f64,
     pitch_rate: f64,
     roll_rate: f64,
+    /// The coupled loop's tilt rate vector [rad/s] (second order).
+    tilt_rate: [f64; 3],
     queue: VecDeque<Cmd>,
     /// The first-order attitude law over one physics step.
     first_order: FirstOrder,
+    /// The coupled law, if the loop is coupled.
+    coupled: Option<Coupled>,
     /// The physics step's closed form (one drag rate, one step for the whole flight).
     step: Propagator<f64>,
     /// (cos, sin) of the gust direction.
@@ -153,9 +160,19 @@ impl Plant {
             cfg.attitude_rate_limit,
             cfg.physics_dt,
         );
+        let coupled = cfg.attitude_coupled.then(|| {
+            Coupled::new(
+                cfg.attitude_time_constant,
+                cfg.attitude_rate_limit,
+                cfg.attitude_natural_frequency,
+                cfg.attitude_damping,
+                cfg.physics_dt,
+            )
+        });
         Ok(Plant {
             drag_rate: cfg.drag_rate(),
             first_order,
+            coupled,
             step,
             gust_axis,
             body: None,
@@ -166,6 +183,7 @@ impl Plant {
             roll: 0.0,
             pitch_rate: 0.0,
             roll_rate: 0.0,
+            tilt_rate: [0.0; 3],
             queue,
         })
     }
@@ -212,7 +230,11 @@ impl Plant {
             c.attitude_natural_frequency,
             c.attitude_damping,
         );
-        let (new_pitch, new_roll) = if wn > 0.0 {
+        let (new_pitch, new_roll) = if let Some(law) = &self.coupled {
+            let (p, r, w) = law.track(self.pitch, self.roll, self.tilt_rate, (pc, rc));
+            self.tilt_rate = w;
+            (p, r)
+        } else if wn > 0.0 {
             let (p, pr) = track_second_order(self.pitch, self.pitch_rate, pc, wn, zeta, rate, h);
             let (r, rr) = track_second_order(self.roll, self.roll_rate, rc, wn, zeta, rate, h);
             self.pitch_rate = pr;

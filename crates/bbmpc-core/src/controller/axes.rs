@@ -8,7 +8,7 @@ use super::Controller;
 use crate::axis::{AxisId, PerAxis};
 use crate::brake::brake_accel;
 use crate::error::Result;
-use crate::min_effort::{min_effort_accel, min_effort_profile};
+use crate::min_effort::{min_effort_accel, min_effort_profile, synchronised_profile};
 use crate::plan::{plan_with_valid_losses, AxisModel, AxisProblem, PlanStatus};
 use crate::transition::SwitchSnapshot;
 use crate::{c, max, Real};
@@ -139,6 +139,30 @@ impl<T: Real> Controller<T> {
         }
     }
 
+    /// With a coupled attitude loop, the losses and duration of the critical flip when the
+    /// non-critical axis flips with it (its synchronised profile): the rotation is the
+    /// hypotenuse of the two flips, and the critical axis gets its share of the rate limit.
+    fn shared_flip(
+        &self,
+        st: &State<T>,
+        crit: AxisId,
+        k: T,
+    ) -> Option<(crate::transition::AxisLosses<T>, T)> {
+        if !(self.config.coupled_tilt && st.nc_synced) {
+            return None;
+        }
+        let veh = &self.vehicle;
+        let own = match crit {
+            AxisId::X => veh.max_pitch,
+            AxisId::Y => veh.max_roll,
+        } * c(2.0);
+        let nc = crit.other();
+        let other =
+            veh.pitch_for_accel(st.last_accel[nc]) - veh.pitch_for_accel(st.nc_brake_accel);
+        let share = own / (own * own + other * other).sqrt();
+        self.compensation.for_shared_flip(crit, k, share)
+    }
+
     /// The critical axis' acceleration: the bang-bang plan while accelerating (switching to
     /// braking when due), full braking while the attitude rotates, then the re-optimised
     /// braking (paper §3.2.2).
@@ -156,7 +180,11 @@ impl<T: Real> Controller<T> {
         let full_brake = -model.accel_max * st.direction;
         if st.phase == Phase::Accelerate {
             let hint = st.warm_switch[crit].map(|t| t - cfg.dt);
-            let adjusted = self.compensation.for_axis_at(crit, model.drag_rate);
+            let shared = self.shared_flip(st, crit, model.drag_rate);
+            let adjusted = match shared {
+                Some((l, _)) => Some(l),
+                None => self.compensation.for_axis_at(crit, model.drag_rate),
+            };
             let losses = adjusted
                 .as_ref()
                 .unwrap_or(self.compensation.for_axis(crit));
@@ -188,6 +216,10 @@ impl<T: Real> Controller<T> {
                 return Ok(plan.accel);
             }
             st.phase = Phase::Brake;
+            st.flip_time = match shared {
+                Some((_, time)) => time,
+                None => self.compensation.transition_time(crit),
+            };
             st.brake_elapsed = cfg.dt;
             st.brake_eta = plan.eta;
             if self.compensation.is_online() {
@@ -201,7 +233,7 @@ impl<T: Real> Controller<T> {
             }
             return Ok(full_brake);
         }
-        if st.overspeed || st.brake_elapsed < self.compensation.transition_time(crit) {
+        if st.overspeed || st.brake_elapsed < st.flip_time {
             // Rotating into the brake: hold full braking until the rotation is done (the
             // paper's forced braking period, Fig. 8).
             out.status = PlanStatus::BrakeNow;
@@ -242,6 +274,25 @@ impl<T: Real> Controller<T> {
         }
         // Arrive at rest (beyond the paper's position-only constant angle).
         let problem = AxisProblem::new(self.aim(tick.e[axis], T::zero()), tick.v[axis], T::zero());
+        // A synchronised profile flips when the critical axis does.
+        if st.nc_synced && st.phase != Phase::Accelerate {
+            st.nc_braking = true;
+        }
+        st.nc_synced = false;
+        if !st.nc_braking && st.phase == Phase::Accelerate {
+            if let Some(ts) = st.warm_switch[axis.other()] {
+                // Commanded with the critical switch, the flip takes effect a delay later.
+                let step = (self.vehicle.pitch_for_accel(st.last_accel[axis])
+                    - self.vehicle.pitch_for_accel(st.nc_brake_accel))
+                .abs();
+                let lead = self.compensation.flip_delay(step, axis);
+                if let Some(p) = synchronised_profile(&problem, ts + lead, out.eta, model)? {
+                    st.nc_synced = true;
+                    st.nc_brake_accel = p.second;
+                    return Ok(p.first);
+                }
+            }
+        }
         if st.nc_braking {
             let b = brake_accel(&problem.with_hint(st.warm_brake[axis]), model, &cfg.solver)?;
             st.warm_brake[axis] = b.exact.then_some(b.accel.abs());

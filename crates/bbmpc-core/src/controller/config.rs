@@ -59,6 +59,12 @@ pub struct ControllerConfig<T> {
     pub max_thrust: T,
     /// Transition compensation (paper §5).
     pub transition: Transition<T>,
+    /// The attitude loop turns the tilt as one rotation (SO(3)/quaternion attitude
+    /// controllers: PX4, RotorPy, the Crazyflie's): its rate limit bounds the rotation of the
+    /// whole tilt vector, so when both axes flip at once each gets only its share of the rate
+    /// and the critical flip lasts as long as the whole rotation. False: independent per-axis
+    /// loops. Used by the modelled transitions (rate-limited, second order).
+    pub coupled_tilt: bool,
     /// Known delay [s] between a command and its effect (estimation plus transport). The
     /// measured state is first predicted that far ahead with the last command's acceleration,
     /// so the plan starts where the vehicle will be when this command acts. 0 disables.
@@ -89,6 +95,7 @@ impl<T: Real> Default for ControllerConfig<T> {
             altitude_ki: c(3.0),
             max_thrust: T::zero(),
             transition: Transition::None,
+            coupled_tilt: false,
             latency: T::zero(),
             // Off: on, the nominal Table 3 is up to 2.6 % slower (forward-up; README).
             estimator: EstimatorConfig {

@@ -33,6 +33,11 @@ pub(crate) struct State<T> {
     pub brake_eta: T,
     /// The non-critical axis has flipped into its braking segment.
     pub nc_braking: bool,
+    /// Last tick the non-critical axis flew the synchronised profile: it flips when the
+    /// critical axis switches.
+    pub nc_synced: bool,
+    /// How long braking is held at full tilt after this move's switch [s]: the rotation.
+    pub flip_time: T,
     /// The critical axis crossed the target too fast and brakes at full tilt.
     pub overspeed: bool,
     /// Last tick's switching times per axis [s]: warm starts for the MPC.
@@ -69,6 +74,8 @@ impl<T: Real> State<T> {
             brake_elapsed: T::zero(),
             brake_eta: T::zero(),
             nc_braking: false,
+            nc_synced: false,
+            flip_time: T::zero(),
             overspeed: false,
             warm_switch: PerAxis::splat(None),
             warm_brake: PerAxis::splat(None),

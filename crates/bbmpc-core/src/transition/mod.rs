@@ -220,6 +220,7 @@ impl<T: Real> Transition<T> {
             full_flip,
             attitude: self.attitude_model(),
             drag_rate: vehicle.drag_rate(),
+            g: vehicle.g,
             online: match *self {
                 Transition::Online {
                     duration,
@@ -334,6 +335,27 @@ impl<T: Real> AttitudeModel<T> {
         }
     }
 
+    /// The same loop with its rate limit scaled by `share` in (0, 1) (one axis' part of a
+    /// rotation shared with the other); `None` without a rate limit or for a share of 1.
+    pub fn with_rate_scaled(&self, share: T) -> Option<Self> {
+        let ok = |r: T| r > T::zero() && share > T::zero() && share < T::one();
+        match *self {
+            AttitudeModel::RateLimited(m) if ok(m.max_rate) => {
+                Some(AttitudeModel::RateLimited(RateLimitedTransition {
+                    max_rate: m.max_rate * share,
+                    ..m
+                }))
+            }
+            AttitudeModel::SecondOrder(m) if ok(m.max_rate) => {
+                Some(AttitudeModel::SecondOrder(SecondOrderTransition {
+                    max_rate: m.max_rate * share,
+                    ..m
+                }))
+            }
+            _ => None,
+        }
+    }
+
     /// Modelled duration of a transition of size `step` [rad].
     pub fn duration(&self, step: T) -> T {
         match self {
@@ -385,6 +407,8 @@ pub struct Compensation<T> {
     attitude: Option<AttitudeModel<T>>,
     /// The drag rate the losses were compiled at [1/s].
     drag_rate: T,
+    /// g [m/s²]: the acceleration of a tilt θ is g·tanθ.
+    g: T,
     online: Option<OnlineEstimator<T>>,
 }
 
@@ -419,6 +443,23 @@ impl<T: Real> Compensation<T> {
             l.dv[1] = -decay;
         }
         Some(losses)
+    }
+
+    /// The losses and the duration [s] of a full flip of `axis` made together with a flip of
+    /// the other axis, when the attitude loop turns the tilt as one rotation (see
+    /// [`crate::ControllerConfig::coupled_tilt`]): the rotation is then `full/share` for this
+    /// axis' full flip, and the loop's rate limit bounds it, so this axis flips with
+    /// `share`·r (0 < share ≤ 1; the lag is the same on every axis). `k` [1/s] is the drag
+    /// rate, within the band of [`Compensation::for_axis_at`]. `None` if nothing changes: no
+    /// modelled loop, no rate limit, or a share of 1.
+    pub fn for_shared_flip(&self, axis: AxisId, k: T, share: T) -> Option<(AxisLosses<T>, T)> {
+        let model = self.attitude?.with_rate_scaled(share)?;
+        let band = self.drag_rate * c(DRAG_BAND);
+        let off = k - self.drag_rate;
+        let k = self.drag_rate + off - off.clamp(-band, band);
+        let tilt = self.full_flip[axis] * c(0.5);
+        let l = model.loss(tilt, tilt, self.g, k);
+        Some((AxisLosses::symmetric(l), model.duration(self.full_flip[axis])))
     }
 
     /// The losses of both axes.
