@@ -142,11 +142,17 @@ impl<T: Real> Controller<T> {
     /// With a coupled attitude loop, the losses and duration of the critical flip when the
     /// non-critical axis flips with it (its synchronised profile): the rotation is the
     /// hypotenuse of the two flips, and the critical axis gets its share of the rate limit.
+    /// The non-critical flip ends at the braking its re-optimisation will choose at the
+    /// switch (predicted from where the axis will be then), not at the synchronised
+    /// profile's second command: near a diagonal that one saturates, and a rotation planned to
+    /// full tilt on both axes made the switch early and the move stop 8 cm short.
     fn shared_flip(
         &self,
         st: &State<T>,
         crit: AxisId,
+        tick: &Tick<T>,
         k: T,
+        nc_model: &AxisModel<T>,
     ) -> Option<(crate::transition::AxisLosses<T>, T)> {
         if !(self.config.coupled_tilt && st.nc_synced) {
             return None;
@@ -157,8 +163,23 @@ impl<T: Real> Controller<T> {
             AxisId::Y => veh.max_roll,
         } * c(2.0);
         let nc = crit.other();
-        let other =
-            veh.pitch_for_accel(st.last_accel[nc]) - veh.pitch_for_accel(st.nc_brake_accel);
+        let first = st.last_accel[nc];
+        let ts = st.warm_switch[crit].unwrap_or(T::zero()).max(T::zero());
+        let at_switch = crate::prediction::propagate(
+            crate::prediction::AxisState::new(T::zero(), tick.v[nc]),
+            first + nc_model.disturbance,
+            nc_model.drag_rate,
+            ts,
+        );
+        let problem = AxisProblem::new(
+            self.aim(tick.e[nc] - at_switch.position, T::zero()),
+            at_switch.velocity,
+            T::zero(),
+        );
+        let braking = brake_accel(&problem, nc_model, &self.config.solver)
+            .map(|b| b.accel)
+            .unwrap_or(st.nc_brake_accel);
+        let other = veh.pitch_for_accel(first) - veh.pitch_for_accel(braking);
         let share = own / (own * own + other * other).sqrt();
         self.compensation.for_shared_flip(crit, k, share)
     }
@@ -172,6 +193,7 @@ impl<T: Real> Controller<T> {
         crit: AxisId,
         tick: &Tick<T>,
         model: &AxisModel<T>,
+        nc_model: &AxisModel<T>,
         out: &mut TickPlan<T>,
     ) -> Result<T> {
         let cfg = &self.config;
@@ -180,7 +202,7 @@ impl<T: Real> Controller<T> {
         let full_brake = -model.accel_max * st.direction;
         if st.phase == Phase::Accelerate {
             let hint = st.warm_switch[crit].map(|t| t - cfg.dt);
-            let shared = self.shared_flip(st, crit, model.drag_rate);
+            let shared = self.shared_flip(st, crit, tick, model.drag_rate, nc_model);
             let adjusted = match shared {
                 Some((l, _)) => Some(l),
                 None => self.compensation.for_axis_at(crit, model.drag_rate),

@@ -486,7 +486,6 @@ impl<T: Real> Controller<T> {
                 vd,
             };
             let mut acc = PerAxis::splat(T::zero());
-            acc[crit] = self.critical_accel(st, crit, &tick, &model[crit], &mut out)?;
             let nc = crit.other();
             // The non-critical roll axis is planned at zero pitch; once braking, it brakes
             // with the roll authority of the pitch it flies (Eq. 5).
@@ -496,6 +495,7 @@ impl<T: Real> Controller<T> {
                 T::one()
             };
             let nc_model = self.axis_model(nc, sec, lift, belief);
+            acc[crit] = self.critical_accel(st, crit, &tick, &model[crit], &nc_model, &mut out)?;
             acc[nc] = self.non_critical_accel(st, nc, &tick, &nc_model, &mut out)?;
             acc
         };
