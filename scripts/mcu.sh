@@ -10,9 +10,12 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 # Budgets (issue 13): f32 update with compensation on, M4F instructions; library flash; stack.
+# Flash raised from 40 to 48 KiB for the coupled tilt model (issue 23: the shared-flip losses
+# compiled at three rate shares and the synchronised non-critical profile, 44.9 KB measured);
+# the racing issue allows up to 64 KiB for the whole feature set.
 MAX_MEAN_INSTRUCTIONS=4000
 MAX_WORST_INSTRUCTIONS=8000
-MAX_LIBRARY_FLASH=40960
+MAX_LIBRARY_FLASH=49152
 MAX_STACK=1024
 
 need=()
@@ -64,7 +67,7 @@ cc "${common[@]}" examples/mcu/host.c examples/mcu/flight.c "$lib_host" -lm -o "
 arm-none-eabi-gcc "${common[@]}" -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 \
     -ffunction-sections -fdata-sections examples/mcu/mcu.c examples/mcu/flight.c "$lib_mcu" \
     -T examples/mcu/mps2-an386.ld -nostartfiles --specs=rdimon.specs -Wl,--gc-sections \
-    -Wl,--no-warn-execstack -Wl,-Map="$out/mcu.map" -o "$out/mcu.elf"
+    -Wl,--no-warn-execstack -Wl,-Map="$out/mcu.map" -lm -o "$out/mcu.elf"
 
 "$out/host" > "$out/host.out"
 # -icount shift=7: 128 ns of virtual time per instruction, so SysTick (25 MHz) counts 3.2

@@ -1,8 +1,12 @@
 /* See flight.h. Three moves of 2 s each at 512 Hz (3,072 updates): with transition
  * compensation on (rate-limited inner loop, 6 rad/s and 40 ms) and a plant whose attitude
- * loop has exactly that response, so each move accelerates, brakes and holds. */
+ * loop has exactly that response, so each move accelerates, brakes and holds. The adaptive
+ * flight's loop turns the tilt as one rotation (the rate limit bounds the norm of the
+ * (pitch, roll) rate, as an SO(3) attitude controller does), and its controller knows it
+ * (attitude_coupled). */
 #include "flight.h"
 
+#include <math.h>
 #include <stdio.h>
 
 #include "bbmpc.h"
@@ -64,6 +68,7 @@ void flight_run(int estimation, FlightResult *result, FlightCost *cost) {
     config.attitude_rate_limit = 6.0f;
     config.attitude_time_constant = 0.04f;
     config.estimation = (uint32_t)estimation;
+    config.attitude_coupled = (uint32_t)estimation;
     if (s == BBMPC_OK) s = bbmpc_controller_init(&ctrl, &vehicle, &config);
     if (s != BBMPC_OK) {
         result->status = s;
@@ -102,8 +107,19 @@ void flight_run(int estimation, FlightResult *result, FlightCost *cost) {
             sample[3] = cmd.phase;
         }
         for (int i = 0; i < SUBSTEPS; ++i) {
-            pitch += clampf((cmd.pitch - pitch) * lag, -rate * h, rate * h);
-            roll += clampf((cmd.roll - roll) * lag, -rate * h, rate * h);
+            float dp = (cmd.pitch - pitch) * lag, dr = (cmd.roll - roll) * lag;
+            if (estimation) {
+                const float n = sqrtf(dp * dp + dr * dr), most = rate * h;
+                if (n > most) {
+                    dp *= most / n;
+                    dr *= most / n;
+                }
+            } else {
+                dp = clampf(dp, -rate * h, rate * h);
+                dr = clampf(dr, -rate * h, rate * h);
+            }
+            pitch += dp;
+            roll += dr;
             const float f = cmd.thrust / vehicle.mass;
             const float cr = plant_cos(roll);
             const float a[3] = {f * cr * plant_sin(pitch) - k * (v[0] - wind[0]),

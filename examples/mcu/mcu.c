@@ -87,17 +87,21 @@ static uintptr_t deepest_stack(void) {
     return (uintptr_t)w;
 }
 
+/* Rounded, for printing: newlib's printf of a double allocates (dtoa) from the heap that
+ * QEMU's semihosting places after the image, which a larger library can leave empty. */
+static unsigned long rounded(double x) { return x > 0.0 ? (unsigned long)(x + 0.5) : 0ul; }
+
 static void report(const char *name, const FlightCost *c, uint32_t overhead, double per_instr) {
     const double scale = 1.0 / per_instr;
     const double mean = ((double)c->total / c->updates - overhead) * scale;
-    printf("mcu: %s instructions per update: mean %.0f max %.0f min %.0f (%lu updates)\n", name, mean,
-           (c->max - overhead) * scale, (c->min - overhead) * scale, (unsigned long)c->updates);
+    printf("mcu: %s instructions per update: mean %lu max %lu min %lu (%lu updates)\n", name, rounded(mean),
+           rounded((c->max - overhead) * scale), rounded((c->min - overhead) * scale), (unsigned long)c->updates);
     static const char *const phases[3] = {"accelerate", "brake", "hold"};
     for (int i = 0; i < 3; ++i)
         if (c->phase_updates[i] > 0)
-            printf("mcu: %s   %-10s mean %.0f max %.0f (%lu updates)\n", name, phases[i],
-                   ((double)c->phase_total[i] / c->phase_updates[i] - overhead) * scale,
-                   (c->phase_max[i] - overhead) * scale, (unsigned long)c->phase_updates[i]);
+            printf("mcu: %s   %-10s mean %lu max %lu (%lu updates)\n", name, phases[i],
+                   rounded(((double)c->phase_total[i] / c->phase_updates[i] - overhead) * scale),
+                   rounded((c->phase_max[i] - overhead) * scale), (unsigned long)c->phase_updates[i]);
 }
 
 int main(void) {
@@ -121,7 +125,8 @@ int main(void) {
 
     flight_print("compensated", &r[0]);
     flight_print("adaptive", &r[1]);
-    printf("mcu: clock units per instruction %.4f, empty measurement %lu units\n", per_instr, (unsigned long)overhead);
+    printf("mcu: clock units per instruction %lu/10000, empty measurement %lu units\n", rounded(per_instr * 1e4),
+           (unsigned long)overhead);
     report("compensated", &c[0], overhead, per_instr);
     report("adaptive", &c[1], overhead, per_instr);
     printf("mcu: stack used by one update %lu bytes compensated, %lu adaptive (deepest, below the caller's frame)\n",

@@ -68,11 +68,13 @@ class Vehicle:
 
 @final
 class RateLimitedTransition:
-    def __new__(cls, max_rate: float, time_constant: float = 0.0) -> Self: ...
+    def __new__(cls, max_rate: float, time_constant: float = 0.0, coupled: bool = False) -> Self: ...
     @property
     def max_rate(self) -> float: ...
     @property
     def time_constant(self) -> float: ...
+    @property
+    def coupled(self) -> bool: ...
     def losses(self, tilt: float, speed: float, vehicle: Vehicle) -> tuple[float, float, float]: ...
 
 @disjoint_base
@@ -91,8 +93,15 @@ class RegressionTransition:
 @final
 class SecondOrderTransition:
     def __new__(
-        cls, natural_frequency: float, damping: float, max_rate: float = 0.0, delay: float = 0.0
+        cls,
+        natural_frequency: float,
+        damping: float,
+        max_rate: float = 0.0,
+        delay: float = 0.0,
+        coupled: bool = False,
     ) -> Self: ...
+    @property
+    def coupled(self) -> bool: ...
     @property
     def natural_frequency(self) -> float: ...
     @property

@@ -14,7 +14,14 @@ command = commanded pitch, roll, thrust):
   rate bounded — simulated along the recorded commands and fitted to the measured attitude by
   ``scipy.optimize.least_squares`` (trust-region reflective, bounded, several starts). The
   static gain G is reported; the compensation models G = 1 (a tilt-gain bias shows up as a
-  disturbance instead).
+  disturbance instead);
+* **coupling**: where the record flips both axes at once (a diagonal step), the same law is
+  fitted to both axes together twice — each angle rate-limited on its own, and the rate
+  vector (θ̇, φ̇) limited as one (the tilt turned as one rotation, as SO(3)/quaternion
+  attitude controllers do) — and the loop is called coupled when that fits clearly better
+  (:data:`COUPLING_MARGIN`). A record without such a step cannot tell the two apart: the
+  loop is then reported as per-axis. ``rotorpy_sim.identification_record(diagonal=True)``
+  and the simulator records here include one.
 """
 
 from __future__ import annotations
@@ -45,6 +52,14 @@ class AttitudeFit:
     """G: a held command θ settles at G·θ"""
     rms: float
     """[rad]"""
+    coupled: bool = False
+    """The loop turns the tilt as one rotation (see the module docs)."""
+    coupling_rms: tuple[float, float] | None = None
+    """(per-axis, coupled) RMS [rad] of the two-axis fits, where the record decides it."""
+
+
+COUPLING_MARGIN = 0.8
+"""The coupled two-axis fit must leave at most this fraction of the per-axis fit's RMS."""
 
 
 @dataclass
@@ -68,7 +83,9 @@ class Identified:
 
     def transition(self) -> SecondOrderTransition:
         a = self.attitude
-        return SecondOrderTransition(a.natural_frequency, a.damping, a.max_rate, a.delay)
+        return SecondOrderTransition(
+            a.natural_frequency, a.damping, a.max_rate, a.delay, coupled=a.coupled
+        )
 
 
 def _heading(rec: FlightRecord, x: np.ndarray) -> np.ndarray:
@@ -131,6 +148,84 @@ def simulate_attitude(
     return out
 
 
+def simulate_tilt(
+    t: np.ndarray,
+    command: np.ndarray,
+    start: np.ndarray,
+    natural_frequency: float,
+    damping: float,
+    max_rate: float,
+    delay: float,
+    gain: float = 1.0,
+    coupled: bool = False,
+) -> np.ndarray:
+    """Both angles (N, 2) of the second-order loop driven by `command` (N, 2) = (pitch, roll)
+    delayed by `delay`: each rate bounded by `max_rate` on its own, or (`coupled`) the rate
+    vector's norm (semi-implicit Euler with 4 sub-steps per sample)."""
+    delayed = np.column_stack(
+        [np.interp(t - delay, t, command[:, j], left=command[0, j]) for j in range(2)]
+    )
+    out = np.empty((len(t), 2))
+    th, ph = float(start[0]), float(start[1])
+    rt, rp = 0.0, 0.0
+    wn2, c = natural_frequency**2, 2.0 * damping * natural_frequency
+    out[0] = th, ph
+    for i in range(1, len(t)):
+        h = (t[i] - t[i - 1]) / 4.0
+        ct, cp = gain * delayed[i - 1, 0], gain * delayed[i - 1, 1]
+        for _ in range(4):
+            rt += h * (wn2 * (ct - th) - c * rt)
+            rp += h * (wn2 * (cp - ph) - c * rp)
+            if max_rate > 0:
+                if coupled:
+                    norm = math.hypot(rt, rp)
+                    if norm > max_rate:
+                        rt, rp = rt * max_rate / norm, rp * max_rate / norm
+                else:
+                    rt = max(-max_rate, min(max_rate, rt))
+                    rp = max(-max_rate, min(max_rate, rp))
+            th += h * rt
+            ph += h * rp
+        out[i] = th, ph
+    return out
+
+
+def _shared_flips(command: np.ndarray, threshold: float = 0.1) -> bool:
+    """Whether some sample steps both commanded angles by more than `threshold` [rad]."""
+    step = np.abs(np.diff(command, axis=0))
+    return bool(np.any((step[:, 0] > threshold) & (step[:, 1] > threshold)))
+
+
+def fit_coupling(t: np.ndarray, command: np.ndarray, measured: np.ndarray, start: AttitudeFit) -> AttitudeFit:
+    """Both axes of a record with diagonal flips: the per-axis and the coupled law fitted
+    from `start` (the one-axis fit); the better one, coupled only by :data:`COUPLING_MARGIN`."""
+    from scipy.optimize import least_squares
+
+    fits = []
+    for coupled in (False, True):
+
+        def residual(p: np.ndarray, coupled: bool = coupled) -> np.ndarray:
+            wn, zeta, rate, delay, gain = p
+            sim = simulate_tilt(t, command, measured[0], wn, zeta, rate, delay, gain, coupled)
+            return (sim - measured).ravel()
+
+        lo = np.array([1.0, 0.1, 0.5, 0.0, 0.5])
+        hi = np.array([120.0, 3.0, 60.0, 0.2, 1.5])
+        rate0 = start.max_rate if start.max_rate > 0 else 20.0
+        x0 = np.clip([start.natural_frequency, start.damping, rate0, start.delay, start.static_gain], lo, hi)
+        r = least_squares(residual, x0, bounds=(lo, hi), x_scale=[10, 0.5, 5, 0.02, 0.1])
+        fits.append((float(np.sqrt(np.mean(r.fun**2))), r.x))
+    (rms_axis, x_axis), (rms_coupled, x_coupled) = fits
+    coupled = rms_coupled <= COUPLING_MARGIN * rms_axis
+    wn, zeta, rate, delay, gain = (float(v) for v in (x_coupled if coupled else x_axis))
+    peak = float(np.max(np.linalg.norm(np.gradient(measured, t, axis=0), axis=1)))
+    if rate > 1.5 * peak:
+        rate = 0.0
+    return AttitudeFit(
+        wn, zeta, rate, delay, gain, min(rms_axis, rms_coupled), coupled, (rms_axis, rms_coupled)
+    )
+
+
 def fit_attitude(t: np.ndarray, command: np.ndarray, measured: np.ndarray) -> AttitudeFit:
     """Least-squares fit of the second-order loop (see the module docs) to one axis."""
     from scipy.optimize import least_squares
@@ -177,5 +272,9 @@ def identify(rec: FlightRecord, g: float = G) -> Identified:
     axis = int(np.argmax(spans))
     measured = rec.attitude[:, 1] if axis == 0 else rec.attitude[:, 0]
     att = fit_attitude(rec.time, rec.command[:, axis], measured)
+    both = rec.command[:, :2]
+    if _shared_flips(both):
+        # The record decides whether the loop turns the tilt as one rotation.
+        att = fit_coupling(rec.time, both, rec.attitude[:, [1, 0]], att)
     rms["attitude"] = att.rms
     return Identified(mass, k, d, att, rms)

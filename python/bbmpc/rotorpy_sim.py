@@ -256,23 +256,27 @@ def fly_se3_minsnap(
 
 
 def identification_record(
-    vehicle: str = "hummingbird", tilt: float = math.radians(30), rate: float = 250.0
+    vehicle: str = "hummingbird", tilt: float = math.radians(30), rate: float = 250.0, diagonal: bool = False
 ) -> FlightRecord:
     """An open-loop RotorPy flight for :func:`bbmpc.identify`: hover, then pitch steps to
-    ±`tilt` and back (flips included) with altitude-holding thrust for the nominal mass."""
+    ±`tilt` and back (flips included) with altitude-holding thrust for the nominal mass.
+    `diagonal`: then also a flip of both axes at once (pitch ±`tilt`, roll ±0.7·`tilt`), from
+    which :func:`bbmpc.identify` tells whether the attitude loop turns the tilt as one rotation."""
     veh, qp, s = _make_vehicle(vehicle, (0.0, 0.0, 5.0), "cmd_ctatt")
     dt = 1.0 / rate
-    steps = [0.0, tilt, -tilt, 0.6 * tilt, -0.6 * tilt, 0.0]
+    steps = [(p, 0.0) for p in (0.0, tilt, -tilt, 0.6 * tilt, -0.6 * tilt, 0.0)]
+    if diagonal:
+        steps += [(tilt, 0.7 * tilt), (-tilt, -0.7 * tilt), (0.0, 0.0)]
     hold = 0.6
     n = int(len(steps) * hold * rate)
     cols = _columns(n)
     for i in range(n):
-        pitch = steps[min(int(i * dt / hold), len(steps) - 1)]
-        thrust = qp["mass"] * 9.81 / math.cos(pitch)
+        pitch, roll = steps[min(int(i * dt / hold), len(steps) - 1)]
+        thrust = qp["mass"] * 9.81 / (math.cos(pitch) * math.cos(roll))
         _log_state(cols, i, s)
-        cols["command"][i] = (pitch, 0.0, thrust)
+        cols["command"][i] = (pitch, roll, thrust)
         cols["target"][i] = s["x"]
-        s = veh.step(s, {"cmd_thrust": thrust, "cmd_q": tilt_to_quat(pitch, 0.0)}, dt)
+        s = veh.step(s, {"cmd_thrust": thrust, "cmd_q": tilt_to_quat(pitch, roll)}, dt)
     return FlightRecord(
         time=np.arange(n) * dt,
         eta=np.full(n, np.nan),

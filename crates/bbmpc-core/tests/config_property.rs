@@ -147,7 +147,7 @@ fn build<T: Real>(d: &Draw) -> Option<Controller<T>> {
         max_thrust: f(d.max_thrust),
         transition,
         // Half the drawn configurations model a coupled attitude loop.
-        coupled_tilt: d.iterations % 2 == 0,
+        coupled_tilt: d.iterations.is_multiple_of(2),
         estimator: EstimatorConfig {
             enabled: d.estimation,
             ..d0.estimator

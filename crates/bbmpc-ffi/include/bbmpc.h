@@ -63,7 +63,7 @@
 /**
  * Size of [`BbmpcController`]'s storage in 64-bit words.
  */
-#define BBMPC_CONTROLLER_STORAGE_WORDS 188
+#define BBMPC_CONTROLLER_STORAGE_WORDS 202
 
 /**
  * Controller settings; fill with `bbmpc_config_default` and change what you need.
@@ -114,6 +114,12 @@ typedef struct {
    * Standard deviation of the measured velocity [m/s] (the estimator's measurement noise).
    */
   float velocity_noise;
+  /**
+   * 1: the attitude loop turns the tilt as one rotation (an SO(3)/quaternion attitude
+   * controller, as in PX4 or the Crazyflie): the rate limit bounds the whole rotation. 0:
+   * independent per-axis loops. See `ControllerConfig::coupled_tilt`.
+   */
+  uint32_t attitude_coupled;
 } BbmpcConfig;
 
 /**

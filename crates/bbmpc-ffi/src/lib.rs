@@ -32,7 +32,7 @@ pub const BBMPC_ERROR_TARGET_SPEED_UNREACHABLE: i32 = 7;
 pub const BBMPC_ERROR_UNINITIALIZED: i32 = 8;
 
 /// Size of [`BbmpcController`]'s storage in 64-bit words.
-pub const BBMPC_CONTROLLER_STORAGE_WORDS: usize = 188;
+pub const BBMPC_CONTROLLER_STORAGE_WORDS: usize = 202;
 const MAGIC: u32 = 0xB8B8_4D50;
 
 /// Opaque, caller-owned controller storage (place it anywhere: static, stack, struct).
@@ -99,6 +99,10 @@ pub struct BbmpcConfig {
     pub estimation: u32,
     /// Standard deviation of the measured velocity [m/s] (the estimator's measurement noise).
     pub velocity_noise: f32,
+    /// 1: the attitude loop turns the tilt as one rotation (an SO(3)/quaternion attitude
+    /// controller, as in PX4 or the Crazyflie): the rate limit bounds the whole rotation. 0:
+    /// independent per-axis loops. See `ControllerConfig::coupled_tilt`.
+    pub attitude_coupled: u32,
 }
 
 /// What the estimator believes (world frame, z up); see `bbmpc_controller_estimates`.
@@ -169,6 +173,7 @@ pub unsafe extern "C" fn bbmpc_config_default(out: *mut BbmpcConfig) -> i32 {
         latency: d.latency,
         estimation: u32::from(d.estimator.enabled),
         velocity_noise: d.estimator.velocity_noise,
+        attitude_coupled: u32::from(d.coupled_tilt),
     };
     match out.as_mut() {
         Some(o) => {
@@ -199,6 +204,7 @@ fn fingerprint(v: &BbmpcVehicle, c: &BbmpcConfig) -> u32 {
         c.latency.to_bits(),
         c.estimation,
         c.velocity_noise.to_bits(),
+        c.attitude_coupled,
     ];
     words
         .iter()
@@ -226,6 +232,7 @@ fn build(v: &BbmpcVehicle, c: &BbmpcConfig) -> Result<Controller<f32>, Error> {
         max_thrust: c.max_thrust,
         latency: c.latency,
         transition,
+        coupled_tilt: c.attitude_coupled != 0,
         estimator: EstimatorConfig {
             enabled: c.estimation != 0,
             velocity_noise: c.velocity_noise,

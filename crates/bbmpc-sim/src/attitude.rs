@@ -108,7 +108,11 @@ pub fn tilt_of(n: Vec3) -> (f64, f64) {
 fn turn(n: Vec3, axis: Vec3, angle: f64) -> Vec3 {
     let (s, c) = angle.sin_cos();
     let t = cross(axis, n);
-    [n[0] * c + t[0] * s, n[1] * c + t[1] * s, n[2] * c + t[2] * s]
+    [
+        n[0] * c + t[0] * s,
+        n[1] * c + t[1] * s,
+        n[2] * c + t[2] * s,
+    ]
 }
 
 /// The rotation vector (unit axis × angle) that takes `from` to `to` along their great circle.
@@ -168,7 +172,11 @@ impl Coupled {
         // A tilt rate turns n only: drop any part along it.
         w = {
             let along = dot(w, n);
-            [w[0] - along * n[0], w[1] - along * n[1], w[2] - along * n[2]]
+            [
+                w[0] - along * n[0],
+                w[1] - along * n[1],
+                w[2] - along * n[2],
+            ]
         };
         let speed = norm(w);
         if self.max_rate > 0.0 && speed > self.max_rate {

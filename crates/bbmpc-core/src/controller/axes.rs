@@ -146,6 +146,8 @@ impl<T: Real> Controller<T> {
     /// switch (predicted from where the axis will be then), not at the synchronised
     /// profile's second command: near a diagonal that one saturates, and a rotation planned to
     /// full tilt on both axes made the switch early and the move stop 8 cm short.
+    // Out of line: only a coupled loop's ticks pay for its search and quadrature.
+    #[inline(never)]
     fn shared_flip(
         &self,
         st: &State<T>,

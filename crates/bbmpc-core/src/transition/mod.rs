@@ -220,7 +220,9 @@ impl<T: Real> Transition<T> {
             full_flip,
             attitude: self.attitude_model(),
             drag_rate: vehicle.drag_rate(),
-            g: vehicle.g,
+            shared: self
+                .attitude_model()
+                .and_then(|m| shared_flips(&m, vehicle)),
             online: match *self {
                 Transition::Online {
                     duration,
@@ -230,6 +232,26 @@ impl<T: Real> Transition<T> {
             },
         }
     }
+}
+
+/// A modelled loop's full flips at [`SHARE_NODES`] of its rate limit, per axis (`None`
+/// without a rate limit: a lag alone is the same on every axis).
+// Out of line: init-time quadratures, unrolled they cost the firmware flash.
+#[inline(never)]
+fn shared_flips<T: Real>(
+    m: &AttitudeModel<T>,
+    vehicle: &Vehicle<T>,
+) -> Option<PerAxis<SharedFlips<T>>> {
+    let (fast, slow) = (
+        m.with_rate_scaled(c(SHARE_NODES[0]))?,
+        m.with_rate_scaled(c(SHARE_NODES[1]))?,
+    );
+    let k = vehicle.drag_rate();
+    let tilt = PerAxis::new(vehicle.max_pitch, vehicle.max_roll);
+    Some(tilt.map(|t| {
+        let flip = t * c(2.0);
+        [fast, slow].map(|n| (n.loss(t, t, vehicle.g, k), n.duration(flip)))
+    }))
 }
 
 /// Direction of a move along an axis.
@@ -391,6 +413,13 @@ impl<T: Real> Transition<T> {
     }
 }
 
+/// The rate shares, besides 1, at which a modelled loop's shared-flip losses are compiled
+/// (see [`Compensation::for_shared_flip`]).
+const SHARE_NODES: [f64; 2] = [2.0 / 3.0, 0.5];
+
+/// The losses and duration of a full flip at each of [`SHARE_NODES`].
+type SharedFlips<T> = [(LinearLoss<T>, T); 2];
+
 /// The band of drag rates, relative to the model's, in which a modelled loop's compiled
 /// losses stand (see [`Compensation::for_axis_at`]).
 const DRAG_BAND: f64 = 0.1;
@@ -407,8 +436,8 @@ pub struct Compensation<T> {
     attitude: Option<AttitudeModel<T>>,
     /// The drag rate the losses were compiled at [1/s].
     drag_rate: T,
-    /// g [m/s²]: the acceleration of a tilt θ is g·tanθ.
-    g: T,
+    /// A modelled, rate-limited loop's full flips at [`SHARE_NODES`] of its rate, per axis.
+    shared: Option<PerAxis<SharedFlips<T>>>,
     online: Option<OnlineEstimator<T>>,
 }
 
@@ -449,17 +478,41 @@ impl<T: Real> Compensation<T> {
     /// the other axis, when the attitude loop turns the tilt as one rotation (see
     /// [`crate::ControllerConfig::coupled_tilt`]): the rotation is then `full/share` for this
     /// axis' full flip, and the loop's rate limit bounds it, so this axis flips with
-    /// `share`·r (0 < share ≤ 1; the lag is the same on every axis). `k` [1/s] is the drag
-    /// rate, within the band of [`Compensation::for_axis_at`]. `None` if nothing changes: no
-    /// modelled loop, no rate limit, or a share of 1.
+    /// `share`·r (the lag is the same on every axis). `share` is taken within [0.5, 1) (the
+    /// other flip at most √3 times this one). `k` [1/s] is the drag rate, within the band of
+    /// [`Compensation::for_axis_at`]. `None` if nothing changes: no modelled loop, no rate
+    /// limit, or a share of 1.
+    ///
+    /// No quadrature per tick: the losses are compiled at shares 1, 2/3 and 1/2 and
+    /// interpolated quadratically in 1/share (the ramp's duration is linear in it; within
+    /// 1 mm and 1 mm/s of the integrated loss, `tests/coupled.rs`); the terms in the switch
+    /// speed are exact functions of the interpolated duration.
     pub fn for_shared_flip(&self, axis: AxisId, k: T, share: T) -> Option<(AxisLosses<T>, T)> {
-        let model = self.attitude?.with_rate_scaled(share)?;
+        let [(n1, d1), (n2, d2)] = self.shared.as_ref()?[axis];
+        // A share of 1 (or not a number) changes nothing.
+        if share.partial_cmp(&T::one()) != Some(core::cmp::Ordering::Less) {
+            return None;
+        }
+        let u = T::one() / share.max(c(SHARE_NODES[1]));
+        let (one, three_halves, two): (T, T, T) = (T::one(), c(1.5), c(2.0));
+        // Lagrange weights through u = 1, 3/2, 2.
+        let w0 = two * (u - three_halves) * (u - two);
+        let w1 = -c::<T>(4.0) * (u - one) * (u - two);
+        let w2 = two * (u - one) * (u - three_halves);
+        let base = self.losses[axis].positive;
+        let at = |a: T, b: T, d: T| w0 * a + w1 * b + w2 * d;
+        let total = at(base.dt[0], n1.dt[0], n2.dt[0]);
         let band = self.drag_rate * c(DRAG_BAND);
         let off = k - self.drag_rate;
         let k = self.drag_rate + off - off.clamp(-band, band);
-        let tilt = self.full_flip[axis] * c(0.5);
-        let l = model.loss(tilt, tilt, self.g, k);
-        Some((AxisLosses::symmetric(l), model.duration(self.full_flip[axis])))
+        let decay = -(-(k * total)).exp_m1();
+        let loss = LinearLoss {
+            dt: [total, T::zero()],
+            dx: [at(base.dx[0], n1.dx[0], n2.dx[0]), decay / k],
+            dv: [at(base.dv[0], n1.dv[0], n2.dv[0]), -decay],
+        };
+        let duration = at(self.transition_time[axis], d1, d2);
+        Some((AxisLosses::symmetric(loss), duration))
     }
 
     /// The losses of both axes.
