@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from bbmpc.metrics import arrival_metrics, lap_metrics
+from bbmpc.metrics import arrival_metrics, lap_metrics, overshoot_metrics, settle_time
 from bbmpc.record import FlightRecord
 
 
@@ -62,3 +62,40 @@ def test_laps():
     assert lm.lap_times == [4.0, 2.0]
     assert lm.min_distances[0] == pytest.approx(0.1)
     assert lm.min_distances[1] == pytest.approx(0.05)
+
+
+def test_settle_time_is_the_last_entry_for_good():
+    t = np.arange(7.0)
+    p = np.zeros((7, 3))
+    p[:, 0] = [2.0, 0.04, 0.0, 0.08, 0.03, 0.0, 0.01]  # in at 1 s, out at 3 s, in for good at 4 s
+    assert settle_time(t, p, (0, 0, 0)) == 4.0
+    assert settle_time(t, p, (0, 0, 0), radius=0.1) == 1.0
+    p[:, 2] = 0.06  # 6 cm high throughout: never within 5 cm in 3-D, always horizontally
+    assert np.isnan(settle_time(t, p, (0, 0, 0)))
+    assert settle_time(t, p, (0, 0, 0), horizontal=True) == 4.0
+    p[-1, 0] = 1.0  # outside at the last sample: never settled
+    assert np.isnan(settle_time(t, p, (0, 0, 0), horizontal=True))
+    assert settle_time(t, np.zeros((7, 3)), (0, 0, 0)) == 0.0  # within from the start
+    with pytest.raises(ValueError, match="expected"):
+        settle_time(t, p[:, :2], (0, 0, 0))
+    with pytest.raises(ValueError, match="radius"):
+        settle_time(t, p, (0, 0, 0), radius=0.0)
+
+
+def test_arrival_metrics_report_both_settle_times():
+    t = np.arange(5.0)
+    p, v = line([0.0, 3.0, 4.1, 4.0, 4.0], [0.0] * 5)
+    p[:, 2] = [0.0, 0.0, 0.0, 0.07, 0.0]  # a vertical excursion at 3 s
+    m = arrival_metrics(t, p, v, (0, 0, 0), (4, 0, 0))
+    assert m.settle_time == 4.0 and m.settle_time_horizontal == 3.0
+
+
+def test_horizontal_overshoot_along_track_and_beyond():
+    # A move along +x to (4, 0): passes by 0.3 m with 0.4 m of cross-track error at the worst.
+    p = np.array([[0, 0, 1], [3, 0, 1], [4.3, 0.4, 1], [4.1, 0.1, 1], [4, 0, 1.2]], dtype=float)
+    o = overshoot_metrics(p, (0, 0, 1), (4, 0, 1))
+    assert o.along_track == pytest.approx(0.3)
+    assert o.beyond == pytest.approx(0.5)  # hypot(0.3, 0.4)
+    short = overshoot_metrics(p[:2], (0, 0, 1), (4, 0, 1))
+    assert short.along_track == 0.0 and short.beyond == 0.0
+    assert overshoot_metrics(p, (4, 0, 0), (4, 0, 1)).beyond == 0.0  # a purely vertical move

@@ -10,6 +10,7 @@ bbmpc compensation          Table 3 for each transition-compensation mode
 bbmpc sweep-compensation    Fig. 8: velocity error against the amount of compensation
 bbmpc campaign              Monte Carlo campaign under faults (parallel; --replay SEED)
 bbmpc offmodel              off-model suite: wind, drag/mass/attitude/latency mismatch, noise
+bbmpc directions            moves in every direction: settle time against a settle-tuned PID
 bbmpc identify REC.npz      fit mass, drag, disturbance and a second-order attitude loop
 
 The studies live in ``bbmpc.experiments``; this module only parses, calls and prints.
@@ -51,6 +52,8 @@ TABLE3_COLUMNS: list[Column] = [
     ("velocity_error", "vel.err[m/s]", ">12.3f"),
     ("final_error", "final[m]", ">9.3f"),
     ("settled", "settled", ">7"),
+    ("settle_time", "settle[s]", ">9.3f"),
+    ("settle_time_horizontal", "settle xy[s]", ">12.3f"),
 ]
 
 
@@ -630,6 +633,8 @@ def cmd_campaign(a: argparse.Namespace) -> int:
         "overshoot_p5_p50_p95": res.percentiles("overshoot"),
         "rest_overshoot_p5_p50_p95": res.percentiles("rest_overshoot"),
         "rest_overshoot_bound_p5_p50_p95": res.percentiles("rest_overshoot_bound"),
+        "settle_time_p5_p50_p95": res.percentiles("settle_time"),
+        "never_settled": int(sum(not math.isfinite(f["settle_time"]) for f in res.flights)),
         "failing_seeds": res.failing_seeds,
         "wall_time_s": el,
     }
@@ -648,6 +653,11 @@ def cmd_campaign(a: argparse.Namespace) -> int:
         print(
             f"  least possible from the switch to rest [m]: p5 {rb[0]:.3f}, median {rb[1]:.3f}, "
             f"p95 {rb[2]:.3f}"
+        )
+        st = summary["settle_time_p5_p50_p95"]
+        print(
+            f"settle time (within 5 cm for good) [s]: p5 {st[0]:.2f}, median {st[1]:.2f}, "
+            f"p95 {st[2]:.2f}; never settled {summary['never_settled']}"
         )
         fs = res.failing_seeds
         print(f"failing seeds ({len(fs)}): {fs[:50]}{' ...' if len(fs) > 50 else ''}")
@@ -712,8 +722,100 @@ def cmd_offmodel(a: argparse.Namespace) -> int:
             ("no_later_than_pid", "no later than PID", ">17.2f"),
             ("arrival_ratio_median", "arrival/PID p50", ">15.3f"),
             ("arrival_over_optimum_median", "arrival/optimum p50", ">19.3f"),
+            ("settle_time_median", "settle p50[s]", ">13.3f"),
+            ("never_settled", "unsettled", ">9.0f"),
+            ("settle_ratio_median", "settle/PID p50", ">14.3f"),
         ],
     )
+    return 0
+
+
+DIRECTIONS_COLUMNS: list[Column] = [
+    ("controller", "controller", "<18"),
+    ("arrival_time_median", "arrival p50[s]", ">14.3f"),
+    ("settle_time_median", "settle p50[s]", ">13.3f"),
+    ("settle_time_max", "max[s]", ">7.3f"),
+    ("never_settled", "unsettled", ">9.0f"),
+    ("settle_time_horizontal_median", "settle xy p50[s]", ">16.3f"),
+    ("overshoot_along_track_median", "overshoot p50[m]", ">16.3f"),
+    ("overshoot_along_track_max", "max[m]", ">7.3f"),
+    ("overshoot_beyond_max", "beyond max[m]", ">13.3f"),
+    ("final_error_max", "final max[m]", ">12.3f"),
+    ("arrival_ratio_median", "arrival/PID p50", ">15.3f"),
+    ("settle_ratio_median", "settle/PID p50", ">14.3f"),
+    ("settle_ratio_max", "max", ">6.3f"),
+    ("settles_no_later", "settles no later", ">16.2f"),
+    ("settles_xy_no_later", "(xy)", ">5.2f"),
+]
+
+DIRECTIONS_FLIGHT_COLUMNS: list[Column] = [
+    ("seed", "seed", ">5"),
+    ("controller", "controller", "<18"),
+    ("direction_deg", "dir[deg]", ">8.1f"),
+    ("distance", "dist[m]", ">7.2f"),
+    ("climb", "dz[m]", ">6.2f"),
+    ("wind", "wind[m/s]", ">9.2f"),
+    ("arrival_time", "arrival[s]", ">10.3f"),
+    ("settle_time", "settle[s]", ">9.3f"),
+    ("settle_time_horizontal", "settle xy[s]", ">12.3f"),
+    ("overshoot_along_track", "overshoot[m]", ">12.3f"),
+    ("overshoot_beyond", "beyond[m]", ">9.3f"),
+    ("final_error", "final[m]", ">8.3f"),
+    ("settle_ratio", "settle/PID", ">10.3f"),
+]
+
+
+def cmd_directions(a: argparse.Namespace) -> int:
+    from .experiments import directions as dr
+    from .pid import PidGains
+
+    setup = dr.Setup(a.sim, a.loop or "first", a.offmodel, a.wind, a.wind_share, a.model)
+    setup.check()
+    if a.pid_gains and a.tune_pid:
+        raise ValueError("--pid-gains and --tune-pid: give one or the other")
+    t0 = time.perf_counter()
+    key = dr.sim_key(setup)
+    if a.pid_gains:
+        kp, kv, kz, kd = a.pid_gains
+        gains, origin = PidGains(kp_pos=kp, kp_vel=kv, kp_z=kz, kd_z=kd), "given"
+    elif a.tune_pid or key not in dr.PID_GAINS:
+        gains, stages = dr.tune_pid(setup)
+        origin = (
+            f"refined now for settle time over {dr.TRAIN_MOVES[setup.sim]} training moves "
+            f"({sum(len(p) for _, p in stages)} gain pairs, mean settle {stages[-1][0].mean_settle:.3f} s)"
+        )
+    else:
+        gains, origin = dr.PID_GAINS[key], "refined for settle time (directions.PID_GAINS)"
+    n = len(dr.CONTROLLERS) * a.n
+    suite = dr.run(
+        setup,
+        a.n,
+        a.seed,
+        gains,
+        workers=a.workers,
+        progress=lambda j: _progress(j, not a.quiet, total=n, desc="flights"),
+    )
+    if a.json:
+        print(to_json(suite.as_json()))
+        return 0
+    wind = f", wind {a.wind:g} m/s on {100 * a.wind_share:.0f} % of flights" if a.wind else ""
+    where = f"own simulator, {setup.loop}-order loop" if setup.sim == "own" else setup.sim
+    where = where.replace("coupled-order", "coupled")
+    if setup.sim == "own":
+        where += f", {setup.model} model"
+    print(
+        f"{a.n} moves per controller in {where}{', off-model plants' if a.offmodel else ''}{wind} "
+        f"({time.perf_counter() - t0:.0f} s); PID kp_pos={gains.kp_pos:g}, kp_vel={gains.kp_vel:g}, "
+        f"ki_vel={gains.ki_vel:g}, kp_z={gains.kp_z:g}, kd_z={gains.kd_z:g}, ki_z={gains.ki_z:g} ({origin})"
+    )
+    nan = float("nan")  # the PID is not compared with itself
+    blank = {"settles_no_later": nan, "settles_xy_no_later": nan}
+    summary = [{"controller": k, **blank, **v} for k, v in suite.summary().items()]
+    emit(summary, columns=DIRECTIONS_COLUMNS)
+    if a.per_flight:
+        print()
+        rows = [f | {"direction_deg": math.degrees(f["direction"])} for f in suite.flights]
+        emit(rows, columns=DIRECTIONS_FLIGHT_COLUMNS)
     return 0
 
 
@@ -970,6 +1072,71 @@ def build_parser() -> OneLineErrors:
         "(default the core's 0.1)",
     )
     om.set_defaults(func=cmd_offmodel)
+
+    dp = sub.add_parser(
+        "directions",
+        parents=[out],
+        help="moves in every direction: the adaptive bang-bang controller vs a settle-tuned PID",
+    )
+    dp.add_argument(
+        "--sim",
+        choices=("own", "rotorpy", "crazyflow"),
+        default="own",
+        help="simulator: this package's (default), RotorPy or Crazyflow (their extras)",
+    )
+    dp.add_argument(
+        "--loop",
+        choices=("first", "second", "coupled"),
+        help="own simulator's attitude loop: first-order (default), second-order (RotorPy-like), "
+        "or coupled (the tilt turns as one rotation)",
+    )
+    dp.add_argument(
+        "--offmodel",
+        action="store_true",
+        help="own simulator: draw each plant off the model (mass, drag, attitude loop, latency, "
+        "wind, noise) as bbmpc offmodel does",
+    )
+    dp.add_argument(
+        "--model",
+        choices=("identified", "exact"),
+        default="identified",
+        help="own simulator: the bang-bang controller's attitude model, identified from an "
+        "open-loop record (default) or the nominal loop's own law",
+    )
+    dp.add_argument("-n", type=bounded(int, 1, 10**5), default=50, help="moves (default 50)")
+    dp.add_argument("--seed", type=bounded(int, 0, 2**62), default=0, help="first seed (default 0)")
+    dp.add_argument(
+        "--wind",
+        type=bounded(float, 0, 20, "m/s"),
+        default=0.0,
+        help="wind speed [m/s] from a random direction per flight (own, rotorpy; default 0)",
+    )
+    dp.add_argument(
+        "--wind-share",
+        type=bounded(float, 0, 1),
+        default=1.0,
+        help="share of the flights in the wind, picked per seed (default 1: all)",
+    )
+    dp.add_argument(
+        "--workers",
+        type=bounded(int, 1, 1024),
+        default=1,
+        help="parallel flights: threads in the own simulator, processes otherwise (default 1)",
+    )
+    dp.add_argument(
+        "--pid-gains",
+        type=bounded(float, 0, 1e4),
+        nargs=4,
+        metavar=("KP_POS", "KP_VEL", "KP_Z", "KD_Z"),
+        help="PID gains, horizontal and altitude (default: the settle-time refinement of the simulator)",
+    )
+    dp.add_argument(
+        "--tune-pid",
+        action="store_true",
+        help="refine the PID for settle time now (own: seconds; RotorPy, Crazyflow: ~15 min)",
+    )
+    dp.add_argument("--per-flight", action="store_true", help="also print every flight")
+    dp.set_defaults(func=cmd_directions)
 
     rp = sub.add_parser(
         "race", parents=[out], help="race through gates against the PID and the minimum-time lap"

@@ -12,6 +12,14 @@ For a point-to-point flight from ``start`` to ``target`` (distance L, unit direc
 * **settled**: the final error ≤ 0.1 m and the distance stays ≤ 0.15 m over the last second.
 * **arrival within a radius** (:func:`first_within`, the campaign's): the first sample time
   within ``radius`` of the target in 3-D distance.
+* **settle time** (:func:`settle_time`): the first sample time from which the vehicle stays
+  within ``radius`` (default 5 cm) of the target to the end of the record — "within 5 cm for
+  good" — in 3-D or horizontal distance; NaN if the last sample is outside. A record that
+  ends too soon after the move cannot show a later departure: fly well past the arrival.
+* **overshoot beyond the target** (:func:`overshoot_metrics`, horizontal): along track,
+  ``max(0, max_t s_h(t) − L_h)`` with the horizontal progress s_h and distance L_h; and the
+  largest horizontal distance to the target over the samples past it (``s_h ≥ L_h``; 0 if
+  it is never passed), which also counts the cross-track error there.
 
 For waypoint flights (``bbmpc.maneuvers.circle``): a lap ends when the first waypoint of the
 next lap becomes active (or the last waypoint is reached); **lap time** is the time between
@@ -41,6 +49,10 @@ class ArrivalMetrics:
     final_error: float
     """[m]"""
     settled: bool
+    settle_time: float = float("nan")
+    """[s] 3-D within the tolerance for good (:func:`settle_time`); NaN if never."""
+    settle_time_horizontal: float = float("nan")
+    """[s] the same, horizontally."""
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -65,6 +77,63 @@ def first_within(time: np.ndarray, position: np.ndarray, target: Sequence[float]
     d = np.linalg.norm(np.asarray(position, dtype=float) - np.asarray(target, dtype=float), axis=1)
     within = np.flatnonzero(d <= radius)
     return float(np.asarray(time)[within[0]]) if within.size else float("nan")
+
+
+def _settle(time: np.ndarray, distance: np.ndarray, radius: float) -> float:
+    """The first time of `time` from which every `distance` is ≤ `radius` (NaN if the last is not)."""
+    outside = np.flatnonzero(distance > radius)
+    if outside.size == 0:
+        return float(time[0])
+    last = int(outside[-1])
+    return float(time[last + 1]) if last + 1 < time.size else float("nan")
+
+
+def settle_time(
+    time: np.ndarray,
+    position: np.ndarray,
+    target: Sequence[float],
+    radius: float = 0.05,
+    horizontal: bool = False,
+) -> float:
+    """The first sample time [s] from which the (N, 3) `position` stays within `radius` [m] of
+    `target` to the end of the record, in 3-D distance or, `horizontal`, in x-y; NaN if the
+    last sample is outside (see the module docs)."""
+    t = np.asarray(time, dtype=float)
+    p = np.asarray(position, dtype=float)
+    if t.ndim != 1 or p.shape != (t.size, 3) or t.size == 0:
+        raise ValueError(f"expected time (N,) and position (N, 3), N >= 1; got {t.shape}, {p.shape}")
+    if not (np.isfinite(radius) and radius > 0):
+        raise ValueError(f"radius must be positive, got {radius}")
+    k = 2 if horizontal else 3
+    d = np.linalg.norm(p[:, :k] - np.asarray(target, dtype=float)[:k], axis=1)
+    return _settle(t, d, radius)
+
+
+@dataclass
+class Overshoot:
+    along_track: float
+    """[m] horizontally along the move past the target (0 if never past)."""
+    beyond: float
+    """[m] the largest horizontal distance to the target while past it (0 if never past)."""
+
+
+def overshoot_metrics(position: np.ndarray, start: Sequence[float], target: Sequence[float]) -> Overshoot:
+    """The horizontal overshoot of a move from `start` to `target` (see the module docs);
+    `position` (N, 3). A move with no horizontal extent has none."""
+    p = np.asarray(position, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"expected position (N, 3), got {p.shape}")
+    p0 = np.asarray(start, dtype=float)[:2]
+    pt = np.asarray(target, dtype=float)[:2]
+    length = float(np.linalg.norm(pt - p0))
+    if length == 0:
+        return Overshoot(0.0, 0.0)
+    s = (p[:, :2] - p0) @ ((pt - p0) / length)
+    past = s >= length
+    if not past.any():
+        return Overshoot(0.0, 0.0)
+    beyond = float(np.linalg.norm(p[past, :2] - pt, axis=1).max())
+    return Overshoot(float(s.max() - length), beyond)
 
 
 def arrival_metrics(
@@ -96,7 +165,15 @@ def arrival_metrics(
     dist = np.linalg.norm(p - pt, axis=1)
     last = t >= t[-1] - 1.0
     settled = bool(dist[-1] <= 0.1 and dist[last].max() <= 0.15)
-    return ArrivalMetrics(arrival, max(0.0, float(s.max() - length)), verr, float(dist[-1]), settled)
+    return ArrivalMetrics(
+        arrival,
+        max(0.0, float(s.max() - length)),
+        verr,
+        float(dist[-1]),
+        settled,
+        _settle(t, dist, tolerance),
+        _settle(t, np.linalg.norm(p[:, :2] - pt[:2], axis=1), tolerance),
+    )
 
 
 def record_arrival_metrics(

@@ -11,6 +11,12 @@ fastest mean arrival over the six paper maneuvers with PID-level accuracy on eve
 (overshoot ≤ 5 cm, velocity error ≤ 0.2 m/s): kp_pos = 3.5, kp_vel = 13.75 (mean arrival
 1.924 s; the earlier grid-edge optimum 3.5 / 10 took 1.969 s). The paper's PID was likewise
 "high-gain" and "slightly overdamped" (§6.3.1).
+
+Both loops have integral action (``ki_vel`` on the speed error, its integral clamped to ±1 m;
+``ki_z`` on the altitude error, integrated near the target only), so a constant wind or a
+mass error leaves no steady-state offset. ``bbmpc directions`` flies this PID with
+``kp_pos`` / ``kp_vel`` refined per simulator for settle time instead
+(``bbmpc.experiments.directions.PID_GAINS``); these defaults stay Table 3's.
 """
 
 from __future__ import annotations

@@ -20,7 +20,9 @@ stop.
 Success: within 0.15 m of the target at the end and over the whole last second, never a
 tilt command beyond the limit, never a non-finite command or a controller error. The arrival
 ratio compares the first arrival within 0.15 m with the analytic optimum: the bang-bang plan
-of the critical axis on the controller's model from the initial state.
+of the critical axis on the controller's model from the initial state. The settle time is the
+first time from which the vehicle stays within 5 cm of the target to the end of the flight
+(:func:`bbmpc.metrics.settle_time`; NaN if it never does).
 """
 
 from __future__ import annotations
@@ -39,13 +41,15 @@ import numpy as np
 
 from .. import maneuvers as mv
 from .._bbmpc import Controller, RateLimitedTransition, Vehicle, plan_axis
-from ..metrics import along_track
+from ..metrics import along_track, settle_time
 from ..presets import default_vehicle
 from ..record import FlightRecord
 from ..sim import SimConfig, Simulator, gust_angles
 from .common import ADAPTIVE
 
 SUCCESS_RADIUS = 0.15
+SETTLE_RADIUS = 0.05
+"""[m] of the settle time: within 5 cm of the rest target for good (NaN: never)."""
 
 
 @dataclass
@@ -225,6 +229,7 @@ def fly(seed: int, estimation: bool = True) -> dict[str, Any]:
         "rest_overshoot_bound": bound,
         "max_tilt": tilt,
         "final_error": float(d[-1]),
+        "settle_time": settle_time(rec.time, rec.position, spec.target, SETTLE_RADIUS),
     }
 
 
@@ -288,6 +293,7 @@ COLUMNS = (
     "rest_overshoot_bound",
     "max_tilt",
     "final_error",
+    "settle_time",
 )
 """The fixed columns of a campaign row (and of ``--csv``), whatever the flight did."""
 

@@ -104,7 +104,8 @@ def make_controller(
 
 @dataclass
 class Row:
-    """Arrival metrics of one maneuver and controller, averaged over `n` flights."""
+    """Arrival metrics of one maneuver and controller, averaged over `n` flights (the settle
+    times too: see :func:`bbmpc.metrics.settle_time`)."""
 
     maneuver: str
     controller: str
@@ -114,6 +115,9 @@ class Row:
     velocity_error: float
     final_error: float
     settled: bool
+    settle_time: float = float("nan")
+    """[s] 3-D within 5 cm for good (mean; NaN if a flight never settles)."""
+    settle_time_horizontal: float = float("nan")
     extra: dict[str, float] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
@@ -132,6 +136,8 @@ class Row:
             float(np.mean([r.velocity_error for r in results])),
             float(np.mean([r.final_error for r in results])),
             all(r.settled for r in results),
+            float(np.mean([r.settle_time for r in results])),
+            float(np.mean([r.settle_time_horizontal for r in results])),
         )
 
 

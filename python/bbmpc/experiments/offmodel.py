@@ -12,8 +12,9 @@ Each flight is drawn from its seed alone:
 Every controller is told only the nominal model: the default vehicle, the attitude model of
 the default simulator (6 rad/s, 0.04 s) and no latency. Flights last 8 s.
 
-Per flight: the arrival (first time within 5 cm along track), the overshoot along track and
-the final distance to the target, for the bang-bang controller with estimation, without it,
+Per flight: the arrival (first time within 5 cm along track), the settle time (within 5 cm of
+the target for good, in 3-D and horizontally: :func:`bbmpc.metrics.settle_time`), the overshoot
+along track and the final distance to the target, for the bang-bang controller with estimation, without it,
 and the PID.
 """
 
@@ -143,6 +144,8 @@ def fly(
         "controller": kind,
         "arrival_time": met.arrival_time,
         "arrival_over_optimum": met.arrival_time / optimum_time(spec, veh),
+        "settle_time": met.settle_time,
+        "settle_time_horizontal": met.settle_time_horizontal,
         "overshoot": met.overshoot,
         "final_error": met.final_error,
         **{k: v for k, v in asdict(spec).items() if k != "seed"},
@@ -159,8 +162,10 @@ class Suite:
     def summary(self, reference: str = "pid") -> dict[str, dict[str, float]]:
         """Per controller: final-error max, overshoot median and max, the share of flights
         arriving no later than `reference`, the median arrival ratio to it, and the median ratio
-        to the analytic optimum (:func:`optimum_time`)."""
+        to the analytic optimum (:func:`optimum_time`); the settle time's median, the flights that
+        never settle, and its median ratio to `reference` (over flights where both settle)."""
         ref = {f["seed"]: f["arrival_time"] for f in self.of(reference)}
+        ref_settle = {f["seed"]: f["settle_time"] for f in self.of(reference)}
         out = {}
         for kind in dict.fromkeys(f["controller"] for f in self.flights):
             fs = self.of(kind)
@@ -183,8 +188,21 @@ class Suite:
                     if any(np.isfinite(f["arrival_over_optimum"]) for f in fs)
                     else float("nan")
                 ),
+                **_settle_summary(fs, ref_settle),
             }
         return out
+
+
+def _settle_summary(fs: list[dict[str, Any]], ref: dict[int, float]) -> dict[str, float]:
+    st = np.array([f["settle_time"] for f in fs], dtype=float)
+    ratio = st / np.array([ref.get(f["seed"], np.nan) for f in fs], dtype=float)
+    ratio = ratio[np.isfinite(ratio)]
+    settled = st[np.isfinite(st)]
+    return {
+        "settle_time_median": float(np.median(settled)) if settled.size else float("nan"),
+        "never_settled": float(np.sum(~np.isfinite(st))),
+        "settle_ratio_median": float(np.median(ratio)) if ratio.size else float("nan"),
+    }
 
 
 def run(

@@ -303,7 +303,11 @@ impl<T: Real> Controller<T> {
             st.nc_braking = true;
         }
         st.nc_synced = false;
-        if !st.nc_braking && st.phase == Phase::Accelerate {
+        // With a coupled loop the tilt flips once, both axes together (a one-axis flip made
+        // while the other is tilted is a yaw-heavy rotation for an SO(3) loop); independent
+        // loops keep the minimum-effort profile's own switch (the synchronised one settled
+        // the circle's last stop 43 ms later there).
+        if self.config.coupled_tilt && !st.nc_braking && st.phase == Phase::Accelerate {
             if let Some(ts) = st.warm_switch[axis.other()] {
                 // Commanded with the critical switch, the flip takes effect a delay later.
                 let step = (self.vehicle.pitch_for_accel(st.last_accel[axis])

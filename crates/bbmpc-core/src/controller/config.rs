@@ -60,10 +60,13 @@ pub struct ControllerConfig<T> {
     /// Transition compensation (paper §5).
     pub transition: Transition<T>,
     /// The attitude loop turns the tilt as one rotation (SO(3)/quaternion attitude
-    /// controllers: PX4, RotorPy, the Crazyflie's): its rate limit bounds the rotation of the
-    /// whole tilt vector, so when both axes flip at once each gets only its share of the rate
-    /// and the critical flip lasts as long as the whole rotation. False: independent per-axis
-    /// loops. Used by the modelled transitions (rate-limited, second order).
+    /// controllers: PX4, RotorPy, the Crazyflie's). Then, for stops, the non-critical axis
+    /// flips together with the critical one (a synchronised profile: the tilt vector flips
+    /// once, about a level axis, instead of in two rotations of which a one-axis flip made
+    /// while the other axis is tilted needs yaw), and the critical flip's losses are those of
+    /// the whole rotation, of which the rate limit gives each axis its share (modelled
+    /// transitions: rate-limited, second order). False: independent per-axis loops, the
+    /// paper's model.
     pub coupled_tilt: bool,
     /// Known delay [s] between a command and its effect (estimation plus transport). The
     /// measured state is first predicted that far ahead with the last command's acceleration,
