@@ -166,6 +166,7 @@ class Controller:
         estimate_drag: bool | None = None,
         overspeed_brake: float | None = None,
         delay_limit: float | None = None,
+        brake_reserve: float | None = None,
     ) -> Self: ...
     def update(
         self,

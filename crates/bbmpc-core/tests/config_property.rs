@@ -135,6 +135,8 @@ fn build<T: Real>(d: &Draw) -> Option<Controller<T>> {
         capture_radius: f(d.margins[1]),
         overspeed_brake: f(d.margins[2]),
         arrival_margin: f(d.margins[3]),
+        // The hold authority's draw (0…1 valid) scaled to brake_reserve's range (0…0.5).
+        brake_reserve: f(0.5 * d.gains[3]),
         hold: HoldGains {
             kp: f(d.gains[0]),
             kd: f(d.gains[1]),

@@ -82,7 +82,7 @@ impl Controller {
         axis_hysteresis=None, capture_radius=None, arrival_margin=None, hold_gains=None,
         altitude_gains=None, altitude_ki=None, max_thrust=None, root_finder=None, latency=None,
         estimation=None, velocity_noise=None, estimate_drag=None, overspeed_brake=None,
-        delay_limit=None))]
+        delay_limit=None, brake_reserve=None))]
     #[allow(clippy::too_many_arguments)] // one keyword per setting, as Python users expect
     fn new(
         vehicle: &Vehicle,
@@ -104,6 +104,7 @@ impl Controller {
         #[pyo3(from_py_with = crate::errors::flag_or_none)] estimate_drag: Option<bool>,
         #[pyo3(from_py_with = crate::errors::real_or_none)] overspeed_brake: Option<f64>,
         #[pyo3(from_py_with = crate::errors::real_or_none)] delay_limit: Option<f64>,
+        #[pyo3(from_py_with = crate::errors::real_or_none)] brake_reserve: Option<f64>,
     ) -> PyResult<Self> {
         let d = core_::ControllerConfig::<f64>::default();
         let hold = hold_gains.map_or(d.hold, |(kp, kd, ki)| core_::HoldGains {
@@ -125,6 +126,7 @@ impl Controller {
             capture_radius: capture_radius.unwrap_or(d.capture_radius),
             overspeed_brake: overspeed_brake.unwrap_or(d.overspeed_brake),
             arrival_margin: arrival_margin.unwrap_or(d.arrival_margin),
+            brake_reserve: brake_reserve.unwrap_or(d.brake_reserve),
             hold,
             altitude_kp,
             altitude_kd,
@@ -314,6 +316,7 @@ pub fn default_config<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     out.set_item("capture_radius", d.capture_radius)?;
     out.set_item("overspeed_brake", d.overspeed_brake)?;
     out.set_item("arrival_margin", d.arrival_margin)?;
+    out.set_item("brake_reserve", d.brake_reserve)?;
     out.set_item("hold_gains", (d.hold.kp, d.hold.kd, d.hold.ki))?;
     out.set_item("altitude_gains", (d.altitude_kp, d.altitude_kd))?;
     out.set_item("altitude_ki", d.altitude_ki)?;

@@ -215,13 +215,18 @@ impl<T: Real> Controller<T> {
             // Roll brakes at the pitch the non-critical axis will brake at (Eq. 5: a diagonal
             // move against a crosswind accelerates at 29° of pitch and brakes at 10°, 10 %
             // less roll authority). For stops: a fly-through keeps its speed and its pitch.
-            let planned = match crit {
-                AxisId::Y if tick.vd == T::zero() => {
+            let planned = match (crit, tick.vd == T::zero()) {
+                (AxisId::Y, true) => {
                     // Full roll at zero pitch (with the lift), then at the braking pitch.
                     let level = model.accel_max / st.last_sec_pitch;
                     let lift = level / self.tilts.full_accel(AxisId::Y);
                     let sec = self.tilts.sec_for(AxisId::X, st.nc_brake_accel / lift);
-                    braking_model(model, level * sec, aimed)
+                    let braking = level * sec * (T::one() - cfg.brake_reserve);
+                    braking_model(model, braking, aimed)
+                }
+                (AxisId::X, true) if cfg.brake_reserve > T::zero() => {
+                    let braking = model.accel_max * (T::one() - cfg.brake_reserve);
+                    braking_model(model, braking, aimed)
                 }
                 _ => *model,
             };

@@ -46,6 +46,12 @@ pub struct ControllerConfig<T> {
     /// prediction error δ into a crossing speed of √(2·a·δ) — 0.5 m/s for 2 cm — so a small
     /// aim-short margin is what makes the arrival as gentle as a PID's. 0 disables.
     pub arrival_margin: T,
+    /// For stop targets the switch is planned as if braking had only (1 − this) of its
+    /// authority, so the re-optimised braking keeps that share in hand for what the model
+    /// misses at speed (an independent simulator's nonlinear drag and thrust: RotorPy brakes
+    /// ~7 % weaker at 5 m/s than linear drag predicts, which overshoots a 6 m move by
+    /// 0.1–0.2 m). 0 (the default) disables; at most 0.5.
+    pub brake_reserve: T,
     /// The hold PID (paper §6.3: "a low-gain PID").
     pub hold: HoldGains<T>,
     /// Altitude hold: vertical acceleration `kp_z·e_z − kd_z·v_z` [1/s², 1/s].
@@ -87,6 +93,7 @@ impl<T: Real> Default for ControllerConfig<T> {
             capture_radius: c(0.2),
             overspeed_brake: T::zero(),
             arrival_margin: c(0.03),
+            brake_reserve: T::zero(),
             hold: HoldGains {
                 kp: c(2.0),
                 kd: c(2.5),
@@ -120,7 +127,7 @@ impl<T: Real> ControllerConfig<T> {
         in_range("dt", self.dt, 1e-5, 0.1, "1e-5 <= dt <= 0.1 s")?;
         in_range("latency", self.latency, 0.0, 1.0, "0 <= latency <= 1 s")?;
         self.solver.validate()?;
-        let ranges: [(&'static str, T, f64, &'static str); 12] = [
+        let ranges: [(&'static str, T, f64, &'static str); 13] = [
             (
                 "axis_hysteresis",
                 self.axis_hysteresis,
@@ -144,6 +151,12 @@ impl<T: Real> ControllerConfig<T> {
                 self.arrival_margin,
                 10.0,
                 "0 <= arrival_margin <= 10 m",
+            ),
+            (
+                "brake_reserve",
+                self.brake_reserve,
+                0.5,
+                "0 <= brake_reserve <= 0.5",
             ),
             ("hold.kp", self.hold.kp, 1e4, "0 <= gain <= 1e4"),
             ("hold.kd", self.hold.kd, 1e4, "0 <= gain <= 1e4"),

@@ -728,6 +728,38 @@ mod tests {
     }
 
     #[test]
+    fn brake_reserve_switches_earlier_and_still_arrives() {
+        let with = |r: f64| {
+            let cfg = ControllerConfig {
+                brake_reserve: r,
+                ..ControllerConfig::default()
+            };
+            let mut ctrl = Controller::new(vehicle(), cfg).unwrap();
+            fly(&mut ctrl, [-2.0, 0.0, 1.5], [2.5, 0.0, 1.5], 0.0, 0.0, 6.0)
+        };
+        let (p0, _, over0, t0) = with(0.0);
+        let (p1, _, over1, t1) = with(0.1);
+        assert!(
+            (p1[0] - 2.5).abs() < 0.02 && (p0[0] - 2.5).abs() < 0.02,
+            "{p0:?} {p1:?}"
+        );
+        // Braking planned at 90 % brakes earlier and re-optimises the rest: later, not further.
+        assert!(t1 > t0 && t1 < t0 * 1.05, "{t0} {t1}");
+        assert!(over1 <= over0 + 1e-3, "{over0} {over1}");
+        let bad = ControllerConfig {
+            brake_reserve: 0.6,
+            ..ControllerConfig::default()
+        };
+        assert_eq!(
+            Controller::new(vehicle(), bad).unwrap_err(),
+            Error::OutOfRange {
+                field: "brake_reserve",
+                expected: "0 <= brake_reserve <= 0.5"
+            }
+        );
+    }
+
+    #[test]
     fn diagonal_under_yaw_matches_unrotated() {
         let mut a = Controller::new(vehicle(), ControllerConfig::default()).unwrap();
         let mut b = Controller::new(vehicle(), ControllerConfig::default()).unwrap();
