@@ -54,6 +54,7 @@ def test_coupled_loop_flips_both_axes_together():
     plane = np.tan(roll[moving]) / np.sin(pitch[moving])
     assert np.allclose(plane, math.tan(0.8 * TILT) / math.sin(TILT), rtol=0.01)
     per_axis = record(False)
+
     # Per axis the roll (smaller step) finishes first; coupled it waits for the pitch.
     def done(angle, target):
         # Within 2 % of its flip (2·|target|) of the end.

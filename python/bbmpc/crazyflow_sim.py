@@ -184,19 +184,27 @@ then predicted too slow a flip, switched early, stopped short and crawled the la
 (forward 2.014 s instead of 1.790 s)."""
 
 
-def identification_record(tilt: float = IDENTIFICATION_TILT, axis: str = "pitch") -> FlightRecord:
+def identification_record(
+    tilt: float = IDENTIFICATION_TILT, axis: str = "pitch", diagonal: bool = True
+) -> FlightRecord:
     """An open-loop Crazyflow flight for :func:`bbmpc.identify`: hover, then steps of the
     tilt command to ±`tilt` and back (flips included) with altitude-holding thrust, raw
-    commands (no gain correction)."""
+    commands (no gain correction). `diagonal` (the default): then a flip of both axes at once
+    (±`tilt` on `axis`, ±0.7·`tilt` on the other), from which :func:`bbmpc.identify` tells
+    whether the attitude loop turns the tilt as one rotation."""
+    if axis not in ("pitch", "roll"):
+        raise ValueError(f"axis must be 'pitch' or 'roll', got {axis!r}")
     w = world()
     w.start((0.0, 0.0, 20.0))
-    steps = [0.0, tilt, -tilt, 0.6 * tilt, -0.6 * tilt, 0.0]
+    steps = [(a, 0.0) for a in (0.0, tilt, -tilt, 0.6 * tilt, -0.6 * tilt, 0.0)]
+    if diagonal:
+        steps += [(tilt, 0.7 * tilt), (-tilt, -0.7 * tilt), (0.0, 0.0)]
     hold = 0.6
     n = int(len(steps) * hold * RATE)
     cols = {c: np.empty((n, 3)) for c in ("position", "velocity", "attitude", "command", "target")}
     for i in range(n):
-        a = steps[min(int(i / RATE / hold), len(steps) - 1)]
-        pitch, roll = (a, 0.0) if axis == "pitch" else (0.0, a)
+        a, b = steps[min(int(i / RATE / hold), len(steps) - 1)]
+        pitch, roll = (a, b) if axis == "pitch" else (b, a)
         thrust = w.hover_command / (math.cos(pitch) * math.cos(roll))
         p, v, att = w.state()
         cols["position"][i], cols["velocity"][i], cols["attitude"][i] = p, v, att

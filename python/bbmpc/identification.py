@@ -83,9 +83,7 @@ class Identified:
 
     def transition(self) -> SecondOrderTransition:
         a = self.attitude
-        return SecondOrderTransition(
-            a.natural_frequency, a.damping, a.max_rate, a.delay, coupled=a.coupled
-        )
+        return SecondOrderTransition(a.natural_frequency, a.damping, a.max_rate, a.delay, coupled=a.coupled)
 
 
 def _heading(rec: FlightRecord, x: np.ndarray) -> np.ndarray:
@@ -162,9 +160,7 @@ def simulate_tilt(
     """Both angles (N, 2) of the second-order loop driven by `command` (N, 2) = (pitch, roll)
     delayed by `delay`: each rate bounded by `max_rate` on its own, or (`coupled`) the rate
     vector's norm (semi-implicit Euler with 4 sub-steps per sample)."""
-    delayed = np.column_stack(
-        [np.interp(t - delay, t, command[:, j], left=command[0, j]) for j in range(2)]
-    )
+    delayed = np.column_stack([np.interp(t - delay, t, command[:, j], left=command[0, j]) for j in range(2)])
     out = np.empty((len(t), 2))
     th, ph = float(start[0]), float(start[1])
     rt, rp = 0.0, 0.0

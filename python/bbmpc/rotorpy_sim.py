@@ -256,12 +256,13 @@ def fly_se3_minsnap(
 
 
 def identification_record(
-    vehicle: str = "hummingbird", tilt: float = math.radians(30), rate: float = 250.0, diagonal: bool = False
+    vehicle: str = "hummingbird", tilt: float = math.radians(30), rate: float = 250.0, diagonal: bool = True
 ) -> FlightRecord:
     """An open-loop RotorPy flight for :func:`bbmpc.identify`: hover, then pitch steps to
     ±`tilt` and back (flips included) with altitude-holding thrust for the nominal mass.
-    `diagonal`: then also a flip of both axes at once (pitch ±`tilt`, roll ±0.7·`tilt`), from
-    which :func:`bbmpc.identify` tells whether the attitude loop turns the tilt as one rotation."""
+    `diagonal` (the default): then also a flip of both axes at once (pitch ±`tilt`, roll
+    ±0.7·`tilt`), from which :func:`bbmpc.identify` tells whether the attitude loop turns the
+    tilt as one rotation (RotorPy's SO(3) loop: it does, coupled RMS 0.78 of per-axis)."""
     veh, qp, s = _make_vehicle(vehicle, (0.0, 0.0, 5.0), "cmd_ctatt")
     dt = 1.0 / rate
     steps = [(p, 0.0) for p in (0.0, tilt, -tilt, 0.6 * tilt, -0.6 * tilt, 0.0)]

@@ -129,7 +129,9 @@ class SimConfig:
         ):
             nonneg(n, getattr(self, n))
         if not isinstance(self.attitude_coupled, bool):
-            raise ValueError(f"SimConfig.attitude_coupled must be True or False, got {self.attitude_coupled!r}")
+            raise ValueError(
+                f"SimConfig.attitude_coupled must be True or False, got {self.attitude_coupled!r}"
+            )
         if len(self.wind) != 3 or not all(math.isfinite(w) for w in self.wind):
             raise ValueError(f"SimConfig.wind must be 3 finite speeds [m/s], got {self.wind!r}")
         if self.plant_mass is not None:
