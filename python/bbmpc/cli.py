@@ -1133,7 +1133,7 @@ def build_parser() -> OneLineErrors:
     dp.add_argument(
         "--tune-pid",
         action="store_true",
-        help="refine the PID for settle time now (own: seconds; RotorPy, Crazyflow: ~15 min)",
+        help="refine the PID for settle time now (own: ~10 s; Crazyflow ~25 min, RotorPy ~40 min)",
     )
     dp.add_argument("--per-flight", action="store_true", help="also print every flight")
     dp.set_defaults(func=cmd_directions)

@@ -1,0 +1,187 @@
+"""The direction suite: reproducible draws, a small own-simulator suite, its JSON, the CLI's
+errors, the settle-time tuning's refinement; RotorPy and Crazyflow smoke runs (skipped
+without their extras)."""
+
+import json
+import math
+
+try:  # Crazyflow must be imported before anything imports scipy (it sets SCIPY_ARRAY_API)
+    import crazyflow  # noqa: F401
+
+    HAVE_CRAZYFLOW = True
+except (ImportError, RuntimeError):
+    HAVE_CRAZYFLOW = False
+
+import numpy as np
+import pytest
+
+from bbmpc import cli
+from bbmpc import maneuvers as mv
+from bbmpc.experiments import directions as dr
+from bbmpc.experiments import tuning
+from bbmpc.pid import PidGains
+
+
+def test_draws_are_reproducible_in_range_and_training_is_disjoint():
+    assert dr.draw(5) == dr.draw(5) and dr.draw(6) != dr.draw(5)
+    moves = [dr.draw(s) for s in range(200)]
+    for m in moves:
+        assert 1.0 <= m.distance <= 7.0 and abs(m.climb) <= 0.5 and 0 <= m.direction < 2 * math.pi
+        assert math.hypot(m.target[0], m.target[1]) == pytest.approx(m.distance)
+    # Directions cover the circle (every 45° sector).
+    assert len({int(m.direction // (math.pi / 4)) for m in moves}) == 8
+    train = {(m.distance, m.direction) for m in dr.training_moves("own", 50)}
+    assert not train & {(m.distance, m.direction) for m in moves}
+
+
+def test_the_wind_share_is_met_on_any_run_of_seeds():
+    for share in (0.25, 0.5, 0.8):
+        for start in (0, 137):
+            n = sum(dr.windy(s, share) for s in range(start, start + 40))
+            assert abs(n - share * 40) <= 2
+    s = dr.Setup(wind=1.0, wind_share=0.5)
+    winds = [s.wind_of(dr.draw(k)) for k in range(8)]
+    speeds = [math.hypot(w[0], w[1]) for w in winds]
+    assert sorted(set(np.round(speeds, 12))) == [0.0, 1.0]
+    assert dr.Setup().wind_of(dr.draw(0)) == (0.0, 0.0, 0.0)
+
+
+@pytest.fixture(scope="module")
+def suite():
+    return dr.run(dr.Setup(), n=4)
+
+
+def test_a_small_own_suite_has_finite_metrics(suite):
+    assert len(suite.flights) == 8 and {f["controller"] for f in suite.flights} == set(dr.CONTROLLERS)
+    keys = (
+        "arrival_time",
+        "settle_time",
+        "settle_time_horizontal",
+        "overshoot_along_track",
+        "overshoot_beyond",
+        "final_error",
+        "arrival_ratio",
+        "settle_ratio",
+    )
+    for f in suite.flights:
+        for k in keys:
+            assert math.isfinite(f[k]), (f["seed"], f["controller"], k)
+        assert f["settle_time_horizontal"] <= f["settle_time"] + 1e-12  # 3-D is the stricter
+        assert f["final_error"] < 0.05
+    for f in suite.of("pid"):
+        assert f["settle_ratio"] == 1.0
+    s = suite.summary()
+    assert 0.0 <= s["bangbang-adaptive"]["settles_no_later"] <= 1.0
+    assert s["pid"]["never_settled"] == 0
+    assert suite.pid_gains == dr.PID_GAINS["own-first"]
+
+
+def test_threads_fly_the_same_flights(suite):
+    assert cli.to_json(dr.run(dr.Setup(), n=4, workers=2).flights) == cli.to_json(suite.flights)
+
+
+def test_json_round_trip(suite, capsys):
+    assert cli.main(["directions", "-n", "4", "--json", "--quiet"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got == json.loads(cli.to_json(suite.as_json()))
+    assert got["setup"]["sim"] == "own" and got["pid_gains"]["kp_pos"] == dr.PID_GAINS["own-first"].kp_pos
+    assert len(got["flights"]) == 8
+
+
+def test_other_loops_and_offmodel_plants_fly():
+    for setup in (dr.Setup(loop="second", model="exact"), dr.Setup(offmodel=True, model="exact")):
+        s = dr.run(setup, n=2)
+        assert all(math.isfinite(f["arrival_time"]) for f in s.flights)
+    plant = dr.own_plant(dr.Setup(loop="second", offmodel=True), dr.draw(3))
+    assert plant.attitude_natural_frequency > 0 and plant.plant_mass is not None
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["--sim", "crazyflow", "--wind", "1"], "wind"),
+        (["--sim", "rotorpy", "--offmodel"], "offmodel"),
+        (["--sim", "rotorpy", "--loop", "second"], "loop"),
+        (["--offmodel", "--wind", "1"], "wind"),
+        (["--pid-gains", "3", "9", "6", "4", "--tune-pid"], "--pid-gains"),
+        (["--sim", "rotorpy", "--model", "exact"], "model"),
+    ],
+)
+def test_cli_errors_name_the_argument(args, message, capsys):
+    assert cli.main(["directions", "-n", "1", *args]) == 2
+    err = capsys.readouterr().err
+    assert "error" in err and message in err
+
+
+@pytest.mark.parametrize(
+    "args", [["--wind-share", "1.5"], ["-n", "0"], ["--loop", "third"], ["--wind", "-1"]]
+)
+def test_bad_values_are_usage_errors(args):
+    with pytest.raises(SystemExit) as e:
+        cli.main(["directions", *args])
+    assert e.value.code == 2
+
+
+def test_api_errors_are_value_errors():
+    with pytest.raises(ValueError, match="sim"):
+        dr.run(dr.Setup(sim="gazebo"), n=1)
+    with pytest.raises(ValueError, match="n must be"):
+        dr.run(dr.Setup(), n=0, gains=PidGains())
+    with pytest.raises(ValueError, match="wind_share"):
+        dr.Setup(wind=1.0, wind_share=-0.1).check()
+    with pytest.raises(ValueError, match="controller"):
+        dr.fly_record(dr.Setup(), "mpc", dr.draw(0))
+
+
+class _Rec:
+    def __init__(self, settle: float) -> None:
+        self.time = np.linspace(0.0, 8.0, 801)
+        self.position = np.where(self.time[:, None] < settle, 1.0, 0.0) * np.array([1.0, 0.0, 0.0])
+
+
+def test_the_settle_tuning_refines_to_an_interior_optimum():
+    """A made-up settle time with its minimum at kp_pos 2.7, kp_vel 8.3 (inside the coarse grid,
+    between its points): the refinement finds it to its last spacing, not on an edge."""
+
+    def fly(g, m):
+        return _Rec(1.0 + (g.kp_pos - 2.7) ** 2 + 0.01 * (g.kp_vel - 8.3) ** 2)
+
+    moves = [mv.Maneuver("made-up", (1.0, 0.0, 0.0), [mv.Waypoint((0.0, 0.0, 0.0))])]
+    opt, points = tuning.tune_settle(moves, fly)
+    assert abs(opt.gains.kp_pos - 2.7) <= 0.125 and abs(opt.gains.kp_vel - 8.3) <= 1.0
+    assert tuning.on_edge(opt, points) == []
+    assert opt.accepted and opt.unsettled == 0
+    with pytest.raises(ValueError, match="settles every move"):
+        tuning.tune_settle(moves, lambda g, m: _Rec(99.0))
+
+
+def test_a_bounded_altitude_tuning_stops_at_its_grid():
+    """Faster the stiffer: the bounded search ends at the coarse grid's largest kp_z and says so."""
+
+    def fly(g, m):
+        return _Rec(1.0 + 10.0 / g.kp_z + 0.01 * (g.kd_z - 5.0) ** 2)
+
+    moves = [mv.Maneuver("made-up", (1.0, 0.0, 0.0), [mv.Waypoint((0.0, 0.0, 0.0))])]
+    opt, points = tuning.tune_settle(
+        moves, fly, tuning.ALTITUDE_GRID, PidGains(), ("kp_z", "kd_z"), bounded=True
+    )
+    assert opt.gains.kp_z == 32.0 and abs(opt.gains.kd_z - 5.0) <= 0.5
+    assert max(p.gains.kp_z for p in points) == 32.0
+    assert tuning.on_edge(opt, points, ("kp_z", "kd_z")) == ["kp_z"]
+
+
+def test_rotorpy_suite_in_half_wind():
+    pytest.importorskip("rotorpy", reason="the [rotorpy] extra is not installed")
+    s = dr.run(dr.Setup("rotorpy", wind=1.0, wind_share=0.5), n=2, gains=dr.pid_gains(dr.Setup("rotorpy")))
+    assert len(s.flights) == 4
+    assert sorted({f["wind"] for f in s.flights}) == [0.0, 1.0]  # seed 0 windy, seed 1 calm
+    for f in s.flights:
+        assert math.isfinite(f["arrival_time"]) and f["final_error"] < 0.1
+
+
+@pytest.mark.skipif(not HAVE_CRAZYFLOW, reason="the [crazyflow] extra is not installed (or scipy came first)")
+@pytest.mark.filterwarnings("ignore::UserWarning", "ignore::DeprecationWarning")
+def test_crazyflow_suite():
+    s = dr.run(dr.Setup("crazyflow"), n=2, gains=dr.pid_gains(dr.Setup("crazyflow")))
+    for f in s.flights:
+        assert math.isfinite(f["arrival_time"]) and f["final_error"] < 0.1
