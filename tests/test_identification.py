@@ -49,12 +49,17 @@ def test_second_order_plant_is_recovered():
     assert isinstance(tr, bbmpc.SecondOrderTransition) and tr.natural_frequency == a.natural_frequency
 
 
-def test_first_order_plant_fits_as_a_well_damped_second_order_loop():
+def test_first_order_plant_is_identified_as_first_order():
     idn = bbmpc.identify(record(SimConfig(plant_mass=0.5, plant_drag=0.6)))
     assert idn.mass == pytest.approx(0.5, rel=0.01)
     assert idn.drag_rate == pytest.approx(1.2, rel=0.02)
-    # A 40 ms lag with a 6 rad/s limit: the fit tracks it to a few milliradians.
-    assert idn.attitude.rms < 0.01
+    # A 40 ms lag with a 6 rad/s limit: the first-order law fits it better than any
+    # second-order one, and the compensation models it as what it is.
+    assert idn.attitude.rms < 0.002
+    tr = idn.transition()
+    assert isinstance(tr, bbmpc.RateLimitedTransition) and not tr.coupled
+    assert tr.time_constant == pytest.approx(0.04, rel=0.03)
+    assert tr.max_rate == pytest.approx(6.0, rel=0.03)
 
 
 def test_bad_records_are_rejected():

@@ -27,12 +27,12 @@ command = commanded pitch, roll, thrust):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from ._bbmpc import SecondOrderTransition, Vehicle
+from ._bbmpc import RateLimitedTransition, SecondOrderTransition, Vehicle
 from .record import FlightRecord
 
 G = 9.80665
@@ -56,10 +56,20 @@ class AttitudeFit:
     """The loop turns the tilt as one rotation (see the module docs)."""
     coupling_rms: tuple[float, float] | None = None
     """(per-axis, coupled) RMS [rad] of the two-axis fits, where the record decides it."""
+    time_constant: float = 0.0
+    """> 0: the loop is first order with this lag τ [s] and the rate limit `max_rate` (it
+    fitted clearly better than the second-order law; ωn, ζ and the delay are then the
+    second-order fit's, for reference)."""
 
 
 COUPLING_MARGIN = 0.8
 """The coupled two-axis fit must leave at most this fraction of the per-axis fit's RMS."""
+
+FIRST_ORDER_MARGIN = 1.0
+"""A first-order rate-limited fit (three parameters) replaces the second-order one (five)
+when it leaves at most this fraction of its RMS: the simpler law where it fits as well. An
+overdamped second-order law imitates a lag, but its rate limit acts on another state: flown
+with it, a first-order loop's moves overshot 10 cm (`bbmpc directions`)."""
 
 
 @dataclass
@@ -81,8 +91,12 @@ class Identified:
     def vehicle(self, max_tilt: float, g: float = G) -> Vehicle:
         return Vehicle(self.mass, self.drag_coefficient, max_tilt, g)
 
-    def transition(self) -> SecondOrderTransition:
+    def transition(self) -> SecondOrderTransition | RateLimitedTransition:
+        """The compensation for the identified loop: rate-limited first order where that
+        fitted (:data:`FIRST_ORDER_MARGIN`), else second order."""
         a = self.attitude
+        if a.time_constant > 0:
+            return RateLimitedTransition(a.max_rate, a.time_constant, coupled=a.coupled)
         return SecondOrderTransition(a.natural_frequency, a.damping, a.max_rate, a.delay, coupled=a.coupled)
 
 
@@ -186,6 +200,65 @@ def simulate_tilt(
     return out
 
 
+def simulate_first_order(
+    t: np.ndarray,
+    command: np.ndarray,
+    start: np.ndarray,
+    time_constant: float,
+    max_rate: float,
+    gain: float = 1.0,
+    coupled: bool = False,
+) -> np.ndarray:
+    """Both angles (N, 2) of the first-order loop ``θ̇ = clamp((G·θ_cmd − θ)/τ)`` driven by
+    `command` (N, 2): the lag exactly over 4 sub-steps per sample, then the rate limit on each
+    angle or (`coupled`) on the norm of the step."""
+    out = np.empty((len(t), 2))
+    th, ph = float(start[0]), float(start[1])
+    out[0] = th, ph
+    for i in range(1, len(t)):
+        h = (t[i] - t[i - 1]) / 4.0
+        f = -math.expm1(-h / time_constant)
+        lim = max_rate * h
+        ct, cp = gain * command[i - 1, 0], gain * command[i - 1, 1]
+        for _ in range(4):
+            dt_, dp = (ct - th) * f, (cp - ph) * f
+            if coupled:
+                n = math.hypot(dt_, dp)
+                if n > lim:
+                    dt_, dp = dt_ * lim / n, dp * lim / n
+            else:
+                dt_, dp = max(-lim, min(lim, dt_)), max(-lim, min(lim, dp))
+            th += dt_
+            ph += dp
+        out[i] = th, ph
+    return out
+
+
+def fit_first_order(
+    t: np.ndarray, command: np.ndarray, measured: np.ndarray, coupled_too: bool
+) -> tuple[float, np.ndarray, bool]:
+    """The first-order rate-limited law fitted to both axes: (RMS [rad], [τ, r, G], coupled),
+    coupled only if `coupled_too` and by :data:`COUPLING_MARGIN`."""
+    from scipy.optimize import least_squares
+
+    fits = []
+    for coupled in (False, True) if coupled_too else (False,):
+
+        def residual(p: np.ndarray, coupled: bool = coupled) -> np.ndarray:
+            tau, rate, gain = p
+            return (
+                simulate_first_order(t, command, measured[0], tau, rate, gain, coupled) - measured
+            ).ravel()
+
+        lo, hi = np.array([0.002, 0.5, 0.5]), np.array([0.5, 60.0, 1.5])
+        r = least_squares(residual, np.array([0.04, 6.0, 1.0]), bounds=(lo, hi), x_scale=[0.02, 5, 0.1])
+        fits.append((float(np.sqrt(np.mean(r.fun**2))), r.x, coupled))
+    best = fits[0]
+    if len(fits) == 2 and fits[1][0] <= COUPLING_MARGIN * fits[0][0]:
+        best = fits[1]
+    return best
+
+
 def _shared_flips(command: np.ndarray, threshold: float = 0.1) -> bool:
     """Whether some sample steps both commanded angles by more than `threshold` [rad]."""
     step = np.abs(np.diff(command, axis=0))
@@ -268,9 +341,46 @@ def identify(rec: FlightRecord, g: float = G) -> Identified:
     axis = int(np.argmax(spans))
     measured = rec.attitude[:, 1] if axis == 0 else rec.attitude[:, 0]
     att = fit_attitude(rec.time, rec.command[:, axis], measured)
-    both = rec.command[:, :2]
-    if _shared_flips(both):
+    both, tilt = rec.command[:, :2], rec.attitude[:, [1, 0]]
+    shared = _shared_flips(both)
+    if shared:
         # The record decides whether the loop turns the tilt as one rotation.
-        att = fit_coupling(rec.time, both, rec.attitude[:, [1, 0]], att)
+        att = fit_coupling(rec.time, both, tilt, att)
+    else:
+        # The second-order fit on both axes, to compare like with like.
+        att = replace(
+            att,
+            rms=float(
+                np.sqrt(
+                    np.mean(
+                        (
+                            simulate_tilt(
+                                rec.time,
+                                both,
+                                tilt[0],
+                                att.natural_frequency,
+                                att.damping,
+                                att.max_rate,
+                                att.delay,
+                                att.static_gain,
+                            )
+                            - tilt
+                        )
+                        ** 2
+                    )
+                )
+            ),
+        )
+    fo_rms, (tau, rate, gain), fo_coupled = fit_first_order(rec.time, both, tilt, shared)
+    if fo_rms <= FIRST_ORDER_MARGIN * att.rms:
+        peak = float(np.max(np.abs(np.gradient(tilt, rec.time, axis=0))))
+        att = replace(
+            att,
+            time_constant=float(tau),
+            max_rate=0.0 if rate > 1.5 * peak else float(rate),
+            static_gain=float(gain),
+            rms=fo_rms,
+            coupled=fo_coupled,
+        )
     rms["attitude"] = att.rms
     return Identified(mass, k, d, att, rms)

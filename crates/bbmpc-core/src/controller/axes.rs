@@ -123,15 +123,22 @@ pub(crate) fn hand_over<T: Real>(
 }
 
 impl<T: Real> Controller<T> {
-    /// The error the bang-bang plans aim at: short of a stop target by the arrival margin.
-    pub(crate) fn aim(&self, err: T, target_speed: T) -> T {
-        if target_speed != T::zero() {
+    /// The error the bang-bang plans of `axis` aim at: short of a stop target by the arrival
+    /// margin, measured along the way to the target (each axis takes its component of it: a
+    /// per-axis margin stopped a diagonal move 3 cm short on both axes, 4.2 cm from the
+    /// target, and the hold took a second for the rest).
+    pub(crate) fn aim(&self, err: T, tick: &Tick<T>, axis: AxisId) -> T {
+        if tick.target_speed != T::zero() {
             return err;
         }
-        let short = max(
-            err.abs() - self.config.arrival_margin,
-            err.abs() * c(MAX_AIM_SHORT_FRACTION),
-        );
+        let (ex, ey) = (tick.e.x, tick.e.y);
+        let distance = (ex * ex + ey * ey).sqrt();
+        let margin = if distance > T::zero() {
+            self.config.arrival_margin * tick.e[axis].abs() / distance
+        } else {
+            T::zero()
+        };
+        let short = max(err.abs() - margin, err.abs() * c(MAX_AIM_SHORT_FRACTION));
         if err >= T::zero() {
             short
         } else {
@@ -174,7 +181,7 @@ impl<T: Real> Controller<T> {
             ts,
         );
         let problem = AxisProblem::new(
-            self.aim(tick.e[nc] - at_switch.position, T::zero()),
+            self.aim(tick.e[nc] - at_switch.position, tick, nc),
             at_switch.velocity,
             T::zero(),
         );
@@ -199,7 +206,7 @@ impl<T: Real> Controller<T> {
         out: &mut TickPlan<T>,
     ) -> Result<T> {
         let cfg = &self.config;
-        let aimed = self.aim(tick.e[crit], tick.target_speed);
+        let aimed = self.aim(tick.e[crit], tick, crit);
         let problem = AxisProblem::new(aimed, tick.v[crit], tick.vd);
         let full_brake = -model.accel_max * st.direction;
         if st.phase == Phase::Accelerate {
@@ -302,7 +309,7 @@ impl<T: Real> Controller<T> {
             return Ok(accel);
         }
         // Arrive at rest (beyond the paper's position-only constant angle).
-        let problem = AxisProblem::new(self.aim(tick.e[axis], T::zero()), tick.v[axis], T::zero());
+        let problem = AxisProblem::new(self.aim(tick.e[axis], tick, axis), tick.v[axis], T::zero());
         // A synchronised profile flips when the critical axis does.
         if st.nc_synced && st.phase != Phase::Accelerate {
             st.nc_braking = true;
@@ -314,11 +321,17 @@ impl<T: Real> Controller<T> {
         // the circle's last stop 43 ms later there).
         if self.config.coupled_tilt && !st.nc_braking && st.phase == Phase::Accelerate {
             if let Some(ts) = st.warm_switch[axis.other()] {
-                // Commanded with the critical switch, the flip takes effect a delay later.
-                let step = (self.vehicle.pitch_for_accel(st.last_accel[axis])
+                // Commanded with the critical switch, the flip takes effect a delay later:
+                // that of the whole rotation, which this axis moves through in proportion.
+                let own = (self.vehicle.pitch_for_accel(st.last_accel[axis])
                     - self.vehicle.pitch_for_accel(st.nc_brake_accel))
                 .abs();
-                let lead = self.compensation.flip_delay(step, axis);
+                let critical = match axis {
+                    AxisId::X => self.vehicle.max_roll,
+                    AxisId::Y => self.vehicle.max_pitch,
+                } * c(2.0);
+                let rotation = (own * own + critical * critical).sqrt();
+                let lead = self.compensation.flip_delay(rotation, axis);
                 if let Some(p) = synchronised_profile(&problem, ts + lead, out.eta, model)? {
                     st.nc_synced = true;
                     st.nc_brake_accel = p.second;
