@@ -28,11 +28,21 @@ Transition = Union[RateLimitedTransition, RegressionTransition, OnlineTransition
 
 TRANSITION_SPECS = "none, model, bebop, rate:MAX_RATE:TAU, online[:DURATION] or a TOML/JSON file"
 
-ADAPTIVE: dict[str, Any] = {"estimation": True, "overspeed_brake": 0.3}
-"""The adaptive configuration of a bang-bang controller: online estimation of wind, drag and
-hover thrust, and full braking through a target crossed more than 0.3 m/s too fast (measured
-on `bbmpc offmodel -n 50`: overshoot max 0.36 → 0.22 m, median 0.026 → 0.010 m; arrivals
-unchanged; no nominal flight crosses that fast)."""
+ADAPTIVE: dict[str, Any] = {
+    "estimation": True,
+    "overspeed_brake": 0.3,
+    "hold_gains": (16.0, 8.0, 1.5),
+    "brake_reserve": 0.03,
+}
+"""The adaptive configuration of a bang-bang controller for plants off its model: online
+estimation of wind, drag and hover thrust; full braking through a target crossed more than
+0.3 m/s too fast (`bbmpc offmodel -n 50`: overshoot max 0.36 → 0.22 m, median 0.026 → 0.010
+m; arrivals unchanged); a stiffer hold, ω 4 rad/s critically damped instead of the paper's
+low-gain (2, 2.5) (the same 50 flights: settle median 1.79 → 1.68 s, max 4.2 → 3.1 s; RotorPy
+6 m diagonals settle 0.7–1.0 s sooner: the hold closes what the plan leaves); and 3 % of the
+braking authority kept in hand for stops (a coupled loop's off-model overshoot max 0.032 →
+0.007 m, settle unchanged; RotorPy's 6 m diagonals, which brake ~7 % weaker at speed than
+linear drag predicts, 0.155 → 0.087 m)."""
 
 ONLINE_DURATION = 0.335
 """Forced braking of the online mode [s] when ``online`` is given without a duration: the
