@@ -11,7 +11,7 @@ use crate::error::Result;
 use crate::min_effort::{min_effort_accel, min_effort_profile, synchronised_profile};
 use crate::plan::{plan_with_valid_losses, AxisModel, AxisProblem, PlanStatus};
 use crate::transition::SwitchSnapshot;
-use crate::{c, max, Real};
+use crate::{c, max, min, Real};
 
 /// The critical axis changes only if the other error is larger by the hysteresis ratio plus
 /// this much [m], so near-diagonal moves do not chatter.
@@ -34,6 +34,33 @@ pub(crate) struct Tick<T> {
     pub target_speed: T,
     /// The same, capped below the critical axis' terminal speed [m/s].
     pub vd: T,
+    /// The arrival margin's component along each axis [m]: the margin is measured along the
+    /// way to the target (a per-axis margin stopped a diagonal move 3 cm short on both axes,
+    /// 4.2 cm from the target, and the hold took a second for the rest).
+    pub margin: PerAxis<T>,
+}
+
+impl<T: Real> Tick<T> {
+    /// This tick's measurement, with `arrival_margin` [m] split along the way to the target.
+    /// The distance is the octagonal norm max + (√2 − 1)·min, within 8 % of the Euclidean
+    /// one and without a square root (libm's costs a few hundred Cortex-M4F instructions): the
+    /// margin along the way is 0.92–1 of `arrival_margin`.
+    pub fn new(e: PerAxis<T>, v: PerAxis<T>, target_speed: T, vd: T, arrival_margin: T) -> Self {
+        let (a, b) = (e.x.abs(), e.y.abs());
+        let distance = max(a, b) + c::<T>(core::f64::consts::SQRT_2 - 1.0) * min(a, b);
+        let margin = if distance > T::zero() {
+            e.map(|x| arrival_margin * x.abs() / distance)
+        } else {
+            PerAxis::splat(T::zero())
+        };
+        Tick {
+            e,
+            v,
+            target_speed,
+            vd,
+            margin,
+        }
+    }
 }
 
 /// What a tick's plan reports besides the acceleration.
@@ -124,21 +151,15 @@ pub(crate) fn hand_over<T: Real>(
 
 impl<T: Real> Controller<T> {
     /// The error the bang-bang plans of `axis` aim at: short of a stop target by the arrival
-    /// margin, measured along the way to the target (each axis takes its component of it: a
-    /// per-axis margin stopped a diagonal move 3 cm short on both axes, 4.2 cm from the
-    /// target, and the hold took a second for the rest).
+    /// margin's component along this axis ([`Tick::margin`]).
     pub(crate) fn aim(&self, err: T, tick: &Tick<T>, axis: AxisId) -> T {
         if tick.target_speed != T::zero() {
             return err;
         }
-        let (ex, ey) = (tick.e.x, tick.e.y);
-        let distance = (ex * ex + ey * ey).sqrt();
-        let margin = if distance > T::zero() {
-            self.config.arrival_margin * tick.e[axis].abs() / distance
-        } else {
-            T::zero()
-        };
-        let short = max(err.abs() - margin, err.abs() * c(MAX_AIM_SHORT_FRACTION));
+        let short = max(
+            err.abs() - tick.margin[axis],
+            err.abs() * c(MAX_AIM_SHORT_FRACTION),
+        );
         if err >= T::zero() {
             short
         } else {

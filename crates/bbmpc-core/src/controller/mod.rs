@@ -479,12 +479,7 @@ impl<T: Real> Controller<T> {
                 self.tilts.full_accel(AxisId::X),
             )
         } else {
-            let tick = Tick {
-                e,
-                v: vh,
-                target_speed,
-                vd,
-            };
+            let tick = Tick::new(e, vh, target_speed, vd, self.config.arrival_margin);
             let mut acc = PerAxis::splat(T::zero());
             let nc = crit.other();
             // The non-critical roll axis is planned at zero pitch; once braking, it brakes
