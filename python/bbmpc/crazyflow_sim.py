@@ -20,7 +20,9 @@ roll φ) is the command ``[−φ, θ, ψ, T]``.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import sys
 from collections.abc import Sequence
 from functools import lru_cache
 from typing import Any
@@ -37,7 +39,10 @@ RATE = 500.0
 
 def _require() -> Any:
     try:
-        import crazyflow  # noqa: F401
+        # Crazyflow's import prints its optional back-ends it did not find ("Failed to import
+        # warp") to stdout, which would corrupt `--json` output: send it to stderr.
+        with contextlib.redirect_stdout(sys.stderr):
+            import crazyflow  # noqa: F401
         import jax.numpy as jnp
     except ImportError as e:  # pragma: no cover
         raise ImportError(
