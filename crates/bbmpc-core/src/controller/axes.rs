@@ -167,6 +167,15 @@ impl<T: Real> Controller<T> {
         }
     }
 
+    /// A full flip of `axis`, from +tilt limit to −tilt limit [rad].
+    fn full_flip(&self, axis: AxisId) -> T {
+        c::<T>(2.0)
+            * match axis {
+                AxisId::X => self.vehicle.max_pitch,
+                AxisId::Y => self.vehicle.max_roll,
+            }
+    }
+
     /// With a coupled attitude loop, the losses and duration of the critical flip when the
     /// non-critical axis flips with it (its synchronised profile): the rotation is the
     /// hypotenuse of the two flips, and the critical axis gets its share of the rate limit.
@@ -174,7 +183,7 @@ impl<T: Real> Controller<T> {
     /// switch (predicted from where the axis will be then), not at the synchronised
     /// profile's second command: near a diagonal that one saturates, and a rotation planned to
     /// full tilt on both axes made the switch early and the move stop 8 cm short.
-    // Out of line: only a coupled loop's ticks pay for its search and quadrature.
+    // Out of line: only a coupled loop's ticks pay for its braking search.
     #[inline(never)]
     fn shared_flip(
         &self,
@@ -188,10 +197,7 @@ impl<T: Real> Controller<T> {
             return None;
         }
         let veh = &self.vehicle;
-        let own = match crit {
-            AxisId::X => veh.max_pitch,
-            AxisId::Y => veh.max_roll,
-        } * c(2.0);
+        let own = self.full_flip(crit);
         let nc = crit.other();
         let first = st.last_accel[nc];
         let ts = st.warm_switch[crit].unwrap_or(T::zero()).max(T::zero());
@@ -347,10 +353,7 @@ impl<T: Real> Controller<T> {
                 let own = (self.vehicle.pitch_for_accel(st.last_accel[axis])
                     - self.vehicle.pitch_for_accel(st.nc_brake_accel))
                 .abs();
-                let critical = match axis {
-                    AxisId::X => self.vehicle.max_roll,
-                    AxisId::Y => self.vehicle.max_pitch,
-                } * c(2.0);
+                let critical = self.full_flip(axis.other());
                 let rotation = (own * own + critical * critical).sqrt();
                 let lead = self.compensation.flip_delay(rotation, axis);
                 if let Some(p) = synchronised_profile(&problem, ts + lead, out.eta, model)? {
