@@ -100,7 +100,7 @@ proptest! {
 }
 
 #[test]
-fn with_estimation_the_plan_counts_the_lift_of_the_altitude_command() {
+fn with_estimation_the_plan_counts_the_steady_lift_not_the_climb_command() {
     use bbmpc_core::EstimatorConfig;
     let veh = Vehicle::new(0.42_f64, 0.56, 0.5, 9.80665).unwrap();
     let d = ControllerConfig::<f64>::default();
@@ -119,12 +119,13 @@ fn with_estimation_the_plan_counts_the_lift_of_the_altitude_command() {
     assert_eq!((a.pitch, a.eta), (b.pitch, b.eta));
     on.reset();
     off.reset();
-    // A 2 m climb: the altitude hold commands its full +g, so the thrust doubles and a full
-    // tilt accelerates twice as hard horizontally. With estimation the plan knows it: the
-    // same full tilt, an earlier ETA; without, the plan stays on g·tanθ.
+    // A 2 m climb: the altitude hold commands its full +g, so the thrust doubles for the
+    // moment — a transient of a fraction of the move, not a lift to plan the move with: the
+    // same full tilt and the same ETA as without estimation, and the same climbing thrust.
     let climb = |c: &mut Controller<f64>| c.update([0.0; 3], [0.0; 3], [3.0, 0.0, 2.0], 0.0, 0.0);
     let (a, b) = (climb(&mut on).unwrap(), climb(&mut off).unwrap());
     assert_eq!(a.pitch, veh.max_pitch);
     assert_eq!(b.pitch, veh.max_pitch);
-    assert!(a.eta < 0.8 * b.eta, "{} vs {}", a.eta, b.eta);
+    assert!((a.eta - b.eta).abs() < 1e-9, "{} vs {}", a.eta, b.eta);
+    assert!((a.thrust - b.thrust).abs() < 1e-9 && a.thrust > 1.9 * veh.mass * veh.g);
 }

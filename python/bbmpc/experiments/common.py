@@ -42,7 +42,10 @@ low-gain (2, 2.5) (the same 50 flights: settle median 1.79 → 1.68 s, max 4.2 �
 6 m diagonals settle 0.7–1.0 s sooner: the hold closes what the plan leaves); and 3 % of the
 braking authority kept in hand for stops (a coupled loop's off-model overshoot max 0.032 →
 0.007 m, settle unchanged; RotorPy's 6 m diagonals, which brake ~7 % weaker at speed than
-linear drag predicts, 0.155 → 0.087 m)."""
+linear drag predicts, 0.155 → 0.087 m). The altitude hold stays (6, 4): (12, 7) cut the own
+simulator's 3-D settle median on 40 moves with ±0.5 m of climb 2.20 → 1.79 s and RotorPy's
+6 m diagonals' overshoot to 0.03–0.08 m, but `bbmpc campaign -n 2000` (thrust-to-weight down
+to 1.3) settled later (median 4.59 → 5.12 s) — not adopted."""
 
 ONLINE_DURATION = 0.335
 """Forced braking of the online mode [s] when ``online`` is given without a duration: the

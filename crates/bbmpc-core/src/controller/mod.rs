@@ -450,14 +450,19 @@ impl<T: Real> Controller<T> {
     ) -> Result<(Command<T>, Tilt<T>)> {
         let veh = &self.vehicle;
         let az = hold::altitude_accel(&self.config, st, veh.g, st.target[2] - p[2], v[2]);
-        // With estimation, the horizontal acceleration of a tilt θ is (g + a_z + d_z)·tanθ:
-        // the thrust this tick lifts by a_z, and d_z is what the estimator has learnt the
-        // vehicle really does with it. Plan with that lift and size the tilt for it, so a climb
-        // or its stop does not brake weaker or stronger than planned. Without estimation the
-        // steady part of a_z (the altitude integral holding a heavier plant) is no extra lift,
-        // so the lift stays 1.
+        // With estimation, the horizontal acceleration of a tilt θ is (g + a_z + d_z)·tanθ,
+        // d_z being what the estimator has learnt the vehicle really does with the thrust. The
+        // plans count the *steady* lift, g + d_z plus the altitude integral's share of a_z: a
+        // move lasts seconds, and the altitude hold's proportional and damping terms are a
+        // transient of a fraction of one (planned with this tick's whole a_z, a stiffer
+        // altitude hold made RotorPy's 6 m diagonals overshoot 0.09 -> 0.15 m; with the
+        // steady lift the same hold brings them to 0.03-0.08 m). Without estimation the lift
+        // stays 1.
         let lift = match belief.vertical {
-            Some(dz) => ((veh.g + az + dz) / veh.g).clamp(c(MIN_LIFT), c(MAX_LIFT)),
+            Some(dz) => {
+                let steady = self.config.altitude_ki * st.z_integral;
+                ((veh.g + steady + dz) / veh.g).clamp(c(MIN_LIFT), c(MAX_LIFT))
+            }
             None => T::one(),
         };
         let (e, vh) = self.heading_frame_state(st, belief, p, v);
