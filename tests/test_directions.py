@@ -62,6 +62,7 @@ def test_a_small_own_suite_has_finite_metrics(suite):
         "final_error",
         "arrival_ratio",
         "settle_ratio",
+        "arrival_optimum_ratio",
     )
     for f in suite.flights:
         for k in keys:
@@ -70,6 +71,10 @@ def test_a_small_own_suite_has_finite_metrics(suite):
         assert f["final_error"] < 0.05
     for f in suite.of("pid"):
         assert f["settle_ratio"] == 1.0
+    # Nothing beats the instantaneous-attitude optimum of the critical axis by much (arrival
+    # counts within 5 cm, and the aim-short margin is 3 cm).
+    for f in suite.flights:
+        assert 0.9 < f["arrival_optimum_ratio"] < 2.0, (f["seed"], f["controller"])
     s = suite.summary()
     assert 0.0 <= s["bangbang-adaptive"]["settles_no_later"] <= 1.0
     assert s["pid"]["never_settled"] == 0

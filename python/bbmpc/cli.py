@@ -742,6 +742,7 @@ DIRECTIONS_COLUMNS: list[Column] = [
     ("overshoot_beyond_max", "beyond max[m]", ">13.3f"),
     ("final_error_max", "final max[m]", ">12.3f"),
     ("arrival_ratio_median", "arrival/PID p50", ">15.3f"),
+    ("arrival_optimum_ratio_median", "arrival/optimum p50", ">19.3f"),
     ("settle_ratio_median", "settle/PID p50", ">14.3f"),
     ("settle_ratio_max", "max", ">6.3f"),
     ("settles_no_later", "settles no later", ">16.2f"),

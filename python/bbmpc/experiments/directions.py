@@ -61,7 +61,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .. import maneuvers as mv
-from .._bbmpc import Controller, RateLimitedTransition, SecondOrderTransition, Vehicle
+from .._bbmpc import Controller, RateLimitedTransition, SecondOrderTransition, Vehicle, plan_axis
 from ..metrics import arrival_metrics, overshoot_metrics
 from ..pid import PidController, PidGains
 from ..presets import default_vehicle
@@ -347,6 +347,25 @@ def fly_record(setup: Setup, kind: str, move: Move, gains: PidGains | None = Non
     return _fly_crazyflow(kind, g, m)
 
 
+def optimum_time(setup: Setup, move: Move) -> float:
+    """The analytic optimum of the move's critical (larger) horizontal axis [s]: the bang-bang
+    plan on the simulator's nominal model (the own simulator's vehicle, RotorPy's and
+    Crazyflow's identified ones), instantaneous attitude, no wind — the yardstick beside the
+    PID (as :func:`bbmpc.experiments.offmodel.optimum_time`; the heading is 0)."""
+    if setup.sim == "own":
+        veh = default_vehicle()
+    elif setup.sim == "rotorpy":
+        from . import rotorpy as rc
+
+        veh = rc.generic_model("hummingbird", 30.0)[0]
+    else:
+        from .. import crazyflow_sim as cs
+
+        veh = cs.identified().vehicle(math.radians(30.0), g=9.81)
+    critical = max(abs(math.cos(move.direction)), abs(math.sin(move.direction))) * move.distance
+    return float(plan_axis(0.0, 0.0, critical, 0.0, veh, tolerance=1e-6).eta)
+
+
 def fly(setup: Setup, kind: str, seed: int, gains: PidGains | None = None) -> dict[str, Any]:
     """One evaluation flight: its move and metrics (the ratios to the PID come in :class:`Suite`)."""
     move = draw(seed)
@@ -369,6 +388,7 @@ def fly(setup: Setup, kind: str, seed: int, gains: PidGains | None = None) -> di
         "overshoot_along_track": over.along_track,
         "overshoot_beyond": over.beyond,
         "final_error": met.final_error,
+        "arrival_optimum_ratio": met.arrival_time / optimum_time(setup, move),
     }
 
 
@@ -409,7 +429,14 @@ class Suite:
         reference never does counts; one never settling does not)."""
         ref = {f["seed"]: f for f in self.of(reference)}
         out: dict[str, dict[str, float]] = {}
-        keys = (*TIMES, "overshoot_along_track", "overshoot_beyond", "final_error", *RATIOS.values())
+        keys = (
+            *TIMES,
+            "overshoot_along_track",
+            "overshoot_beyond",
+            "final_error",
+            "arrival_optimum_ratio",
+            *RATIOS.values(),
+        )
         for kind in dict.fromkeys(f["controller"] for f in self.flights):
             fs = self.of(kind)
             row: dict[str, float] = {"flights": float(len(fs))}
