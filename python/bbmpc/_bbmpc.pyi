@@ -243,6 +243,7 @@ def _bench_update(
     target: _Vec3,
     target_speed: float = 0.0,
     repeat: int = 5,
+    per_pass: bool = False,
 ) -> npt.NDArray[np.float64]: ...
 
 @final

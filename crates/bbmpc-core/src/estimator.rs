@@ -321,9 +321,10 @@ impl<T: Real> Estimator<T> {
         if let Some(measured) = attitude {
             self.delay.observe(!learning, self.attitude, measured, dt);
         }
-        let finite = self.x.iter().chain(self.p.iter()).all(|x| x.is_finite())
-            && self.z.iter().chain(self.pz.iter()).all(|x| x.is_finite())
-            && self.delay.delay().is_finite();
+        // One sum instead of 36 tests: a NaN or an infinity anywhere makes it non-finite
+        // (an overflow of finite entries too, which no bounded estimate reaches).
+        let total = self.x.sum() + self.p.sum() + self.z.sum() + self.pz.sum() + self.delay.delay();
+        let finite = total.is_finite();
         if !finite {
             // Numerically lost (never seen): keep the last good belief.
             (self.x, self.p, self.z, self.pz, self.delay) = before;
@@ -336,18 +337,29 @@ impl<T: Real> Estimator<T> {
         let k = self.x[4];
         let v = self.z[0];
         self.z[0] = v + dt * (self.az + self.z[1] - k * v);
-        let f = Matrix2::new(T::one() - k * dt, dt, T::zero(), T::one());
         let qa = cfg.accel_noise * cfg.accel_noise * dt * dt;
         let qd = cfg.disturbance_walk * cfg.disturbance_walk * dt;
-        self.pz = f * self.pz * f.transpose() + Matrix2::new(qa, T::zero(), T::zero(), qd);
-        let s = self.pz[(0, 0)] + r;
-        let mut gain = self.pz.column(0) / s;
+        // P ← F·P·Fᵀ + Q with F = [[1 − kΔ, Δ], [0, 1]], written out (P symmetric).
+        let f = T::one() - k * dt;
+        let (a, b, d) = (self.pz[(0, 0)], self.pz[(0, 1)], self.pz[(1, 1)]);
+        let b1 = f * b + dt * d;
+        let a1 = f * (f * a + dt * b) + dt * b1 + qa;
+        let d1 = d + qd;
+        let s = a1 + r;
+        let mut gain = Vector2::new(a1 / s, b1 / s);
         if !self.learning() {
             gain[1] = T::zero();
         }
         self.z += gain * (vz - self.z[0]);
-        let a = Matrix2::identity() - gain * Vector2::new(T::one(), T::zero()).transpose();
-        self.pz = a * self.pz * a.transpose() + gain * gain.transpose() * r;
+        // Joseph form of the scalar update (as `joseph_update`): M = P − g·P₀ᵀ, then
+        // P ← M + (r·g − M₀)·gᵀ.
+        let (m00, m01, m11) = (a1 - gain[0] * a1, b1 - gain[0] * b1, d1 - gain[1] * b1);
+        let m10 = b1 - gain[1] * a1;
+        let u = [r * gain[0] - m00, r * gain[1] - m10];
+        let p00 = m00 + u[0] * gain[0];
+        let p01 = m01 + u[0] * gain[1];
+        let p11 = m11 + u[1] * gain[1];
+        self.pz = Matrix2::new(p00, p01, p01, p11);
         if !self.learning() {
             // Frozen, as horizontally: no correlation left to turn into a jump later.
             self.pz[(0, 1)] = T::zero();
@@ -358,19 +370,17 @@ impl<T: Real> Estimator<T> {
     fn predict(&mut self, dt: T) {
         let cfg = self.config;
         let k = self.x[4];
-        let mut f = Mat5::<T>::identity();
+        // F = I except rows 0 and 1: ∂v⁺/∂v = 1 − kΔ, ∂v⁺/∂d = Δ, ∂v⁺/∂k = −vΔ.
+        let a = T::one() - k * dt;
+        let b = [-self.x[0] * dt, -self.x[1] * dt];
         for i in 0..2 {
             let v = self.x[i];
             self.x[i] = v + dt * (self.accel[i] + self.x[2 + i] - k * v);
-            f[(i, i)] = T::one() - k * dt;
-            f[(i, 2 + i)] = dt;
-            f[(i, 4)] = -v * dt;
         }
         let qa = cfg.accel_noise * cfg.accel_noise * dt * dt;
         let qd = cfg.disturbance_walk * cfg.disturbance_walk * dt;
         let qk = cfg.drag_walk * cfg.drag_walk * dt;
-        let q = Mat5::from_diagonal(&Vec5::from([qa, qa, qd, qd, qk]));
-        self.p = f * self.p * f.transpose() + q;
+        propagate_covariance(&mut self.p, a, dt, b, [qa, qa, qd, qd, qk]);
     }
 
     fn correct(&mut self, v: [T; 2], r: T) {
@@ -388,12 +398,7 @@ impl<T: Real> Estimator<T> {
             }
             let innovation = *z - self.x[i];
             self.x += gain * innovation;
-            // Joseph form: valid for the frozen (suboptimal) gain too, and keeps P symmetric.
-            let mut a = Mat5::<T>::identity();
-            for row in 0..5 {
-                a[(row, i)] -= gain[row];
-            }
-            self.p = a * self.p * a.transpose() + gain * gain.transpose() * r;
+            joseph_update(&mut self.p, i, &gain, r);
         }
         if learning {
             self.updates = self.updates.saturating_add(1);
@@ -495,6 +500,49 @@ impl<T: Real> Estimator<T> {
     }
 }
 
+/// `P ← F·P·Fᵀ + diag(q)` for the filter's F: the identity except rows 0 and 1, which are
+/// `a·e_i + Δ·e_{2+i} + b_i·e_4`. Written out, it is ~60 multiply-adds instead of the 250 of two
+/// dense 5×5 products (the Cortex-M4F's adaptive tick was dominated by them).
+fn propagate_covariance<T: Real>(p: &mut Mat5<T>, a: T, dt: T, b: [T; 2], q: [T; 5]) {
+    // F·P: rows 0 and 1 only (rows 2..5 of F are the identity). Row 2+i and 4 are unchanged.
+    for i in 0..2 {
+        for j in 0..5 {
+            p[(i, j)] = a * p[(i, j)] + dt * p[(2 + i, j)] + b[i] * p[(4, j)];
+        }
+    }
+    // (F·P)·Fᵀ: columns 0 and 1 only, likewise.
+    for j in 0..2 {
+        for i in 0..5 {
+            p[(i, j)] = a * p[(i, j)] + dt * p[(i, 2 + j)] + b[j] * p[(i, 4)];
+        }
+    }
+    for (i, qi) in q.iter().enumerate() {
+        p[(i, i)] += *qi;
+    }
+}
+
+/// The Joseph-form covariance update of a scalar measurement of state `i` with noise `r` and
+/// the (possibly frozen, so suboptimal) `gain`: `P ← A·P·Aᵀ + r·g·gᵀ`, `A = I − g·e_iᵀ`.
+/// With `M = P − g·P_iᵀ` (P_i its column i, P symmetric) that is `M + (r·g − M_i)·gᵀ`:
+/// two rank-one updates of the upper triangle (30 multiply-adds) and its mirror, instead of two
+/// dense products (250) and an outer one.
+fn joseph_update<T: Real>(p: &mut Mat5<T>, i: usize, gain: &Vec5<T>, r: T) {
+    let pi: Vec5<T> = p.column(i).into_owned();
+    // M_i = P_i − g·P_ii; the result is symmetric: the upper triangle, then its mirror.
+    let pii = pi[i];
+    let u: Vec5<T> = Vec5::from_fn(|row, _| r * gain[row] - (pi[row] - gain[row] * pii));
+    for row in 0..5 {
+        for col in row..5 {
+            p[(row, col)] += u[row] * gain[col] - gain[row] * pi[col];
+        }
+    }
+    for row in 1..5 {
+        for col in 0..row {
+            p[(row, col)] = p[(col, row)];
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -552,6 +600,100 @@ mod tests {
             }
         }
         est
+    }
+
+    /// A symmetric positive definite 5×5 matrix from pseudo-noise.
+    fn spd(seed: u64) -> Mat5<f64> {
+        let l = Mat5::from_fn(|i, j| noise(seed * 31 + (5 * i + j) as u64));
+        l * l.transpose() + Mat5::identity() * 0.1
+    }
+
+    #[test]
+    fn structured_algebra_equals_the_dense_products() {
+        // The written-out covariance steps against the textbook dense formulas, on random
+        // covariances, frozen and free gains: equal to 1e-12 (f64 rounding).
+        for seed in 0..20u64 {
+            let p = spd(seed);
+            let (a, dt) = (1.0 - 0.9 / 512.0, 1.0 / 512.0);
+            let b = [-3.0 * noise(seed) * dt, 2.0 * noise(seed + 7) * dt];
+            let q = [1e-4, 1e-4, 2e-3, 2e-3, 5e-6];
+            let mut f = Mat5::<f64>::identity();
+            for i in 0..2 {
+                f[(i, i)] = a;
+                f[(i, 2 + i)] = dt;
+                f[(i, 4)] = b[i];
+            }
+            let dense = f * p * f.transpose() + Mat5::from_diagonal(&Vec5::from(q));
+            let mut fast = p;
+            propagate_covariance(&mut fast, a, dt, b, q);
+            assert!((fast - dense).amax() < 1e-12, "predict, seed {seed}");
+            for i in 0..2 {
+                let r = 4e-4;
+                let mut gain = p.column(i) / (p[(i, i)] + r);
+                if seed % 2 == 1 {
+                    gain[2] = 0.0;
+                    gain[3] = 0.0;
+                    gain[4] = 0.0;
+                }
+                let mut a_mat = Mat5::<f64>::identity();
+                for row in 0..5 {
+                    a_mat[(row, i)] -= gain[row];
+                }
+                let dense = a_mat * p * a_mat.transpose() + gain * gain.transpose() * r;
+                let mut fast = p;
+                joseph_update(&mut fast, i, &gain, r);
+                assert!((fast - dense).amax() < 1e-12, "correct {i}, seed {seed}");
+            }
+        }
+    }
+
+    #[test]
+    fn vertical_filter_equals_the_dense_products() {
+        // The written-out 2-state filter against the dense formulas it replaced.
+        let veh = vehicle();
+        let dt = 1.0 / 512.0;
+        for seed in 0..20u64 {
+            let mut est = Estimator::new(&veh, dt, None, EstimatorConfig::default());
+            est.x[4] = 1.3 + 0.2 * noise(seed);
+            est.z = Vector2::new(noise(seed + 1), 0.5 * noise(seed + 2));
+            let l = Matrix2::new(
+                noise(seed + 3),
+                noise(seed + 4),
+                noise(seed + 5),
+                noise(seed + 6),
+            );
+            est.pz = l * l.transpose() + Matrix2::identity() * 0.01;
+            est.az = noise(seed + 7);
+            est.settled_for = if seed % 2 == 0 { 1.0 } else { 0.0 };
+            let (r, vz) = (4e-4, 0.3 * noise(seed + 8));
+            // Reference: the dense form.
+            let cfg = est.config;
+            let (k, learning) = (est.x[4], est.learning());
+            let mut z = est.z;
+            z[0] += dt * (est.az + z[1] - k * z[0]);
+            let f = Matrix2::new(1.0 - k * dt, dt, 0.0, 1.0);
+            let q = Matrix2::new(
+                cfg.accel_noise.powi(2) * dt * dt,
+                0.0,
+                0.0,
+                cfg.disturbance_walk.powi(2) * dt,
+            );
+            let mut pz = f * est.pz * f.transpose() + q;
+            let mut gain = pz.column(0) / (pz[(0, 0)] + r);
+            if !learning {
+                gain[1] = 0.0;
+            }
+            z += gain * (vz - z[0]);
+            let a = Matrix2::identity() - gain * Vector2::new(1.0, 0.0).transpose();
+            pz = a * pz * a.transpose() + gain * gain.transpose() * r;
+            if !learning {
+                pz[(0, 1)] = 0.0;
+                pz[(1, 0)] = 0.0;
+            }
+            est.vertical(vz, r, dt);
+            assert!((est.z - z).amax() < 1e-12, "state, seed {seed}");
+            assert!((est.pz - pz).amax() < 1e-12, "covariance, seed {seed}");
+        }
     }
 
     #[test]

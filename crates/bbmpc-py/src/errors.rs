@@ -1,10 +1,11 @@
 //! One Python exception for everything: `BbmpcError`, a `ValueError`.
 
 use bbmpc_core as core_;
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyOverflowError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyBytes, PyComplex, PyInt, PyString};
+use pyo3::types::{PyBool, PyBytes, PyComplex, PyFloat, PyInt, PyList, PyString, PyTuple};
 
 create_exception!(
     _bbmpc,
@@ -43,6 +44,52 @@ pub fn vec2(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
 }
 
 fn vector<const N: usize>(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; N]> {
+    match fast_vector(v) {
+        Some(out) => Ok(out),
+        None => checked_vector(name, v),
+    }
+}
+
+/// The common cases without a single allocation: a contiguous float64 numpy array, or a
+/// tuple or list of floats (numpy's float64 scalars are floats), of length `N`. Anything
+/// else — including every bad input — is `None`, and [`checked_vector`] takes it and names
+/// what is wrong. (The per-item checks of the slow path made a tick from Python 10× the
+/// core's own update.)
+fn fast_vector<const N: usize>(v: &Bound<'_, PyAny>) -> Option<[f64; N]> {
+    let mut out = [0.0; N];
+    if let Ok(a) = v.cast::<PyArray1<f64>>() {
+        let a = a.try_readonly().ok()?;
+        let s = a.as_slice().ok()?;
+        if s.len() != N {
+            return None;
+        }
+        out.copy_from_slice(s);
+        return Some(out);
+    }
+    if let Ok(t) = v.cast_exact::<PyTuple>() {
+        if t.len() != N {
+            return None;
+        }
+        for (i, slot) in out.iter_mut().enumerate() {
+            *slot = t.get_borrowed_item(i).ok()?.cast::<PyFloat>().ok()?.value();
+        }
+        return Some(out);
+    }
+    if let Ok(l) = v.cast_exact::<PyList>() {
+        if l.len() != N {
+            return None;
+        }
+        for (i, slot) in out.iter_mut().enumerate() {
+            *slot = l.get_item(i).ok()?.cast::<PyFloat>().ok()?.value();
+        }
+        return Some(out);
+    }
+    None
+}
+
+/// The general path: any sequence of `N` real numbers, each checked by [`real`], with a
+/// message naming the argument and the component.
+fn checked_vector<const N: usize>(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; N]> {
     let items: Vec<Bound<'_, PyAny>> = v
         .try_iter()
         .and_then(|it| it.collect())
@@ -82,6 +129,11 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
 /// a `BbmpcError` (pyo3 notes the argument's name on it; `BbmpcError.__str__` shows it), not
 /// a silent 1.0, a truncation or an `OverflowError`.
 pub fn real(obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    // Floats and numpy float64 scalars (a float subclass) first, without building the type
+    // name the checks below need.
+    if let Ok(f) = obj.cast::<PyFloat>() {
+        return Ok(f.value());
+    }
     let name = type_name(obj);
     if obj.is_instance_of::<PyBool>() || name == "bool" || name == "bool_" {
         return Err(err("expected a real number, got a bool"));

@@ -173,9 +173,12 @@ const MAX_BENCH_UPDATES: usize = 50_000_000;
 
 /// Private (for `benches/side_by_side.py`): times `Controller::update` in Rust over recorded
 /// states. For each of `repeat` passes a fresh copy of `controller` replays the `(N, 3)`
-/// positions and velocities toward `target`; returns the `(repeat, N)` nanoseconds.
+/// positions and velocities toward `target`; returns the `(repeat, N)` nanoseconds. With
+/// `per_pass` each pass is timed as a whole (no clock read per update, which costs ~0.2 µs on
+/// some virtual machines) and the `(repeat, 1)` mean nanoseconds per update are returned.
 #[pyfunction]
-#[pyo3(signature = (controller, positions, velocities, target, target_speed=0.0, repeat=5))]
+#[pyo3(signature = (controller, positions, velocities, target, target_speed=0.0, repeat=5, per_pass=false))]
+#[allow(clippy::too_many_arguments)]
 pub fn _bench_update<'py>(
     py: Python<'py>,
     controller: &Controller,
@@ -184,6 +187,7 @@ pub fn _bench_update<'py>(
     target: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = crate::errors::real)] target_speed: f64,
     #[pyo3(from_py_with = crate::errors::size)] repeat: usize,
+    #[pyo3(from_py_with = crate::errors::flag)] per_pass: bool,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let p = positions.as_array();
     let v = velocities.as_array();
@@ -209,11 +213,20 @@ pub fn _bench_update<'py>(
         .map(|(pi, vi)| ([pi[0], pi[1], pi[2]], [vi[0], vi[1], vi[2]]))
         .collect();
     let template = controller.inner.clone();
-    let mut out = vec![0.0; repeat * n];
+    let cols = if per_pass { 1 } else { n };
+    let mut out = vec![0.0; repeat * cols];
     py.detach(|| {
-        for row in out.chunks_mut(n.max(1)) {
+        for row in out.chunks_mut(cols.max(1)) {
             let mut c = template.clone();
             c.reset();
+            if per_pass {
+                let t0 = std::time::Instant::now();
+                for (pi, vi) in &states {
+                    std::hint::black_box(c.update(*pi, *vi, t, target_speed, 0.0)).ok();
+                }
+                row[0] = t0.elapsed().as_nanos() as f64 / n.max(1) as f64;
+                continue;
+            }
             for (slot, (pi, vi)) in row.iter_mut().zip(&states) {
                 let t0 = std::time::Instant::now();
                 let cmd = c.update(*pi, *vi, t, target_speed, 0.0);
@@ -223,8 +236,8 @@ pub fn _bench_update<'py>(
             }
         }
     });
-    let arr =
-        numpy::ndarray::Array2::from_shape_vec((repeat, n), out).map_err(|e| err(e.to_string()))?;
+    let arr = numpy::ndarray::Array2::from_shape_vec((repeat, cols), out)
+        .map_err(|e| err(e.to_string()))?;
     Ok(PyArray2::from_owned_array(py, arr))
 }
 

@@ -33,6 +33,8 @@ ADAPTIVE: dict[str, Any] = {
     "overspeed_brake": 0.3,
     "hold_gains": (16.0, 8.0, 1.5),
     "brake_reserve": 0.03,
+    "altitude_gains": (12.0, 7.0),
+    "altitude_ki": 10.0,
 }
 """The adaptive configuration of a bang-bang controller for plants off its model: online
 estimation of wind, drag and hover thrust; full braking through a target crossed more than
@@ -42,10 +44,16 @@ low-gain (2, 2.5) (the same 50 flights: settle median 1.79 → 1.68 s, max 4.2 �
 6 m diagonals settle 0.7–1.0 s sooner: the hold closes what the plan leaves); and 3 % of the
 braking authority kept in hand for stops (a coupled loop's off-model overshoot max 0.032 →
 0.007 m, settle unchanged; RotorPy's 6 m diagonals, which brake ~7 % weaker at speed than
-linear drag predicts, 0.155 → 0.087 m). The altitude hold stays (6, 4): (12, 7) cut the own
-simulator's 3-D settle median on 40 moves with ±0.5 m of climb 2.20 → 1.79 s and RotorPy's
-6 m diagonals' overshoot to 0.03–0.08 m, but `bbmpc campaign -n 2000` (thrust-to-weight down
-to 1.3) settled later (median 4.59 → 5.12 s) — not adopted."""
+linear drag predicts, 0.155 → 0.087 m).
+
+The altitude hold (12, 7) with integral gain 10 instead of (6, 4) and 3: the 3-D settle was
+the altitude's (off-model, `bbmpc directions --sim own --offmodel -n 50`: 3-D settle median
+3.23 s against 1.58 s horizontally). It became 2.10 s, and `bbmpc campaign -n 2000` settles
+earlier too (median 4.59 → 3.65 s, arrival/optimum 1.19 → 0.99) — the integral is what
+helped there: (12, 7) with the old integral gain 3 had settled later (4.59 → 5.12 s), as had
+a stiffer (32, 11) off-model (the noisy thrust it commands enters the horizontal model). A
+narrower integral band (0.15 m) left campaign plants with 30 % mass error outside it (79 %
+success); integrating during climbs (|v_z| ≤ 1 m/s) wound up (settle 2.10 → 2.84 s)."""
 
 ONLINE_DURATION = 0.335
 """Forced braking of the online mode [s] when ``online`` is given without a duration: the
