@@ -199,3 +199,33 @@ def test_cli_race_json_and_errors(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         main(["race", "--laps", "0"])
     assert e.value.code == 2
+
+
+@pytest.mark.parametrize("kind", ["bangbang", "bangbang-greedy", "pid"])
+def test_native_gate_runner_flies_exactly_as_the_python_one(kind):
+    # The own simulator flies a runner around a native controller natively (issue 24); the
+    # Python runner (called back every tick) is its reference: the same switches, speeds and
+    # path, bit for bit.
+    track, sim = tracks.get("figure-eight"), race.own_sim()
+    flown = {}
+    for native in (True, False):
+        r = race.runner(kind, track, 1, sim.bangbang(), sim.pid(PidGains()), None)
+        if not native:
+            r.native_race = lambda: None  # type: ignore[method-assign]
+        rec = sim.fly(r, race._maneuver(track, 1))
+        flown[native] = (r.switch_ticks, r.speeds, np.asarray(rec.position), r.finished)
+    assert flown[True][0] == flown[False][0] and len(flown[True][0]) == len(track.gates) + 1
+    assert flown[True][1] == flown[False][1]
+    assert np.array_equal(flown[True][2], flown[False][2])
+    assert flown[True][3] and flown[False][3]
+
+
+def test_native_gate_runner_refuses_a_bad_race():
+    track, sim = tracks.get("circle"), race.own_sim()
+    r = race.runner("pid", track, 1, sim.bangbang(), sim.pid(PidGains()), None)
+    spec, inner = r.native_race()
+    spec["sequence"] = [0, 99]
+    from bbmpc._bbmpc import _fly
+
+    with pytest.raises(bbmpc.BbmpcError, match="race: sequence: gate index out of range"):
+        _fly({}, (0, 0, 1), [(1, 0, 1, 0)], 0.1, inner, 10, 512.0, 0.0, (0, 0, 0), (0.0, 0.0), 1, spec)

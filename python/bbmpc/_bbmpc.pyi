@@ -280,5 +280,6 @@ def _fly(
     initial_velocity: _Vec3,
     noise_std: tuple[float, float],
     noise_seed: int,
+    race: dict[str, Any] | None = None,
 ) -> dict[str, Any]: ...
 def _normals(seed: int, n: int) -> npt.NDArray[np.float64]: ...

@@ -98,6 +98,39 @@ class GateRunner:
     def finished(self) -> bool:
         return self.index >= len(self.sequence)
 
+    def native_race(self) -> tuple[dict[str, Any], Any] | None:
+        """The race as the own simulator's native gate runner flies it (the same decisions,
+        tick for tick, with no Python per tick), and the native controller to fly; None if
+        this runner's controller is not native (it is then called back every tick)."""
+        from ._bbmpc import Controller
+        from .sim import native_controller
+
+        inner = native_controller(self.controller)
+        if inner is None or (self.speed == LOOKAHEAD and not isinstance(inner, Controller)):
+            return None
+        gates = [
+            (tuple(map(float, g.position)), tuple(map(float, n)), float(g.radius), a)
+            for g, n, a in zip(self.track.gates, self.track.normals, self.aims)
+        ]
+        spec = {
+            "gates": gates,
+            "sequence": [int(i) for i in self.sequence],
+            "run_out": self.run_out,
+            "speed": self.speed if self.speed == LOOKAHEAD else float(self.speed),
+            "next_speed": float(self.next_speed),
+            "inside": float(self.inside),
+            "switch_distance": self.switch_distance,
+            "crossing_window": CROSSING_WINDOW,
+        }
+        return spec, inner
+
+    def native_flown(self, switch_ticks: Sequence[int], speeds: Sequence[float], ticks: int) -> None:
+        """Takes over what the native runner did in a flight of `ticks` ticks."""
+        self.switch_ticks = [int(t) for t in switch_ticks]
+        self.speeds = np.asarray(speeds, float).tolist()
+        self.index = len(self.switch_ticks)
+        self._tick = ticks
+
     def _advance(self, p: np.ndarray) -> None:
         if self.finished:
             return

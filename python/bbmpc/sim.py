@@ -200,19 +200,26 @@ class Simulator:
             "gust_direction": gust_direction,
             "gust_phase": gust_phase,
         }
+        # A gate runner around a native controller flies natively too (bbmpc.race).
+        native_race = getattr(controller, "native_race", None)
+        race = native_race() if callable(native_race) else None
         out = _fly(
             plant,
             maneuver.start,
             [(*w.position, w.speed) for w in maneuver.waypoints],
             maneuver.threshold,
-            native_controller(controller) or controller,
+            race[1] if race else native_controller(controller) or controller,
             n_ticks,
             cfg.control_rate,
             yaw,
             v0,
             (cfg.position_noise, cfg.velocity_noise),
             noise_seed,
+            race[0] if race else None,
         )
+        switch_ticks, speeds = out.pop("gate_switch_ticks"), out.pop("gate_speeds")
+        if race:
+            controller.native_flown(switch_ticks, speeds, n_ticks)  # type: ignore[attr-defined]
         meta = {
             "maneuver": maneuver.name,
             "controller": getattr(controller, "name", type(controller).__name__),

@@ -212,7 +212,7 @@ fn ints<'py, T: Into<i64> + Copy>(py: Python<'py>, v: &[T]) -> Bound<'py, PyArra
 /// `bbmpc.sim.Simulator.fly`, which validates and resolves its `SimConfig` into `plant`.
 #[pyfunction]
 #[pyo3(signature = (plant, start, waypoints, threshold, controller, ticks, control_rate, yaw,
-    initial_velocity, noise_std, noise_seed))]
+    initial_velocity, noise_std, noise_seed, race=None))]
 #[allow(clippy::too_many_arguments)] // the flight's parts, passed once by Simulator.fly
 pub fn _fly<'py>(
     py: Python<'py>,
@@ -227,7 +227,9 @@ pub fn _fly<'py>(
     initial_velocity: &Bound<'py, PyAny>,
     noise_std: (f64, f64),
     noise_seed: u64,
+    race: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let race = race.map(race_spec).transpose()?;
     let cfg = plant_config(plant)?;
     let wps = waypoints
         .into_iter()
@@ -246,18 +248,45 @@ pub fn _fly<'py>(
         noise_std: [noise_std.0, noise_std.1],
         noise_seed,
     };
+    let mut switch_ticks = Vec::new();
+    let mut speeds = Vec::new();
     let result = if let Ok(c) = controller.cast::<Controller>() {
         // Fly a copy without the GIL, then keep its state (as a Python loop would).
         let mut inner = c.borrow().inner.clone();
-        let r = py.detach(|| sim::fly(&cfg, &maneuver, &mut inner, &spec));
+        let r = py.detach(|| {
+            fly_native(
+                &cfg,
+                &maneuver,
+                &mut inner,
+                &spec,
+                race,
+                &mut switch_ticks,
+                &mut speeds,
+            )
+        });
         c.borrow_mut().inner = inner;
         r
     } else if let Ok(p) = controller.cast::<Pid>() {
         let mut inner = p.borrow().inner.clone();
-        let r = py.detach(|| sim::fly(&cfg, &maneuver, &mut inner, &spec));
+        let r = py.detach(|| {
+            fly_native(
+                &cfg,
+                &maneuver,
+                &mut inner,
+                &spec,
+                race,
+                &mut switch_ticks,
+                &mut speeds,
+            )
+        });
         p.borrow_mut().inner = inner;
         r
     } else {
+        if race.is_some() {
+            return Err(err(
+                "race: the native gate runner flies a Controller or a Pid",
+            ));
+        }
         let mut pc = PyController {
             obj: controller,
             error: None,
@@ -279,7 +308,75 @@ pub fn _fly<'py>(
     d.set_item("phase", ints(py, &rec.phase))?;
     d.set_item("waypoint", ints(py, &rec.waypoint))?;
     d.set_item("lap_switches", rec.switches)?;
+    d.set_item("gate_switch_ticks", switch_ticks)?;
+    d.set_item("gate_speeds", PyArray1::from_vec(py, speeds))?;
     Ok(d)
+}
+
+/// Flies `controller` natively, through the gates of `race` if given (its switch ticks and
+/// commanded speeds are written out).
+fn fly_native<C: sim::RaceController>(
+    cfg: &sim::PlantConfig,
+    maneuver: &sim::Maneuver,
+    controller: &mut C,
+    spec: &sim::FlightSpec,
+    race: Option<sim::RaceSpec>,
+    switch_ticks: &mut Vec<usize>,
+    speeds: &mut Vec<f64>,
+) -> Result<sim::Record, sim::SimError> {
+    let Some(race) = race else {
+        return sim::fly(cfg, maneuver, controller, spec);
+    };
+    let mut runner = sim::GateRunner::new(controller, race)?;
+    let rec = sim::fly(cfg, maneuver, &mut runner, spec);
+    *switch_ticks = std::mem::take(&mut runner.switch_ticks);
+    *speeds = std::mem::take(&mut runner.speeds);
+    rec
+}
+
+/// The race of `bbmpc.race.GateRunner.native_spec()`: {"gates": [(position, normal, radius,
+/// aim)], "sequence": [int], "run_out": (x, y, z), "speed": "lookahead" or m/s,
+/// "next_speed", "inside", "switch_distance": m or None, "crossing_window"}.
+fn race_spec(d: &Bound<'_, PyDict>) -> PyResult<sim::RaceSpec> {
+    type GateTuple = ([f64; 3], [f64; 3], f64, [f64; 3]);
+    let item = |key: &str| -> PyResult<Bound<'_, PyAny>> {
+        d.get_item(key)?
+            .ok_or_else(|| err(format!("race: missing {key}")))
+    };
+    let gates: Vec<GateTuple> = item("gates")?
+        .extract()
+        .map_err(|_| err("race: gates must be (position, normal, radius, aim) tuples"))?;
+    let sequence: Vec<usize> = item("sequence")?
+        .extract()
+        .map_err(|_| err("race: sequence must be gate indices"))?;
+    let speed = item("speed")?;
+    let speed = if speed.extract::<String>().is_ok_and(|s| s == "lookahead") {
+        sim::GateSpeed::Lookahead {
+            next_speed: crate::errors::real(&item("next_speed")?)?,
+            inside: crate::errors::real(&item("inside")?)?,
+        }
+    } else {
+        sim::GateSpeed::Fixed(crate::errors::real(&speed)?)
+    };
+    let switch = item("switch_distance")?;
+    let spec = sim::RaceSpec {
+        gates: gates
+            .into_iter()
+            .map(|(position, normal, radius, aim)| sim::RaceGate {
+                position,
+                normal,
+                radius,
+                aim,
+            })
+            .collect(),
+        sequence,
+        run_out: vec3("run_out", &item("run_out")?)?,
+        speed,
+        switch_distance: crate::errors::real_or_none(&switch)?,
+        crossing_window: crate::errors::real(&item("crossing_window")?)?,
+    };
+    spec.validate().map_err(|e| err(format!("race: {e}")))?;
+    Ok(spec)
 }
 
 /// The first `n` standard normals of the simulator's noise generator for `seed` (what a

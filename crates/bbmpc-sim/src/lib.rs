@@ -42,11 +42,13 @@ pub mod flight;
 pub mod maneuver;
 pub mod pid;
 pub mod plant;
+pub mod race;
 
 pub use flight::{fly, noise_generator, normals, FlightSpec, Output, PositionController, Record};
 pub use maneuver::{Maneuver, Waypoint};
 pub use pid::{Pid, PidCommand, PidGains};
 pub use plant::{Plant, PlantConfig};
+pub use race::{crossing, GateRunner, GateSpeed, RaceController, RaceGate, RaceSpec};
 
 use std::fmt;
 
