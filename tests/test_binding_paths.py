@@ -31,7 +31,7 @@ CONVERSIONS = {
     "list": list,
     "float64 array": lambda x: np.array(x, dtype=np.float64),
     "float32 array (checked path)": lambda x: np.array(x, dtype=np.float32),
-    "strided view (checked path)": lambda x: np.repeat(np.array(x, dtype=np.float64), 2)[::2],
+    "strided view": lambda x: np.repeat(np.array(x, dtype=np.float64), 2)[::2],
     "numpy scalars in a list": lambda x: [np.float64(e) for e in x],
     "ints and floats (checked path)": lambda x: [int(e) if float(e).is_integer() else e for e in x],
     "generator (checked path)": lambda x: (e for e in x),

@@ -1,7 +1,7 @@
 //! One Python exception for everything: `BbmpcError`, a `ValueError`.
 
 use bbmpc_core as core_;
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyOverflowError, PyValueError};
 use pyo3::prelude::*;
@@ -50,7 +50,7 @@ fn vector<const N: usize>(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; N]
     }
 }
 
-/// The common cases without a single allocation: a contiguous float64 numpy array, or a
+/// The common cases without a single allocation: a 1-D float64 numpy array, or a
 /// tuple or list of floats (numpy's float64 scalars are floats), of length `N`. Anything
 /// else — including every bad input — is `None`, and [`checked_vector`] takes it and names
 /// what is wrong. (The per-item checks of the slow path made a tick from Python 10× the
@@ -58,12 +58,14 @@ fn vector<const N: usize>(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; N]
 fn fast_vector<const N: usize>(v: &Bound<'_, PyAny>) -> Option<[f64; N]> {
     let mut out = [0.0; N];
     if let Ok(a) = v.cast::<PyArray1<f64>>() {
-        let a = a.try_readonly().ok()?;
-        let s = a.as_slice().ok()?;
-        if s.len() != N {
+        // Element copies (strided views too), without the borrow checker's bookkeeping that
+        // a read-only view takes (a third of the tick): nothing is held across Python code.
+        if a.len() != N {
             return None;
         }
-        out.copy_from_slice(s);
+        for (i, slot) in out.iter_mut().enumerate() {
+            *slot = a.get_owned([i])?;
+        }
         return Some(out);
     }
     if let Ok(t) = v.cast_exact::<PyTuple>() {
