@@ -39,12 +39,16 @@ def flight_states(veh: bbmpc.Vehicle, ticks: int) -> tuple[np.ndarray, np.ndarra
     return np.ascontiguousarray(rec.position[idx]), np.ascontiguousarray(rec.velocity[idx])
 
 
-def per_tick_ns(update: Callable[..., Any], args: Sequence[tuple[Any, ...]], repeat: int) -> np.ndarray:
-    """Nanoseconds of each call, the best of `repeat` passes per tick (a fresh maneuver each)."""
+def per_tick_ns(
+    make: Callable[[], Callable[..., Any]], args: Sequence[tuple[Any, ...]], repeat: int
+) -> np.ndarray:
+    """Nanoseconds of each call, the best of `repeat` passes per tick (a fresh controller each:
+    one kept across passes would stay in its hold phase, and its ticks would be the cheap ones)."""
     best = np.full(len(args), np.inf)
+    clock = time.perf_counter_ns
     for _ in range(repeat):
+        update = make()
         t = np.empty(len(args))
-        clock = time.perf_counter_ns
         for i, a in enumerate(args):
             t0 = clock()
             update(*a)
@@ -89,10 +93,10 @@ def run(ticks: int = 1536, repeat: int = 5) -> dict[str, dict[str, float]]:
     for name, args in cases.items():
         key = f"update from Python, {name}"
         mean[key] = per_pass_ns(lambda: bbmpc.Controller(veh).update, args, repeat)
-        calls[key] = per_tick_ns(bbmpc.Controller(veh).update, args, repeat)
+        calls[key] = per_tick_ns(lambda: bbmpc.Controller(veh).update, args, repeat)
     empty = "empty Python call (the loop's own cost)"
     mean[empty] = per_pass_ns(lambda: lambda *a: None, cases["numpy rows"], repeat)
-    calls[empty] = per_tick_ns(lambda *a: None, cases["numpy rows"], repeat)
+    calls[empty] = per_tick_ns(lambda: lambda *a: None, cases["numpy rows"], repeat)
     ref_mean, ref_median = mean[CORE], float(np.median(calls[CORE]))
     return {
         name: {
