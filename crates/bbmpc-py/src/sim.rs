@@ -248,39 +248,17 @@ pub fn _fly<'py>(
         noise_std: [noise_std.0, noise_std.1],
         noise_seed,
     };
-    let mut switch_ticks = Vec::new();
-    let mut speeds = Vec::new();
-    let result = if let Ok(c) = controller.cast::<Controller>() {
+    let (result, switch_ticks, speeds) = if let Ok(c) = controller.cast::<Controller>() {
         // Fly a copy without the GIL, then keep its state (as a Python loop would).
         let mut inner = c.borrow().inner.clone();
-        let r = py.detach(|| {
-            fly_native(
-                &cfg,
-                &maneuver,
-                &mut inner,
-                &spec,
-                race,
-                &mut switch_ticks,
-                &mut speeds,
-            )
-        });
+        let out = py.detach(|| fly_native(&cfg, &maneuver, &mut inner, &spec, race));
         c.borrow_mut().inner = inner;
-        r
+        out
     } else if let Ok(p) = controller.cast::<Pid>() {
         let mut inner = p.borrow().inner.clone();
-        let r = py.detach(|| {
-            fly_native(
-                &cfg,
-                &maneuver,
-                &mut inner,
-                &spec,
-                race,
-                &mut switch_ticks,
-                &mut speeds,
-            )
-        });
+        let out = py.detach(|| fly_native(&cfg, &maneuver, &mut inner, &spec, race));
         p.borrow_mut().inner = inner;
-        r
+        out
     } else {
         if race.is_some() {
             return Err(err(
@@ -295,7 +273,7 @@ pub fn _fly<'py>(
         if let Some(e) = pc.error {
             return Err(e);
         }
-        r
+        (r, Vec::new(), Vec::new())
     };
     let rec = result.map_err(|e| err(e.to_string()))?;
     let d = PyDict::new(py);
@@ -313,28 +291,32 @@ pub fn _fly<'py>(
     Ok(d)
 }
 
-/// Flies `controller` natively, through the gates of `race` if given (its switch ticks and
-/// commanded speeds are written out).
+/// Flies `controller` natively, through the gates of `race` if given; with the runner's
+/// switch ticks and commanded speeds (empty without a race).
 fn fly_native<C: sim::RaceController>(
     cfg: &sim::PlantConfig,
     maneuver: &sim::Maneuver,
     controller: &mut C,
     spec: &sim::FlightSpec,
     race: Option<sim::RaceSpec>,
-    switch_ticks: &mut Vec<usize>,
-    speeds: &mut Vec<f64>,
-) -> Result<sim::Record, sim::SimError> {
+) -> (Result<sim::Record, sim::SimError>, Vec<usize>, Vec<f64>) {
     let Some(race) = race else {
-        return sim::fly(cfg, maneuver, controller, spec);
+        return (
+            sim::fly(cfg, maneuver, controller, spec),
+            Vec::new(),
+            Vec::new(),
+        );
     };
-    let mut runner = sim::GateRunner::new(controller, race)?;
-    let rec = sim::fly(cfg, maneuver, &mut runner, spec);
-    *switch_ticks = std::mem::take(&mut runner.switch_ticks);
-    *speeds = std::mem::take(&mut runner.speeds);
-    rec
+    match sim::GateRunner::new(controller, race) {
+        Ok(mut runner) => {
+            let rec = sim::fly(cfg, maneuver, &mut runner, spec);
+            (rec, runner.switch_ticks, runner.speeds)
+        }
+        Err(e) => (Err(e), Vec::new(), Vec::new()),
+    }
 }
 
-/// The race of `bbmpc.race.GateRunner.native_spec()`: {"gates": [(position, normal, radius,
+/// The race of `bbmpc.race.GateRunner.native_race()`: {"gates": [(position, normal, radius,
 /// aim)], "sequence": [int], "run_out": (x, y, z), "speed": "lookahead" or m/s,
 /// "next_speed", "inside", "switch_distance": m or None, "crossing_window"}.
 fn race_spec(d: &Bound<'_, PyDict>) -> PyResult<sim::RaceSpec> {
