@@ -193,3 +193,43 @@ class PythonPid:
         az = max(-0.8 * veh.g, min(veh.g, az))
         thrust = veh.mass * (veh.g + az) / (math.cos(pitch) * math.cos(roll))
         return PidCommand(pitch, roll, thrust)
+
+
+def rest_overshoot_bound_python(rec, i0, target, spec, sim, veh) -> float:
+    """The campaign's stop bound as it was integrated in Python before ``bbmpc_sim::StopBound``
+    (``bbmpc.experiments.campaign.rest_overshoot_bound``), verbatim."""
+    from bbmpc.sim import gust_angles
+
+    dt = 1.0 / sim.control_rate
+    g = veh.g
+    k = veh.drag_coefficient * spec.drag_scale / (veh.mass * spec.mass_scale)
+    u = target[:2] - rec.position[i0, :2]
+    norm = math.hypot(float(u[0]), float(u[1]))
+    if norm < 1e-9:
+        return 0.0
+    u = u / norm
+    lag = -math.expm1(-dt / sim.attitude_time_constant) if sim.attitude_time_constant > 0 else 1.0
+    step = sim.attitude_rate_limit * dt if sim.attitude_rate_limit > 0 else math.inf
+    late = int(round(spec.latency * sim.control_rate))
+    brake = [-math.copysign(veh.max_pitch, float(u[0])), -math.copysign(veh.max_roll, float(u[1]))]
+    pitch, roll = float(rec.attitude[i0, 1]), float(rec.attitude[i0, 0])
+    x = float((rec.position[i0, :2] - target[:2]) @ u)
+    vx, vy = float(rec.velocity[i0, 0]), float(rec.velocity[i0, 1])
+    direction, phase = gust_angles(np.random.default_rng(sim.seed))
+    gust_axis = (math.cos(direction), math.sin(direction))
+    t0 = float(rec.time[i0])
+    worst = x
+    for j in range(int(10.0 / dt)):  # 10 s: far beyond any stop from the campaign's speeds
+        past = i0 - late + j
+        cmd = (rec.command[past, 0], rec.command[past, 1]) if j < late and past >= 0 else brake
+        pitch += max(-step, min(step, (cmd[0] - pitch) * lag))
+        roll += max(-step, min(step, (cmd[1] - roll) * lag))
+        ax, ay = g * math.tan(pitch), g * math.tan(roll) / math.cos(pitch)
+        gust = sim.gust_amplitude * math.sin(2 * math.pi * sim.gust_frequency * (t0 + j * dt) + phase)
+        vx += dt * (ax - k * (vx - gust * gust_axis[0]))
+        vy += dt * (ay - k * (vy - gust * gust_axis[1]))
+        x += dt * (vx * u[0] + vy * u[1])
+        worst = max(worst, x)
+        if vx * u[0] + vy * u[1] < 0.0:
+            break
+    return max(0.0, worst)

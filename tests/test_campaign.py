@@ -2,6 +2,7 @@
 
 from concurrent.futures import ProcessPoolExecutor
 
+import numpy as np
 import pytest
 
 from bbmpc.experiments import campaign
@@ -179,3 +180,41 @@ def test_output_paths_are_checked_before_the_first_flight(tmp_path, capsys):
         assert err.startswith("bbmpc: error:") and err.count("\n") == 1
     assert cli.main(["campaign", "-n", "5", "--quiet", "--plot", str(tmp_path / "no" / "x.png")]) == 2
     assert cli.main(["campaign", "-n", "5", "--quiet", "--resume"]) == 2
+
+
+def test_the_native_stop_bound_equals_the_python_integration():
+    # bbmpc_sim::StopBound replaced the Python loop kept in tests/oracle.py: the same bound on
+    # campaign flights (latency, gusts, fly-throughs), to rounding.
+    from oracle import rest_overshoot_bound_python
+
+    from bbmpc.experiments import campaign as c
+
+    checked = 0
+    for seed in range(12):
+        spec = c.draw(seed)
+        veh = c.default_vehicle()
+        sim = c.SimConfig(
+            latency=spec.latency,
+            position_noise=spec.position_noise,
+            velocity_noise=spec.velocity_noise,
+            seed=seed,
+            gust_amplitude=spec.gust,
+            plant_mass=veh.mass * spec.mass_scale,
+            plant_drag=veh.drag_coefficient * spec.drag_scale,
+            thrust_to_weight=spec.thrust_to_weight,
+        )
+        m = c.mv.Maneuver("bound", spec.start, [c.mv.Waypoint(spec.target, 0.0)], duration=4.0)
+        ctrl = c.Controller(
+            veh, transition=c.RateLimitedTransition(sim.attitude_rate_limit, sim.attitude_time_constant)
+        )
+        rec = c.Simulator(veh, sim).fly(ctrl, m, initial_velocity=spec.initial_velocity)
+        target = np.asarray(spec.target)
+        near = np.flatnonzero(np.linalg.norm(rec.position - target, axis=1) < 0.7)
+        if near.size == 0:
+            continue
+        for i0 in (0, int(near[0]), int(near[0]) + 10):
+            native = c.rest_overshoot_bound(rec, i0, target, spec, sim, veh)
+            python = rest_overshoot_bound_python(rec, i0, target, spec, sim, veh)
+            assert native == pytest.approx(python, abs=1e-9), (seed, i0)
+            checked += native > 0
+    assert checked > 5

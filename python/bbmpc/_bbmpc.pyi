@@ -14,6 +14,7 @@ __all__ = [
     "_bench_update",
     "_fly",
     "_normals",
+    "_rest_overshoot_bound",
     "AxisPlan",
     "BbmpcError",
     "Command",
@@ -283,3 +284,20 @@ def _fly(
     race: dict[str, Any] | None = None,
 ) -> dict[str, Any]: ...
 def _normals(seed: int, n: int) -> npt.NDArray[np.float64]: ...
+def _rest_overshoot_bound(
+    *,
+    dt: float,
+    g: float,
+    drag_rate: float,
+    lag: float,
+    max_step: float,
+    approach: tuple[float, float],
+    along: float,
+    velocity: tuple[float, float],
+    attitude: tuple[float, float],
+    brake: tuple[float, float],
+    queued: npt.NDArray[np.float64],
+    gust: tuple[float, float, tuple[float, float], float],
+    time: float,
+    max_ticks: int,
+) -> float: ...

@@ -30,5 +30,6 @@ fn _bbmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(functions::_bench_update, m)?)?;
     m.add_function(wrap_pyfunction!(sim::_fly, m)?)?;
     m.add_function(wrap_pyfunction!(sim::_normals, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::_rest_overshoot_bound, m)?)?;
     Ok(())
 }

@@ -371,3 +371,58 @@ pub fn _normals(py: Python<'_>, seed: u64, n: usize) -> PyResult<Bound<'_, PyArr
     }
     Ok(PyArray1::from_vec(py, sim::normals(seed, n)))
 }
+
+/// Private: the campaign's stop bound (`bbmpc_sim::StopBound`; see
+/// `bbmpc.experiments.campaign.rest_overshoot_bound`, which prepares the arguments).
+/// `queued`: (N, 2) commands still in the latency pipeline, oldest first, NaN rows for none.
+#[pyfunction]
+#[pyo3(signature = (*, dt, g, drag_rate, lag, max_step, approach, along, velocity, attitude,
+    brake, queued, gust, time, max_ticks))]
+#[allow(clippy::too_many_arguments)] // one keyword per part of the stop, passed once
+pub fn _rest_overshoot_bound(
+    py: Python<'_>,
+    dt: f64,
+    g: f64,
+    drag_rate: f64,
+    lag: f64,
+    max_step: f64,
+    approach: (f64, f64),
+    along: f64,
+    velocity: (f64, f64),
+    attitude: (f64, f64),
+    brake: (f64, f64),
+    queued: numpy::PyReadonlyArray2<'_, f64>,
+    gust: (f64, f64, (f64, f64), f64),
+    time: f64,
+    max_ticks: usize,
+) -> PyResult<f64> {
+    let q = queued.as_array();
+    if q.ncols() != 2 && q.nrows() > 0 {
+        return Err(err(format!("queued must be (N, 2), got {:?}", q.shape())));
+    }
+    let finite = [dt, g, drag_rate, lag, along, time]
+        .iter()
+        .all(|x| x.is_finite());
+    if !finite || dt <= 0.0 || max_step.is_nan() || max_step <= 0.0 || max_ticks > 10_000_000 {
+        return Err(err(
+            "stop bound: finite dt > 0, g, drag, lag, position and time; max_step > 0; max_ticks <= 1e7",
+        ));
+    }
+    let bound = sim::StopBound {
+        dt,
+        g,
+        drag_rate,
+        lag,
+        max_step,
+        approach: [approach.0, approach.1],
+        along,
+        velocity: [velocity.0, velocity.1],
+        attitude: [attitude.0, attitude.1],
+        brake: [brake.0, brake.1],
+        queued: q.rows().into_iter().map(|r| [r[0], r[1]]).collect(),
+        gust: (gust.0, gust.1, [gust.2 .0, gust.2 .1], gust.3),
+        time,
+        max_ticks,
+    };
+    Ok(py.detach(|| bound.overshoot()))
+}

@@ -38,12 +38,14 @@
 #![warn(missing_docs)]
 
 pub mod attitude;
+pub mod bound;
 pub mod flight;
 pub mod maneuver;
 pub mod pid;
 pub mod plant;
 pub mod race;
 
+pub use bound::StopBound;
 pub use flight::{fly, noise_generator, normals, FlightSpec, Output, PositionController, Record};
 pub use maneuver::{Maneuver, Waypoint};
 pub use pid::{Pid, PidCommand, PidGains};

@@ -40,7 +40,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .. import maneuvers as mv
-from .._bbmpc import Controller, RateLimitedTransition, Vehicle, plan_axis
+from .._bbmpc import Controller, RateLimitedTransition, Vehicle, _rest_overshoot_bound, plan_axis
 from ..metrics import along_track, settle_time
 from ..presets import default_vehicle
 from ..record import FlightRecord
@@ -117,7 +117,6 @@ def rest_overshoot_bound(
     switch has more (g + a_z) and can beat the bound by a few centimetres.
     """
     dt = 1.0 / sim.control_rate
-    g = veh.g
     k = veh.drag_coefficient * spec.drag_scale / (veh.mass * spec.mass_scale)
     u = target[:2] - rec.position[i0, :2]
     norm = math.hypot(float(u[0]), float(u[1]))
@@ -127,28 +126,30 @@ def rest_overshoot_bound(
     lag = -math.expm1(-dt / sim.attitude_time_constant) if sim.attitude_time_constant > 0 else 1.0
     step = sim.attitude_rate_limit * dt if sim.attitude_rate_limit > 0 else math.inf
     late = int(round(spec.latency * sim.control_rate))
-    brake = [-math.copysign(veh.max_pitch, float(u[0])), -math.copysign(veh.max_roll, float(u[1]))]
-    pitch, roll = float(rec.attitude[i0, 1]), float(rec.attitude[i0, 0])
-    x = float((rec.position[i0, :2] - target[:2]) @ u)
-    vx, vy = float(rec.velocity[i0, 0]), float(rec.velocity[i0, 1])
+    # The commands still in the latency pipeline, oldest first (NaN: before the flight).
+    queued = np.full((late, 2), np.nan)
+    first = i0 - late
+    rows = np.arange(first, i0)
+    queued[rows >= 0] = rec.command[rows[rows >= 0], :2]
     direction, phase = gust_angles(np.random.default_rng(sim.seed))
-    gust_axis = (math.cos(direction), math.sin(direction))
-    t0 = float(rec.time[i0])
-    worst = x
-    for j in range(int(10.0 / dt)):  # 10 s: far beyond any stop from the campaign's speeds
-        past = i0 - late + j
-        cmd = (rec.command[past, 0], rec.command[past, 1]) if j < late and past >= 0 else brake
-        pitch += max(-step, min(step, (cmd[0] - pitch) * lag))
-        roll += max(-step, min(step, (cmd[1] - roll) * lag))
-        ax, ay = g * math.tan(pitch), g * math.tan(roll) / math.cos(pitch)
-        gust = sim.gust_amplitude * math.sin(2 * math.pi * sim.gust_frequency * (t0 + j * dt) + phase)
-        vx += dt * (ax - k * (vx - gust * gust_axis[0]))
-        vy += dt * (ay - k * (vy - gust * gust_axis[1]))
-        x += dt * (vx * u[0] + vy * u[1])
-        worst = max(worst, x)
-        if vx * u[0] + vy * u[1] < 0.0:
-            break
-    return max(0.0, worst)
+    # The integration is native (`bbmpc_sim::StopBound`; `tests/oracle.py` keeps the Python
+    # loop it replaced): 2.6 ms a flight in Python, a fifth of the campaign.
+    return _rest_overshoot_bound(
+        dt=dt,
+        g=veh.g,
+        drag_rate=k,
+        lag=lag,
+        max_step=step,
+        approach=(float(u[0]), float(u[1])),
+        along=float((rec.position[i0, :2] - target[:2]) @ u),
+        velocity=(float(rec.velocity[i0, 0]), float(rec.velocity[i0, 1])),
+        attitude=(float(rec.attitude[i0, 1]), float(rec.attitude[i0, 0])),
+        brake=(-math.copysign(veh.max_pitch, float(u[0])), -math.copysign(veh.max_roll, float(u[1]))),
+        queued=queued,
+        gust=(sim.gust_amplitude, sim.gust_frequency, (math.cos(direction), math.sin(direction)), phase),
+        time=float(rec.time[i0]),
+        max_ticks=int(10.0 / dt),  # 10 s: far beyond any stop from the campaign's speeds
+    )
 
 
 def fly(seed: int, estimation: bool = True) -> dict[str, Any]:
