@@ -193,16 +193,7 @@ def test_the_native_stop_bound_equals_the_python_integration():
     for seed in range(12):
         spec = c.draw(seed)
         veh = c.default_vehicle()
-        sim = c.SimConfig(
-            latency=spec.latency,
-            position_noise=spec.position_noise,
-            velocity_noise=spec.velocity_noise,
-            seed=seed,
-            gust_amplitude=spec.gust,
-            plant_mass=veh.mass * spec.mass_scale,
-            plant_drag=veh.drag_coefficient * spec.drag_scale,
-            thrust_to_weight=spec.thrust_to_weight,
-        )
+        sim = c.plant(spec, seed, veh)
         m = c.mv.Maneuver("bound", spec.start, [c.mv.Waypoint(spec.target, 0.0)], duration=4.0)
         ctrl = c.Controller(
             veh, transition=c.RateLimitedTransition(sim.attitude_rate_limit, sim.attitude_time_constant)

@@ -152,14 +152,9 @@ def rest_overshoot_bound(
     )
 
 
-def fly(seed: int, estimation: bool = True) -> dict[str, Any]:
-    """Fly one drawn flight with the compensated bang-bang controller, adaptive
-    (``experiments.common.ADAPTIVE``: online estimation of wind, drag, hover thrust and the
-    attitude delay, full braking through a target crossed too fast) unless `estimation` is
-    off; a result dict."""
-    spec = draw(seed)
-    veh = default_vehicle()
-    sim = SimConfig(
+def plant(spec: FlightSpec, seed: int, veh: Vehicle) -> SimConfig:
+    """The simulator of flight `seed` drawn as `spec`, for the nominal vehicle `veh`."""
+    return SimConfig(
         latency=spec.latency,
         position_noise=spec.position_noise,
         velocity_noise=spec.velocity_noise,
@@ -169,6 +164,16 @@ def fly(seed: int, estimation: bool = True) -> dict[str, Any]:
         plant_drag=veh.drag_coefficient * spec.drag_scale,
         thrust_to_weight=spec.thrust_to_weight,
     )
+
+
+def fly(seed: int, estimation: bool = True) -> dict[str, Any]:
+    """Fly one drawn flight with the compensated bang-bang controller, adaptive
+    (``experiments.common.ADAPTIVE``: online estimation of wind, drag, hover thrust and the
+    attitude delay, full braking through a target crossed too fast) unless `estimation` is
+    off; a result dict."""
+    spec = draw(seed)
+    veh = default_vehicle()
+    sim = plant(spec, seed, veh)
     dist = math.dist(spec.start, spec.target)
     # Fly through the target at the desired speed, then come back and stop there: the
     # runner switches to the rest waypoint within the usual 0.7 m threshold.
