@@ -67,8 +67,8 @@ pub use prediction::{braking_distance, predict, propagate, time_to_speed, AxisSt
 pub use solver::{Bracket, Method, Root, Solver};
 pub use tilt::{Heading, Tilt, TiltMap};
 pub use transition::{
-    AxisLosses, Compensation, Direction, LinearLoss, RateLimitedTransition, RegressionSet,
-    SecondOrderTransition, Transition, TransitionLoss,
+    AttitudeModel, AxisLosses, Compensation, Direction, LinearLoss, RateLimitedTransition,
+    RegressionSet, SecondOrderTransition, Transition, TransitionLoss,
 };
 pub use vehicle::Vehicle;
 

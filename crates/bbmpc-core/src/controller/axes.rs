@@ -63,6 +63,43 @@ impl<T: Real> Tick<T> {
     }
 }
 
+/// What levelling out costs at the end of a stop. The attitude loop does not drop a braking
+/// tilt at once: commanded level from a deceleration `a`, the vehicle still loses `a·∫ê` of
+/// speed and covers `a·∫t·ê` after its speed is gone ([`crate::AttitudeModel::step_moments`]).
+/// A stop that brakes until the speed is zero therefore ends short and backing up (Crazyflow:
+/// 8 cm back at 0.44 m/s, then the hold rang for half a second). So the braking plan aims at
+/// this speed, this far short of the target, and hands over there to the hold, which knows
+/// the tilt is still on its way (see [`super::hold::hold_accel`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LevelOut<T> {
+    /// Speed toward the target at which to level out [m/s].
+    pub speed: T,
+    /// Distance covered while levelling out [m].
+    pub distance: T,
+}
+
+impl<T: Real> LevelOut<T> {
+    /// The braking problem that levels out here: down to this speed (beyond the desired
+    /// `vd`), this far short of `problem`'s target.
+    pub fn short_of(&self, problem: AxisProblem<T>, vd: T) -> AxisProblem<T> {
+        let aimed = problem.error;
+        let left = max(
+            aimed.abs() - self.distance,
+            aimed.abs() * c(MAX_AIM_SHORT_FRACTION),
+        );
+        let left = if aimed >= T::zero() { left } else { -left };
+        AxisProblem::new(left, problem.velocity, vd + self.speed)
+    }
+
+    /// No level-out (no attitude model, a fly-through target, or not braking).
+    pub fn none() -> Self {
+        LevelOut {
+            speed: T::zero(),
+            distance: T::zero(),
+        }
+    }
+}
+
 /// What a tick's plan reports besides the acceleration.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct TickPlan<T> {
@@ -123,6 +160,7 @@ pub(crate) fn hand_over<T: Real>(
     e: &PerAxis<T>,
     v: &PerAxis<T>,
     vd: T,
+    level_out_speed: T,
     cfg: &ControllerConfig<T>,
 ) {
     let capture_radius = cfg.capture_radius;
@@ -139,7 +177,8 @@ pub(crate) fn hand_over<T: Real>(
     if overspeed {
         return;
     }
-    let slowed = st.phase == Phase::Brake && v[crit] * st.direction <= vd + c(SLOWED_SLACK);
+    let slowed = st.phase == Phase::Brake
+        && v[crit] * st.direction <= vd + level_out_speed + c(SLOWED_SLACK);
     if crossed || (slowed && e[crit].abs() <= capture_radius) {
         st.phase = Phase::Hold;
         st.integral = PerAxis::splat(T::zero());
@@ -305,6 +344,13 @@ impl<T: Real> Controller<T> {
             return Ok(full_brake);
         }
         st.brake_elapsed += cfg.dt;
+        let problem = if tick.target_speed == T::zero() && !st.overspeed {
+            // Stops level out where the lag's last braking ends at the target.
+            self.level_out_at(crit, st.last_accel[crit], model.accel_max)
+                .short_of(problem, tick.vd)
+        } else {
+            problem
+        };
         let b = brake_accel(&problem.with_hint(st.warm_brake[crit]), model, &cfg.solver)?;
         st.warm_brake[crit] = b.exact.then_some(b.accel.abs());
         out.status = if b.exact {
@@ -364,6 +410,14 @@ impl<T: Real> Controller<T> {
             }
         }
         if st.nc_braking {
+            // Levelling out with the critical axis: this one's braking tilt returns to level
+            // at the same time (see `LevelOut`).
+            let problem = if st.phase == Phase::Brake {
+                self.level_out_at(axis, st.last_accel[axis], model.accel_max)
+                    .short_of(problem, tick.vd)
+            } else {
+                problem
+            };
             let b = brake_accel(&problem.with_hint(st.warm_brake[axis]), model, &cfg.solver)?;
             st.warm_brake[axis] = b.exact.then_some(b.accel.abs());
             out.iterations += b.iterations;

@@ -23,7 +23,7 @@ use crate::tilt::{Heading, Tilt, TiltMap};
 use crate::transition::{AxisLosses, Compensation, LinearLoss};
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
-use axes::{hand_over, select_critical_axis, Tick, TickPlan};
+use axes::{hand_over, select_critical_axis, LevelOut, Tick, TickPlan};
 use state::State;
 
 /// One tick's output.
@@ -61,6 +61,9 @@ pub struct Controller<T> {
     /// The tilt limits with their tangents: constant for the vehicle, so a tick needs no
     /// tan/cos of them (the full-tilt roll acceleration is divided by cos θ, Eq. 5).
     tilts: TiltMap<T>,
+    /// The attitude loop's lag as the hold sees it [s] (see `hold::hold_accel`): the mean
+    /// delay of a small tilt step, 0 without an attitude model.
+    hold_lag: T,
 }
 
 /// The estimator, double-buffered: a tick observes into the spare and promotes it only when
@@ -134,6 +137,9 @@ struct Belief<T> {
     delay: T,
 }
 
+const VERTICAL_FF: bool = false;
+/// The tilt step [rad] whose mean delay is the hold's lag.
+const HOLD_LAG_STEP: f64 = 0.1;
 /// The disturbance is kept this far inside the full-tilt acceleration of each axis, so a
 /// move can always make progress against it.
 const MAX_DISTURBANCE_FRACTION: f64 = 0.9;
@@ -176,6 +182,10 @@ impl<T: Real> Controller<T> {
             state: State::new(),
             estimator: Estimators::new(Self::fresh_estimator(&vehicle, &config)),
             tilts: TiltMap::new(&vehicle),
+            hold_lag: match config.transition.attitude_model() {
+                Some(model) => model.step_moments(c(HOLD_LAG_STEP)).0,
+                None => T::zero(),
+            },
         })
     }
 
@@ -400,6 +410,18 @@ impl<T: Real> Controller<T> {
         st.last_sec_pitch = tilt.sec_pitch;
         let [ax, ay] = tilt.accel(self.vehicle.g);
         st.last_accel = PerAxis::new(ax, ay);
+        // The acceleration the attitude loop delivers by now: the command through the
+        // loop's lag (what the hold feeds back, see `hold::hold_accel`).
+        let lag = self.hold_lag;
+        if lag > T::zero() {
+            let dt = self.config.dt;
+            let w = dt / (lag + dt);
+            st.lagged_accel = PerAxis::from_fn(|a| {
+                st.lagged_accel[a] + (st.last_accel[a] - st.lagged_accel[a]) * w
+            });
+        } else {
+            st.lagged_accel = st.last_accel;
+        }
         if let Some(m) = st.measured.take() {
             self.compensation.learn(&m);
         }
@@ -449,7 +471,8 @@ impl<T: Real> Controller<T> {
         target_speed: T,
     ) -> Result<(Command<T>, Tilt<T>)> {
         let veh = &self.vehicle;
-        let az = hold::altitude_accel(&self.config, st, veh.g, st.target[2] - p[2], v[2]);
+        let trim = belief.vertical.is_some() && VERTICAL_FF;
+        let az = hold::altitude_accel(&self.config, st, veh.g, st.target[2] - p[2], v[2], trim);
         // With estimation, the horizontal acceleration of a tilt θ is (g + a_z + d_z)·tanθ,
         // d_z being what the estimator has learnt the vehicle really does with the thrust. The
         // plans count the *steady* lift, g + d_z plus the altitude integral's share of a_z: a
@@ -458,12 +481,25 @@ impl<T: Real> Controller<T> {
         // altitude hold made RotorPy's 6 m diagonals overshoot 0.09 -> 0.15 m; with the
         // steady lift the same hold brings them to 0.03-0.08 m). Without estimation the lift
         // stays 1.
-        let lift = match belief.vertical {
+        let (az, lift) = match belief.vertical {
+            Some(dz) if VERTICAL_FF => {
+                // The learnt hover error fed forward: the thrust's vertical part is then
+                // g + a_z whatever the mass, and the integral only trims what d_z misses.
+                let steady = self.config.altitude_ki * st.z_integral;
+                let az = (az - dz).clamp(-veh.g * c(0.8), veh.g);
+                (
+                    az,
+                    ((veh.g + steady) / veh.g).clamp(c(MIN_LIFT), c(MAX_LIFT)),
+                )
+            }
             Some(dz) => {
                 let steady = self.config.altitude_ki * st.z_integral;
-                ((veh.g + steady + dz) / veh.g).clamp(c(MIN_LIFT), c(MAX_LIFT))
+                (
+                    az,
+                    ((veh.g + steady + dz) / veh.g).clamp(c(MIN_LIFT), c(MAX_LIFT)),
+                )
             }
-            None => T::one(),
+            None => (az, T::one()),
         };
         let (e, vh) = self.heading_frame_state(st, belief, p, v);
         let model = PerAxis::from_fn(|axis| self.axis_model(axis, st.last_sec_pitch, lift, belief));
@@ -472,7 +508,8 @@ impl<T: Real> Controller<T> {
         let terminal = (m.accel_max - m.disturbance.abs()) / m.drag_rate;
         let vd = target_speed.min(terminal * c(TERMINAL_SPEED_FRACTION));
         self.observe_transition(st, &e, &vh);
-        hand_over(st, crit, &e, &vh, vd, &self.config);
+        let level_out_speed = self.level_out(st, crit, target_speed, m).speed;
+        hand_over(st, crit, &e, &vh, vd, level_out_speed, &self.config);
         let mut out = TickPlan::hold();
         let accel = if st.phase == Phase::Hold {
             hold::hold_accel(
@@ -482,6 +519,7 @@ impl<T: Real> Controller<T> {
                 &vh,
                 &belief.disturbance,
                 self.tilts.full_accel(AxisId::X),
+                self.hold_lag,
             )
         } else {
             let tick = Tick::new(e, vh, target_speed, vd, self.config.arrival_margin);
@@ -512,6 +550,48 @@ impl<T: Real> Controller<T> {
             iterations: out.iterations,
         };
         Ok((cmd, tilt))
+    }
+
+    /// What levelling out costs now (see [`LevelOut`]): while a stop re-optimises its braking
+    /// along `crit` and the transition has an attitude model; none otherwise.
+    fn level_out(
+        &self,
+        st: &State<T>,
+        crit: AxisId,
+        target_speed: T,
+        m: &AxisModel<T>,
+    ) -> LevelOut<T> {
+        // Also while the forced braking lasts: a lagging loop's modelled rotation (to within
+        // 2 %) can outlast the whole braking, and the stop then comes inside it.
+        let braking = st.phase == Phase::Brake && !st.overspeed;
+        if !braking || target_speed != T::zero() {
+            return LevelOut::none();
+        }
+        self.level_out_at(crit, st.last_accel[crit], m.accel_max)
+    }
+
+    /// What levelling `axis` out from acceleration `accel` [m/s²] costs, `accel_max` [m/s²]
+    /// being its full tilt's (none without an attitude model).
+    pub(crate) fn level_out_at(&self, axis: AxisId, accel: T, accel_max: T) -> LevelOut<T> {
+        let Some(model) = self.config.transition.attitude_model() else {
+            return LevelOut::none();
+        };
+        let a = accel.abs().min(accel_max);
+        // The tilt to undo, linear in the acceleration (only a rate limit's ramp reads it).
+        let limit = match axis {
+            AxisId::X => self.vehicle.max_pitch,
+            AxisId::Y => self.vehicle.max_roll,
+        };
+        let step = if accel_max > T::zero() {
+            limit * a / accel_max
+        } else {
+            T::zero()
+        };
+        let (m0, m1) = model.step_moments(step);
+        LevelOut {
+            speed: a * m0,
+            distance: a * m1,
+        }
     }
 
     /// Heading-frame error and velocity, predicted across the configured latency with the

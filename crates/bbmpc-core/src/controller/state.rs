@@ -61,6 +61,8 @@ pub(crate) struct State<T> {
     pub heading: Heading<T>,
     /// Horizontal acceleration of the last command in the heading frame [m/s²].
     pub last_accel: PerAxis<T>,
+    /// The last commands' acceleration through the attitude loop's lag [m/s²].
+    pub lagged_accel: PerAxis<T>,
 }
 
 impl<T: Real> State<T> {
@@ -87,6 +89,7 @@ impl<T: Real> State<T> {
             nc_brake_accel: T::zero(),
             heading: Heading::north(),
             last_accel: PerAxis::splat(T::zero()),
+            lagged_accel: PerAxis::splat(T::zero()),
         }
     }
 
@@ -100,6 +103,7 @@ impl<T: Real> State<T> {
             heading: self.heading,
             z_integral: self.z_integral,
             last_accel: self.last_accel,
+            lagged_accel: self.lagged_accel,
             ..State::new()
         }
     }

@@ -386,6 +386,31 @@ impl<T: Real> AttitudeModel<T> {
         }
     }
 
+    /// The first two moments of the tilt error's decay after a step of `step` [rad] toward
+    /// a held command, per radian of step: `(∫ê dt, ∫t·ê dt)` [s, s²], ê = error / step.
+    ///
+    /// They are what a level-out costs (see [`crate::Controller`]'s stop): commanding level
+    /// from a braking acceleration `a`, the vehicle still loses `a·∫ê` of speed and covers
+    /// `a·∫t·ê` of distance after its speed is gone, to first order in the tilt. Read as
+    /// the response's delay distribution, the moments of loops in series add (mean and
+    /// variance): a pure delay `D` gives `(D, D²/2)`, a first-order lag `τ` gives `(τ, τ²)`,
+    /// a ramp of `R` seconds `(R/2, R²/6)`, the linear second-order loop
+    /// `(2ζ/ωn, (4ζ² − 1)/ωn²)`.
+    ///
+    /// ```
+    /// use bbmpc_core::{AttitudeModel, RateLimitedTransition};
+    /// let lag = AttitudeModel::RateLimited(RateLimitedTransition { max_rate: 0.0_f64, time_constant: 0.05 });
+    /// let (m0, m1) = lag.step_moments(0.5);
+    /// assert!((m0 - 0.05).abs() < 1e-12 && (m1 - 0.0025).abs() < 1e-12);
+    /// ```
+    pub fn step_moments(&self, step: T) -> (T, T) {
+        let step = step.max(T::zero());
+        match self {
+            AttitudeModel::RateLimited(m) => m.step_moments(step),
+            AttitudeModel::SecondOrder(m) => m.step_moments(step),
+        }
+    }
+
     /// Effective delay [s] of the response to a tilt step of `step` [rad].
     pub fn effective_delay(&self, step: T) -> T {
         match self {

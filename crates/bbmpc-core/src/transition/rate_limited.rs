@@ -80,6 +80,31 @@ impl<T: Real> RateLimitedTransition<T> {
         }
     }
 
+    /// See [`crate::AttitudeModel::step_moments`]: the ramp at the rate limit while the
+    /// error exceeds `r·τ`, then the exponential tail (exact for this law).
+    pub fn step_moments(&self, step: T) -> (T, T) {
+        let tau = self.time_constant;
+        if step <= T::zero() {
+            return (T::zero(), T::zero());
+        }
+        // The error below which the lag, not the rate limit, sets the pace.
+        let knee = if self.max_rate > T::zero() {
+            (self.max_rate * tau).min(step)
+        } else {
+            step
+        };
+        let ramp = if self.max_rate > T::zero() {
+            (step - knee) / self.max_rate
+        } else {
+            T::zero()
+        };
+        let half = c::<T>(0.5);
+        let m0 = ramp * (step + knee) * half + knee * tau;
+        let m1 = step * ramp * ramp * half - self.max_rate * ramp * ramp * ramp / c(3.0)
+            + knee * (ramp * tau + tau * tau);
+        (m0 / step, m1 / step)
+    }
+
     /// Total modelled duration of a transition of size `step` [rad].
     pub fn duration(&self, step: T) -> T {
         let (t1, _) = self.ramp(step);
@@ -214,5 +239,61 @@ mod tests {
         };
         assert!(m.loss(0.5, 0.5, 9.81, 1.0).is_zero());
         assert_eq!(LinearLoss::<f64>::zero().at(3.0), TransitionLoss::default());
+    }
+
+    /// (∫ê dt, ∫t·ê dt) of the law flown by fine explicit Euler from `step` toward level.
+    fn simulated_moments(m: &RateLimitedTransition<f64>, step: f64) -> (f64, f64) {
+        let (h, mut th, mut t) = (1e-6, step, 0.0);
+        let (mut m0, mut m1) = (0.0, 0.0);
+        while t < 3.0 {
+            let e = th / step;
+            m0 += h * e;
+            m1 += h * t * e;
+            let mut rate = if m.time_constant > 0.0 {
+                -th / m.time_constant
+            } else {
+                f64::NEG_INFINITY
+            };
+            if m.max_rate > 0.0 {
+                rate = rate.max(-m.max_rate);
+            }
+            th = (th + h * rate).max(0.0);
+            t += h;
+        }
+        (m0, m1)
+    }
+
+    #[test]
+    fn step_moments_equal_the_integrated_law() {
+        for (rate, tau, step) in [
+            (0.0, 0.05, 0.5),
+            (6.0, 0.04, 0.5),
+            (6.0, 0.0, 0.5),
+            (6.0, 0.2, 0.5),
+            (8.0, 0.03, 0.1),
+        ] {
+            let m = RateLimitedTransition {
+                max_rate: rate,
+                time_constant: tau,
+            };
+            let (m0, m1) = m.step_moments(step);
+            let (s0, s1) = simulated_moments(&m, step);
+            assert!(
+                (m0 - s0).abs() < 1e-5 * (1.0 + s0 / 1e-3),
+                "{rate} {tau}: {m0} vs {s0}"
+            );
+            assert!(
+                (m1 - s1).abs() < 1e-5 * (1.0 + s1 / 1e-4),
+                "{rate} {tau}: {m1} vs {s1}"
+            );
+        }
+        assert_eq!(
+            RateLimitedTransition {
+                max_rate: 6.0,
+                time_constant: 0.04
+            }
+            .step_moments(0.0),
+            (0.0, 0.0)
+        );
     }
 }

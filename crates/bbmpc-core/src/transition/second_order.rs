@@ -154,6 +154,35 @@ impl<T: Real> SecondOrderTransition<T> {
         }
     }
 
+    /// See [`crate::AttitudeModel::step_moments`]: the pure delay in series with the loop.
+    /// Where the rate limit binds, the error first ramps down at the limit until the linear
+    /// loop's own pace (error / (2ζ/ωn)) is slower, then decays as the linear loop (as
+    /// [`crate::RateLimitedTransition`]'s law, with the linear loop's moments for its lag:
+    /// within 25 % of the integrated loop, see the tests). An under-damped loop's second
+    /// moment below zero (ζ < ½: the tilt swings past level) counts as zero.
+    pub fn step_moments(&self, step: T) -> (T, T) {
+        if step <= T::zero() {
+            return (self.delay, self.delay * self.delay * c(0.5));
+        }
+        let w = self.natural_frequency;
+        let tau = c::<T>(2.0) * self.damping / w;
+        let second =
+            ((c::<T>(4.0) * self.damping * self.damping - T::one()) / (w * w)).max(T::zero());
+        let (knee, ramp) = if self.max_rate > T::zero() {
+            let knee = (self.max_rate * tau).min(step);
+            (knee, (step - knee) / self.max_rate)
+        } else {
+            (step, T::zero())
+        };
+        let half = c::<T>(0.5);
+        let m0 = (ramp * (step + knee) * half + knee * tau) / step;
+        let m1 = (step * ramp * ramp * half - self.max_rate * ramp * ramp * ramp / c(3.0)
+            + knee * (ramp * tau + second))
+            / step;
+        let d = self.delay;
+        (d + m0, d * d * half + d * m0 + m1)
+    }
+
     /// Effective delay [s] of the response to a tilt step of `step` [rad]: the pure delay plus
     /// the centroid of the error's decay (2ζ/ωn for the linear loop, at least half a
     /// rate-limited ramp).
@@ -263,5 +292,52 @@ mod tests {
             .validate()
             .is_err());
         assert!(m.validate().is_ok());
+    }
+
+    /// (∫ê dt, ∫t·ê dt) of the loop flown by its own integrator from `step` toward level.
+    fn simulated_moments(m: &SecondOrderTransition<f64>, step: f64) -> (f64, f64) {
+        let h = 1e-5;
+        let (mut e, mut w, mut t) = (step, 0.0, m.delay);
+        // During the delay the error stays the whole step.
+        let (mut m0, mut m1) = (m.delay, m.delay * m.delay / 2.0);
+        while t < 5.0 {
+            let (e1, w1) = m.step(e, w, h);
+            let mid = (e + e1) / (2.0 * step);
+            m0 += h * mid;
+            m1 += h * (t + h / 2.0) * mid;
+            (e, w, t) = (e1, w1, t + h);
+        }
+        (m0, m1)
+    }
+
+    #[test]
+    fn step_moments_of_the_linear_loop_equal_its_integration() {
+        for (wn, zeta, delay) in [(12.6, 0.64, 0.0013), (29.3, 1.2, 0.0), (20.0, 0.8, 0.01)] {
+            let m = SecondOrderTransition {
+                natural_frequency: wn,
+                damping: zeta,
+                max_rate: 0.0,
+                delay,
+            };
+            let (m0, m1) = m.step_moments(0.5);
+            let (s0, s1) = simulated_moments(&m, 0.5);
+            assert!((m0 - s0).abs() < 1e-6, "{wn} {zeta}: {m0} vs {s0}");
+            assert!((m1 - s1).abs() < 1e-7, "{wn} {zeta}: {m1} vs {s1}");
+        }
+    }
+
+    #[test]
+    fn step_moments_with_a_rate_limit_stay_near_the_integration() {
+        // The ramp is an approximation of the rate-limited loop: within 25 % of its flight.
+        let m = SecondOrderTransition {
+            natural_frequency: 25.0,
+            damping: 0.9,
+            max_rate: 3.0,
+            delay: 0.0,
+        };
+        let (m0, m1) = m.step_moments(0.5);
+        let (s0, s1) = simulated_moments(&m, 0.5);
+        assert!((m0 / s0 - 1.0).abs() < 0.25, "{m0} vs {s0}");
+        assert!((m1 / s1 - 1.0).abs() < 0.25, "{m1} vs {s1}");
     }
 }
