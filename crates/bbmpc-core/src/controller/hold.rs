@@ -10,8 +10,6 @@ const ALTITUDE_INTEGRAL_BAND: f64 = 1.0;
 /// ... and below this climb rate [m/s], so climbs do not wind it up but a 30 % mass error
 /// is still trimmed out.
 const ALTITUDE_INTEGRAL_MAX_CLIMB: f64 = 0.25;
-/// The integrand's bound [m] when the hover error is fed forward.
-const TRIM_INTEGRAND_LIMIT: f64 = 0.05;
 /// Bound on |∫e_z| [m·s].
 const ALTITUDE_INTEGRAL_LIMIT: f64 = 1.0;
 /// Descents are commanded at no more than this fraction of g (thrust stays positive).
@@ -24,15 +22,10 @@ pub(crate) fn altitude_accel<T: Real>(
     g: T,
     ez: T,
     vz: T,
-    trim_only: bool,
 ) -> T {
     let lim: T = c(ALTITUDE_INTEGRAL_LIMIT);
     if ez.abs() <= c(ALTITUDE_INTEGRAL_BAND) && vz.abs() <= c(ALTITUDE_INTEGRAL_MAX_CLIMB) {
-        // With the hover error fed forward the integral trims a residual: a bounded
-        // integrand keeps the start of an altitude step from winding it up.
-        let band: T = c(TRIM_INTEGRAND_LIMIT);
-        let ei = if trim_only { ez.clamp(-band, band) } else { ez };
-        st.z_integral = (st.z_integral + ei * cfg.dt).clamp(-lim, lim);
+        st.z_integral = (st.z_integral + ez * cfg.dt).clamp(-lim, lim);
     }
     let az = cfg.altitude_kp * ez - cfg.altitude_kd * vz + cfg.altitude_ki * st.z_integral;
     az.clamp(-g * c(MAX_DESCENT_FRACTION_OF_G), g)

@@ -137,7 +137,6 @@ struct Belief<T> {
     delay: T,
 }
 
-const VERTICAL_FF: bool = false;
 /// The tilt step [rad] whose mean delay is the hold's lag.
 const HOLD_LAG_STEP: f64 = 0.1;
 /// The disturbance is kept this far inside the full-tilt acceleration of each axis, so a
@@ -471,8 +470,7 @@ impl<T: Real> Controller<T> {
         target_speed: T,
     ) -> Result<(Command<T>, Tilt<T>)> {
         let veh = &self.vehicle;
-        let trim = belief.vertical.is_some() && VERTICAL_FF;
-        let az = hold::altitude_accel(&self.config, st, veh.g, st.target[2] - p[2], v[2], trim);
+        let az = hold::altitude_accel(&self.config, st, veh.g, st.target[2] - p[2], v[2]);
         // With estimation, the horizontal acceleration of a tilt θ is (g + a_z + d_z)·tanθ,
         // d_z being what the estimator has learnt the vehicle really does with the thrust. The
         // plans count the *steady* lift, g + d_z plus the altitude integral's share of a_z: a
@@ -481,25 +479,12 @@ impl<T: Real> Controller<T> {
         // altitude hold made RotorPy's 6 m diagonals overshoot 0.09 -> 0.15 m; with the
         // steady lift the same hold brings them to 0.03-0.08 m). Without estimation the lift
         // stays 1.
-        let (az, lift) = match belief.vertical {
-            Some(dz) if VERTICAL_FF => {
-                // The learnt hover error fed forward: the thrust's vertical part is then
-                // g + a_z whatever the mass, and the integral only trims what d_z misses.
-                let steady = self.config.altitude_ki * st.z_integral;
-                let az = (az - dz).clamp(-veh.g * c(0.8), veh.g);
-                (
-                    az,
-                    ((veh.g + steady) / veh.g).clamp(c(MIN_LIFT), c(MAX_LIFT)),
-                )
-            }
+        let lift = match belief.vertical {
             Some(dz) => {
                 let steady = self.config.altitude_ki * st.z_integral;
-                (
-                    az,
-                    ((veh.g + steady + dz) / veh.g).clamp(c(MIN_LIFT), c(MAX_LIFT)),
-                )
+                ((veh.g + steady + dz) / veh.g).clamp(c(MIN_LIFT), c(MAX_LIFT))
             }
-            None => (az, T::one()),
+            None => T::one(),
         };
         let (e, vh) = self.heading_frame_state(st, belief, p, v);
         let model = PerAxis::from_fn(|axis| self.axis_model(axis, st.last_sec_pitch, lift, belief));
