@@ -363,6 +363,40 @@ impl<T: Real> Controller<T> {
         Ok(b.accel)
     }
 
+    /// After a stop's hand-over, the non-critical axis' braking while it is still on its way
+    /// down to its own level-out speed (the critical axis hands over at its level-out speed,
+    /// which can come while the other still brakes: a soft hold let that axis coast 2 cm past
+    /// its target); `None` once it is there, and from then on.
+    pub(crate) fn finish_non_critical(
+        &self,
+        st: &mut State<T>,
+        axis: AxisId,
+        tick: &Tick<T>,
+        model: &AxisModel<T>,
+    ) -> Option<T> {
+        if !st.nc_braking || tick.target_speed != T::zero() {
+            return None;
+        }
+        let (e, v) = (tick.e[axis], tick.v[axis]);
+        let lo = self.level_out_at(axis, st.last_accel[axis], model.accel_max);
+        if e * v <= T::zero() || v.abs() <= lo.speed + c(SLOWED_SLACK) {
+            st.nc_braking = false;
+            return None;
+        }
+        let problem = lo.short_of(
+            AxisProblem::new(self.aim(e, tick, axis), v, T::zero()),
+            T::zero(),
+        );
+        let b = brake_accel(
+            &problem.with_hint(st.warm_brake[axis]),
+            model,
+            &self.config.solver,
+        )
+        .ok()?;
+        st.warm_brake[axis] = b.exact.then_some(b.accel.abs());
+        Some(b.accel)
+    }
+
     /// The non-critical axis' acceleration: for stop targets a minimum-effort profile that
     /// arrives at rest at the critical ETA (flipped early by the attitude delay, then its
     /// braking re-optimised); for fly-through targets the paper's constant angle.

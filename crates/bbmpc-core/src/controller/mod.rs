@@ -497,7 +497,7 @@ impl<T: Real> Controller<T> {
         hand_over(st, crit, &e, &vh, vd, level_out_speed, &self.config);
         let mut out = TickPlan::hold();
         let accel = if st.phase == Phase::Hold {
-            hold::hold_accel(
+            let mut acc = hold::hold_accel(
                 &self.config,
                 st,
                 &e,
@@ -505,7 +505,16 @@ impl<T: Real> Controller<T> {
                 &belief.disturbance,
                 self.tilts.full_accel(AxisId::X),
                 self.hold_lag,
-            )
+            );
+            if st.nc_braking {
+                let nc = crit.other();
+                let tick = Tick::new(e, vh, target_speed, vd, self.config.arrival_margin);
+                let nc_model = self.axis_model(nc, st.last_sec_pitch, lift, belief);
+                if let Some(a) = self.finish_non_critical(st, nc, &tick, &nc_model) {
+                    acc[nc] = a;
+                }
+            }
+            acc
         } else {
             let tick = Tick::new(e, vh, target_speed, vd, self.config.arrival_margin);
             let mut acc = PerAxis::splat(T::zero());
