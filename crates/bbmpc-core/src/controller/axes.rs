@@ -364,9 +364,11 @@ impl<T: Real> Controller<T> {
     }
 
     /// After a stop's hand-over, the non-critical axis' braking while it is still on its way
-    /// down to its own level-out speed (the critical axis hands over at its level-out speed,
-    /// which can come while the other still brakes: a soft hold let that axis coast 2 cm past
-    /// its target); `None` once it is there, and from then on.
+    /// down to its own level-out speed: the critical axis hands over at its level-out speed,
+    /// which can come while the other still brakes (a soft hold let that axis coast 2 cm past
+    /// its target). It keeps the braking its re-optimisation chose last (re-solving it on
+    /// each hold tick cost the Cortex-M4F's hold ticks 1,221 → 2,890 instructions); `None`
+    /// once it is at its level-out speed, and from then on.
     pub(crate) fn finish_non_critical(
         &self,
         st: &mut State<T>,
@@ -378,23 +380,15 @@ impl<T: Real> Controller<T> {
             return None;
         }
         let (e, v) = (tick.e[axis], tick.v[axis]);
-        let lo = self.level_out_at(axis, st.last_accel[axis], model.accel_max);
-        if e * v <= T::zero() || v.abs() <= lo.speed + c(SLOWED_SLACK) {
+        let lo = self.level_out_at(axis, st.nc_brake_accel, model.accel_max);
+        // Braking still opposes the motion toward the target, and the speed is above the
+        // level-out's.
+        let braking = st.nc_brake_accel * v < T::zero();
+        if !braking || e * v <= T::zero() || v.abs() <= lo.speed + c(SLOWED_SLACK) {
             st.nc_braking = false;
             return None;
         }
-        let problem = lo.short_of(
-            AxisProblem::new(self.aim(e, tick, axis), v, T::zero()),
-            T::zero(),
-        );
-        let b = brake_accel(
-            &problem.with_hint(st.warm_brake[axis]),
-            model,
-            &self.config.solver,
-        )
-        .ok()?;
-        st.warm_brake[axis] = b.exact.then_some(b.accel.abs());
-        Some(b.accel)
+        Some(st.nc_brake_accel)
     }
 
     /// The non-critical axis' acceleration: for stop targets a minimum-effort profile that
