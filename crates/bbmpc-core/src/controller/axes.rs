@@ -20,6 +20,8 @@ const AXIS_SWITCH_MARGIN: f64 = 0.05;
 const SLOWED_SLACK: f64 = 0.02;
 /// The switch is commanded when it is due within this fraction of a tick.
 const SWITCH_WITHIN_TICKS: f64 = 0.5;
+/// A level-out's speed stays below this fraction of the terminal speed.
+const LEVEL_OUT_TERMINAL_FRACTION: f64 = 0.5;
 /// The aim-short margin never takes more than this fraction of the remaining error.
 const MAX_AIM_SHORT_FRACTION: f64 = 0.5;
 
@@ -80,15 +82,20 @@ pub(crate) struct LevelOut<T> {
 
 impl<T: Real> LevelOut<T> {
     /// The braking problem that levels out here: down to this speed (beyond the desired
-    /// `vd`), this far short of `problem`'s target.
-    pub fn short_of(&self, problem: AxisProblem<T>, vd: T) -> AxisProblem<T> {
+    /// `vd`), this far short of `problem`'s target. The speed stays below `model`'s terminal
+    /// speed (a plan cannot aim at more; a heavily damped vehicle can have a level-out speed
+    /// above it).
+    pub fn short_of(&self, problem: AxisProblem<T>, vd: T, model: &AxisModel<T>) -> AxisProblem<T> {
         let aimed = problem.error;
         let left = max(
             aimed.abs() - self.distance,
             aimed.abs() * c(MAX_AIM_SHORT_FRACTION),
         );
         let left = if aimed >= T::zero() { left } else { -left };
-        AxisProblem::new(left, problem.velocity, vd + self.speed)
+        let terminal = (model.accel_max - model.disturbance.abs()) / model.drag_rate;
+        let most = terminal * c(LEVEL_OUT_TERMINAL_FRACTION);
+        let speed = max(vd, min(vd + self.speed, most));
+        AxisProblem::new(left, problem.velocity, speed)
     }
 
     /// No level-out (no attitude model, a fly-through target, or not braking).
@@ -347,7 +354,7 @@ impl<T: Real> Controller<T> {
         let problem = if tick.target_speed == T::zero() && !st.overspeed {
             // Stops level out where the lag's last braking ends at the target.
             self.level_out_at(crit, st.last_accel[crit], model.accel_max)
-                .short_of(problem, tick.vd)
+                .short_of(problem, tick.vd, model)
         } else {
             problem
         };
@@ -442,7 +449,7 @@ impl<T: Real> Controller<T> {
             // at the same time (see `LevelOut`).
             let problem = if st.phase == Phase::Brake {
                 self.level_out_at(axis, st.last_accel[axis], model.accel_max)
-                    .short_of(problem, tick.vd)
+                    .short_of(problem, tick.vd, model)
             } else {
                 problem
             };
