@@ -86,12 +86,7 @@ impl<T: Real> LevelOut<T> {
     /// speed (a plan cannot aim at more; a heavily damped vehicle can have a level-out speed
     /// above it).
     pub fn short_of(&self, problem: AxisProblem<T>, vd: T, model: &AxisModel<T>) -> AxisProblem<T> {
-        let aimed = problem.error;
-        let left = max(
-            aimed.abs() - self.distance,
-            aimed.abs() * c(MAX_AIM_SHORT_FRACTION),
-        );
-        let left = if aimed >= T::zero() { left } else { -left };
+        let left = short_by(problem.error, self.distance);
         let terminal = (model.accel_max - model.disturbance.abs()) / model.drag_rate;
         let most = terminal * c(LEVEL_OUT_TERMINAL_FRACTION);
         let speed = max(vd, min(vd + self.speed, most));
@@ -104,6 +99,16 @@ impl<T: Real> LevelOut<T> {
             speed: T::zero(),
             distance: T::zero(),
         }
+    }
+}
+
+/// The error `err` [m] shortened by `by` [m], by at most `MAX_AIM_SHORT_FRACTION` of it.
+fn short_by<T: Real>(err: T, by: T) -> T {
+    let short = max(err.abs() - by, err.abs() * c(MAX_AIM_SHORT_FRACTION));
+    if err >= T::zero() {
+        short
+    } else {
+        -short
     }
 }
 
@@ -202,15 +207,7 @@ impl<T: Real> Controller<T> {
         if tick.target_speed != T::zero() {
             return err;
         }
-        let short = max(
-            err.abs() - tick.margin[axis],
-            err.abs() * c(MAX_AIM_SHORT_FRACTION),
-        );
-        if err >= T::zero() {
-            short
-        } else {
-            -short
-        }
+        short_by(err, tick.margin[axis])
     }
 
     /// A full flip of `axis`, from +tilt limit to −tilt limit [rad].
@@ -376,18 +373,19 @@ impl<T: Real> Controller<T> {
     /// its target). It keeps the braking its re-optimisation chose last (re-solving it on
     /// each hold tick cost the Cortex-M4F's hold ticks 1,221 → 2,890 instructions); `None`
     /// once it is at its level-out speed, and from then on.
+    /// `e`, `v` are the axis' error and velocity, `accel_max` its full tilt's acceleration.
     pub(crate) fn finish_non_critical(
         &self,
         st: &mut State<T>,
         axis: AxisId,
-        tick: &Tick<T>,
-        model: &AxisModel<T>,
+        (e, v): (T, T),
+        target_speed: T,
+        accel_max: T,
     ) -> Option<T> {
-        if !st.nc_braking || tick.target_speed != T::zero() {
+        if !st.nc_braking || target_speed != T::zero() {
             return None;
         }
-        let (e, v) = (tick.e[axis], tick.v[axis]);
-        let lo = self.level_out_at(axis, st.nc_brake_accel, model.accel_max);
+        let lo = self.level_out_at(axis, st.nc_brake_accel, accel_max);
         // Braking still opposes the motion toward the target, and the speed is above the
         // level-out's.
         let braking = st.nc_brake_accel * v < T::zero();

@@ -508,9 +508,11 @@ impl<T: Real> Controller<T> {
             );
             if st.nc_braking {
                 let nc = crit.other();
-                let tick = Tick::new(e, vh, target_speed, vd, self.config.arrival_margin);
-                let nc_model = self.axis_model(nc, st.last_sec_pitch, lift, belief);
-                if let Some(a) = self.finish_non_critical(st, nc, &tick, &nc_model) {
+                let accel_max = self
+                    .axis_model(nc, st.last_sec_pitch, lift, belief)
+                    .accel_max;
+                let state = (e[nc], vh[nc]);
+                if let Some(a) = self.finish_non_critical(st, nc, state, target_speed, accel_max) {
                     acc[nc] = a;
                 }
             }
