@@ -127,6 +127,38 @@ def test_bad_values_are_usage_errors(args):
     assert e.value.code == 2
 
 
+def test_set_changes_the_bang_bang_configuration_only(suite, capsys):
+    # Holding half the braking authority in reserve stops short and later; the PID is untouched.
+    reserved = dr.run(dr.Setup(changes=(("brake_reserve", 0.5),)), n=4)
+    for kind, slower in (("bangbang-adaptive", True), ("pid", False)):
+        for a, b in zip(suite.of(kind), reserved.of(kind)):
+            assert (b["arrival_time"] > a["arrival_time"]) if slower else (cli.to_json(b) == cli.to_json(a))
+    assert cli.main(["directions", "-n", "4", "--json", "--quiet", "--set", "brake_reserve=0.5"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["setup"]["changes"] == [["brake_reserve", 0.5]]
+    assert got["flights"] == json.loads(cli.to_json(reserved.flights))
+    # A tuple option, and the unchanged preset for the rest.
+    cfg = dr.Setup(changes=(("altitude_gains", (10.0, 6.0)),)).adaptive()
+    assert cfg["altitude_gains"] == (10.0, 6.0) and cfg["brake_reserve"] == 0.03
+
+
+@pytest.mark.parametrize(
+    "setting,message",
+    [
+        ("brake_reserve", "expected NAME=VALUE"),
+        ("=1", "expected NAME=VALUE"),
+        ("brake_reserve=fast", "is not a number"),
+        ("warp_drive=1", "not a Controller option"),
+        ("brake_reserve=0.9", "brake_reserve"),
+        ("altitude_gains=(1,)", "altitude_gains"),
+    ],
+)
+def test_set_errors_name_the_setting(setting, message, capsys):
+    assert cli.main(["directions", "-n", "1", "--set", setting]) == 2
+    err = capsys.readouterr().err
+    assert "error" in err and message in err
+
+
 def test_api_errors_are_value_errors():
     with pytest.raises(ValueError, match="sim"):
         dr.run(dr.Setup(sim="gazebo"), n=1)

@@ -19,6 +19,7 @@ The studies live in ``bbmpc.experiments``; this module only parses, calls and pr
 from __future__ import annotations
 
 import argparse
+import ast
 import csv
 import json
 import math
@@ -766,11 +767,24 @@ DIRECTIONS_FLIGHT_COLUMNS: list[Column] = [
 ]
 
 
+def parse_setting(text: str) -> tuple[str, Any]:
+    """``NAME=VALUE`` (VALUE a Python literal: a number, a tuple, True/False) as a pair."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip().isidentifier():
+        raise ValueError(f"--set: expected NAME=VALUE, got {text!r}")
+    try:
+        parsed = ast.literal_eval(value.strip())
+    except (ValueError, SyntaxError):
+        raise ValueError(f"--set {name.strip()}: {value.strip()!r} is not a number, tuple or bool") from None
+    return name.strip(), parsed
+
+
 def cmd_directions(a: argparse.Namespace) -> int:
     from .experiments import directions as dr
     from .pid import PidGains
 
-    setup = dr.Setup(a.sim, a.loop or "first", a.offmodel, a.wind, a.wind_share, a.model)
+    changes = tuple(parse_setting(x) for x in a.set or ())
+    setup = dr.Setup(a.sim, a.loop or "first", a.offmodel, a.wind, a.wind_share, a.model, changes)
     setup.check()
     if a.pid_gains and a.tune_pid:
         raise ValueError("--pid-gains and --tune-pid: give one or the other")
@@ -804,6 +818,8 @@ def cmd_directions(a: argparse.Namespace) -> int:
     where = where.replace("coupled-order", "coupled")
     if setup.sim == "own":
         where += f", {setup.model} model"
+    if setup.changes:
+        where += ", bang-bang with " + ", ".join(f"{k}={v!r}" for k, v in setup.changes)
     print(
         f"{a.n} moves per controller in {where}{', off-model plants' if a.offmodel else ''}{wind} "
         f"({time.perf_counter() - t0:.0f} s); PID kp_pos={gains.kp_pos:g}, kp_vel={gains.kp_vel:g}, "
@@ -1137,6 +1153,14 @@ def build_parser() -> OneLineErrors:
         help="refine the PID for settle time now (own: ~10 s; Crazyflow ~25 min, RotorPy ~40 min)",
     )
     dp.add_argument("--per-flight", action="store_true", help="also print every flight")
+    dp.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        help="change one option of the bang-bang controller's adaptive configuration (a keyword "
+        "of bbmpc.Controller, SI units and radians; a Python literal: --set brake_reserve=0.08 "
+        "--set altitude_gains=(12,7)); repeatable",
+    )
     dp.set_defaults(func=cmd_directions)
 
     rp = sub.add_parser(

@@ -4,7 +4,7 @@ fly-and-average loop that turns flights into table rows."""
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from typing import Any, Callable, Union
@@ -16,6 +16,7 @@ from .._bbmpc import Controller, OnlineTransition, RateLimitedTransition, Vehicl
 from ..maneuvers import Maneuver
 from ..metrics import ArrivalMetrics, lap_metrics, record_arrival_metrics
 from ..pid import PidController
+from ..presets import default_vehicle
 from ..record import FlightRecord
 from ..sim import SimConfig
 from ..transition import RegressionTransition
@@ -54,6 +55,23 @@ helped there: (12, 7) with the old integral gain 3 had settled later (4.59 → 5
 a stiffer (32, 11) off-model (the noisy thrust it commands enters the horizontal model). A
 narrower integral band (0.15 m) left campaign plants with 30 % mass error outside it (79 %
 success); integrating during climbs (|v_z| ≤ 1 m/s) wound up (settle 2.10 → 2.84 s)."""
+
+
+def adaptive_with(changes: Mapping[str, Any]) -> dict[str, Any]:
+    """``ADAPTIVE`` with `changes` (keyword arguments of :class:`bbmpc.Controller`) applied —
+    what ``bbmpc directions --set NAME=VALUE`` flies. A name the controller does not take or a
+    value out of its range is a ``ValueError`` that names it (checked on the reference
+    vehicle, so a suite fails before its first flight, not in a worker)."""
+    config = {**ADAPTIVE, **changes}
+    for name, value in changes.items():
+        try:
+            Controller(default_vehicle(), **{name: value})
+        except TypeError:
+            raise ValueError(f"set: {name!r} is not a Controller option") from None
+        except ValueError as e:
+            raise ValueError(f"set: {name}={value!r}: {e}") from None
+    return config
+
 
 ONLINE_DURATION = 0.335
 """Forced braking of the online mode [s] when ``online`` is given without a duration: the

@@ -6,7 +6,7 @@ grid and a refinement. No hand margin anywhere: the default 3 cm arrival margin.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from typing import Any, Callable
 
 from .. import crazyflow_sim as cs
@@ -39,7 +39,14 @@ def vehicle(tilt_deg: float = 30.0) -> Vehicle:
     return cs.identified().vehicle(math.radians(tilt_deg), g=9.81)
 
 
-def controller(kind: str, tilt_deg: float = 30.0, pid_gains: PidGains = PID_GAINS) -> Any:
+def controller(
+    kind: str,
+    tilt_deg: float = 30.0,
+    pid_gains: PidGains = PID_GAINS,
+    adaptive: Mapping[str, Any] = ADAPTIVE,
+) -> Any:
+    """A controller by name (``CONTROLLERS``); ``bangbang-adaptive`` flies in the `adaptive`
+    configuration (default ``ADAPTIVE``)."""
     veh = vehicle(tilt_deg)
     dt = 1.0 / cs.RATE
     if kind == "pid":
@@ -47,8 +54,8 @@ def controller(kind: str, tilt_deg: float = 30.0, pid_gains: PidGains = PID_GAIN
     if kind == "bangbang":
         return Controller(veh, dt=dt)
     if kind in ("bangbang-2nd", "bangbang-adaptive"):
-        adaptive: dict[str, Any] = ADAPTIVE if kind == "bangbang-adaptive" else {}
-        return Controller(veh, transition=cs.identified().transition(), dt=dt, **adaptive)
+        config = adaptive if kind == "bangbang-adaptive" else {}
+        return Controller(veh, transition=cs.identified().transition(), dt=dt, **config)
     raise ValueError(f"unknown controller {kind!r}; known: {', '.join(CONTROLLERS)}")
 
 

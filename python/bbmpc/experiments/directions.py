@@ -68,7 +68,7 @@ from ..presets import default_vehicle
 from ..record import FlightRecord
 from ..sim import SimConfig, Simulator
 from . import offmodel
-from .common import ADAPTIVE
+from .common import adaptive_with
 
 SIMS = ("own", "rotorpy", "crazyflow")
 LOOPS = ("first", "second", "coupled")
@@ -167,6 +167,13 @@ class Setup:
     wind_share: float = 1.0
     model: str = "identified"
     """See ``MODELS``; own simulator only."""
+    changes: tuple[tuple[str, Any], ...] = ()
+    """(name, value) changes to the bang-bang controller's ``ADAPTIVE`` configuration
+    (``--set NAME=VALUE``): keyword arguments of :class:`bbmpc.Controller`."""
+
+    def adaptive(self) -> dict[str, Any]:
+        """The bang-bang controller's configuration: ``ADAPTIVE`` with the changes."""
+        return adaptive_with(dict(self.changes))
 
     def check(self) -> None:
         if self.sim not in SIMS:
@@ -189,6 +196,7 @@ class Setup:
             raise ValueError("wind: offmodel draws its own wind (0-1.5 m/s); give one or the other")
         if self.wind > 0 and self.sim == "crazyflow":
             raise ValueError("wind: the Crazyflow adapter has no wind")
+        self.adaptive()
 
     def wind_of(self, move: Move) -> tuple[float, float, float]:
         if self.wind == 0 or not windy(move.seed, self.wind_share):
@@ -300,14 +308,16 @@ def _fly_own(setup: Setup, kind: str, gains: PidGains, m: mv.Maneuver, plant: Si
     if kind == "pid":
         ctrl: Any = PidController(veh, gains, dt=dt)
     elif setup.model == "exact":
-        ctrl = Controller(veh, transition=exact_model(setup.loop), dt=dt, **ADAPTIVE)
+        ctrl = Controller(veh, transition=exact_model(setup.loop), dt=dt, **setup.adaptive())
     else:
         gveh, tr = own_model(setup.loop)
-        ctrl = Controller(gveh, transition=tr, dt=dt, **ADAPTIVE)
+        ctrl = Controller(gveh, transition=tr, dt=dt, **setup.adaptive())
     return Simulator(veh, plant).fly(ctrl, m)
 
 
-def _fly_rotorpy(kind: str, gains: PidGains, m: mv.Maneuver, wind: Sequence[float]) -> FlightRecord:
+def _fly_rotorpy(
+    kind: str, gains: PidGains, m: mv.Maneuver, wind: Sequence[float], adaptive: dict[str, Any]
+) -> FlightRecord:
     from .. import rotorpy_sim as rs
     from . import rotorpy as rc
 
@@ -315,7 +325,7 @@ def _fly_rotorpy(kind: str, gains: PidGains, m: mv.Maneuver, wind: Sequence[floa
     if kind == "pid":
         ctrl: Any = PidController(veh, gains, dt=1.0 / ROTORPY_RATE)
     else:
-        ctrl = rc.controller("bangbang-adaptive", veh, idn, ROTORPY_RATE, "hummingbird")
+        ctrl = rc.controller("bangbang-adaptive", veh, idn, ROTORPY_RATE, "hummingbird", adaptive=adaptive)
     return rs.fly(ctrl, m, vehicle="hummingbird", rate=ROTORPY_RATE, duration=m.duration, wind=wind)
 
 
@@ -326,11 +336,15 @@ def _rotorpy_setup() -> tuple[Vehicle, Any]:
     return rc.setup("hummingbird", 30.0)
 
 
-def _fly_crazyflow(kind: str, gains: PidGains, m: mv.Maneuver) -> FlightRecord:
+def _fly_crazyflow(kind: str, gains: PidGains, m: mv.Maneuver, adaptive: dict[str, Any]) -> FlightRecord:
     from .. import crazyflow_sim as cs
     from . import crazyflow as cc
 
-    ctrl = cc.controller(kind, 30.0, gains) if kind == "pid" else cc.controller("bangbang-adaptive")
+    ctrl = (
+        cc.controller(kind, 30.0, gains)
+        if kind == "pid"
+        else cc.controller("bangbang-adaptive", adaptive=adaptive)
+    )
     return cs.fly(ctrl, m, duration=m.duration)
 
 
@@ -343,8 +357,8 @@ def fly_record(setup: Setup, kind: str, move: Move, gains: PidGains | None = Non
     if setup.sim == "own":
         return _fly_own(setup, kind, g, m, own_plant(setup, move))
     if setup.sim == "rotorpy":
-        return _fly_rotorpy(kind, g, m, setup.wind_of(move))
-    return _fly_crazyflow(kind, g, m)
+        return _fly_rotorpy(kind, g, m, setup.wind_of(move), setup.adaptive())
+    return _fly_crazyflow(kind, g, m, setup.adaptive())
 
 
 def optimum_time(setup: Setup, move: Move) -> float:

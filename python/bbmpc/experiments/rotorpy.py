@@ -5,7 +5,7 @@ controller on its minimum-snap trajectory at the same tilt limit."""
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from typing import Any, Callable
 
 from .. import maneuvers as mv
@@ -73,12 +73,15 @@ def controller(
     rate: float,
     vehicle: str,
     arrival_margin: float = ARRIVAL_MARGIN,
+    adaptive: Mapping[str, Any] = ADAPTIVE,
 ) -> Any:
+    """A controller by name (``CONTROLLERS``); ``bangbang-adaptive`` flies in the `adaptive`
+    configuration (default ``ADAPTIVE``)."""
     dt = 1.0 / rate
     if kind in ("bangbang-2nd", "bangbang-adaptive"):
         gveh, tr = generic_model(vehicle, math.degrees(veh.max_pitch))
-        adaptive: dict[str, Any] = ADAPTIVE if kind == "bangbang-adaptive" else {}
-        return Controller(gveh, transition=tr, dt=dt, **adaptive)
+        config = adaptive if kind == "bangbang-adaptive" else {}
+        return Controller(gveh, transition=tr, dt=dt, **config)
     if kind == "pid":
         return PidController(veh, PID_GAINS.get(vehicle, PidGains()), dt=dt)
     if kind == "bangbang":
