@@ -31,7 +31,8 @@ vehicle and the second-order attitude loop :func:`bbmpc.identify` fits to an ope
 of the (nominal, calm) simulator (pitch steps of ±30° and a diagonal flip, so a coupled loop
 is identified as one: its identification takes ~40 s, the others' ~5 s), the ``ADAPTIVE``
 preset (estimation on, overspeed braking), the measured attitude passed each tick (in the own
-simulator `model` ``exact`` gives it the nominal loop's own law instead: see ``MODELS``);
+simulator `model` ``exact`` gives it the nominal loop's own law instead: see ``MODELS``;
+``Setup.changes`` — ``bbmpc directions --set NAME=VALUE`` — change options of that preset);
 and ``pid`` — the native cascaded PID with its integral terms (velocity loop ``ki_vel`` 0.5
 on ±1 m of integral, altitude ``ki_z`` 3), its ``kp_pos`` / ``kp_vel`` and then its altitude
 ``kp_z`` / ``kd_z`` refined per simulator for the earliest mean 3-D settle time
