@@ -293,10 +293,22 @@ impl<T: Real> Estimator<T> {
     /// the measured world-frame velocity `v` [m/s] (z up). With the measured `attitude`
     /// (pitch, roll [rad] in the heading frame of the last command) it also learns the
     /// attitude loop's delay beyond the model ([`crate::attitude_delay`]).
+    /// Numerically lost (never seen: a NaN or an infinity anywhere), it keeps the last good
+    /// belief.
+    pub fn observe(&mut self, v: [T; 3], attitude: Option<[T; 2]>, dt: T) {
+        let before = *self;
+        if !self.advance(v, attitude, dt) {
+            *self = before;
+        }
+    }
+
+    /// [`Estimator::observe`] without keeping the belief it started from: whether the belief
+    /// stayed finite; if not, the caller restores it (the controller's double buffer has it
+    /// already, so its tick needs no second copy).
     // Kept out of line: its 5×5 temporaries would otherwise enlarge the caller's stack frame
     // (the controller's update) by ~800 B whether or not estimation is on.
     #[inline(never)]
-    pub fn observe(&mut self, v: [T; 3], attitude: Option<[T; 2]>, dt: T) {
+    pub(crate) fn advance(&mut self, v: [T; 3], attitude: Option<[T; 2]>, dt: T) -> bool {
         let cfg = self.config;
         let r = cfg.velocity_noise * cfg.velocity_noise;
         let [vx, vy, vz] = v;
@@ -310,9 +322,8 @@ impl<T: Real> Estimator<T> {
             if let Some(measured) = attitude {
                 self.delay.observe(false, self.attitude, measured, dt);
             }
-            return;
+            return true;
         }
-        let before = (self.x, self.p, self.z, self.pz, self.delay);
         let learning = self.learning();
         self.predict(dt);
         self.correct([vx, vy], r);
@@ -324,11 +335,7 @@ impl<T: Real> Estimator<T> {
         // One sum instead of 36 tests: a NaN or an infinity anywhere makes it non-finite
         // (an overflow of finite entries too, which no bounded estimate reaches).
         let total = self.x.sum() + self.p.sum() + self.z.sum() + self.pz.sum() + self.delay.delay();
-        let finite = total.is_finite();
-        if !finite {
-            // Numerically lost (never seen): keep the last good belief.
-            (self.x, self.p, self.z, self.pz, self.delay) = before;
-        }
+        total.is_finite()
     }
 
     /// The vertical filter: predict with the altitude command, correct with v_z.
@@ -752,6 +759,26 @@ mod tests {
         // Once the lagged command has caught up (and the settle time passed), it learns again.
         let later = updates_at(&mut est, 512, 0.3 * veh.g);
         assert!(later > just_after + 300, "{later} vs {just_after}");
+    }
+
+    #[test]
+    fn a_numerically_lost_tick_keeps_the_last_good_belief() {
+        let veh = vehicle();
+        let dt = 1.0 / 512.0;
+        let mut est = Estimator::new(&veh, dt, None, EstimatorConfig::default());
+        let level = Tilt::from_angles(0.0, 0.0);
+        for _ in 0..300 {
+            est.observe([0.1, 0.0, 0.0], None, dt);
+            est.command(&veh, &level, 0.0, &Heading::new(0.0), dt);
+        }
+        let good = est;
+        // A velocity whose square overflows: the covariance goes infinite.
+        est.observe([1.0e300, 0.0, 0.0], None, dt);
+        assert_eq!(est, good);
+        // The in-place step reports it (the controller then restores from its active copy).
+        assert!(!est.advance([1.0e300, 0.0, 0.0], None, dt));
+        let mut fine = good;
+        assert!(fine.advance([0.1, 0.0, 0.0], None, dt));
     }
 
     #[test]

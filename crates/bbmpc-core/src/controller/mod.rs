@@ -94,7 +94,8 @@ impl<T: Real> Estimators<T> {
     }
 
     /// Copies the active estimator into the spare, feeds it `velocity` and returns what it
-    /// then believes. Out of line: the filter's temporaries stay out of the caller's frame.
+    /// then believes (the active one's belief again if the filter lost itself numerically).
+    /// Out of line: the filter's temporaries stay out of the caller's frame.
     #[inline(never)]
     fn observe_into_spare(
         &mut self,
@@ -102,14 +103,16 @@ impl<T: Real> Estimators<T> {
         attitude: Option<[T; 2]>,
         dt: T,
     ) -> Estimates<T> {
-        let spare = if self.second_active {
-            self.first = self.second;
-            &mut self.first
+        let (active, spare) = if self.second_active {
+            (&self.second, &mut self.first)
         } else {
-            self.second = self.first;
-            &mut self.second
+            (&self.first, &mut self.second)
         };
-        spare.observe(velocity, attitude, dt);
+        *spare = *active;
+        if !spare.advance(velocity, attitude, dt) {
+            // Numerically lost (never seen): the last good belief, from the active one.
+            *spare = *active;
+        }
         spare.estimates()
     }
 
