@@ -20,6 +20,7 @@ from bbmpc import maneuvers as mv
 from bbmpc.experiments import directions as dr
 from bbmpc.experiments import tuning
 from bbmpc.pid import PidGains
+from bbmpc.record import FlightRecord
 
 
 def test_draws_are_reproducible_in_range_and_training_is_disjoint():
@@ -157,6 +158,28 @@ def test_set_errors_name_the_setting(setting, message, capsys):
     assert cli.main(["directions", "-n", "1", "--set", setting]) == 2
     err = capsys.readouterr().err
     assert "error" in err and message in err
+
+
+def test_record_saves_both_flights_of_one_move(suite, tmp_path, capsys):
+    path = tmp_path / "move3.npz"
+    rows = dr.record(dr.Setup(), 3, str(path))
+    got = {r["controller"]: r for r in rows}
+    for kind in dr.CONTROLLERS:
+        want = next(f for f in suite.of(kind) if f["seed"] == 3)
+        assert cli.to_json(got[kind]) == cli.to_json(want)
+    bb, pid = FlightRecord.load(path), FlightRecord.load(tmp_path / "move3-pid.npz")
+    assert bb.time.size == pid.time.size > 0
+    assert set(np.unique(bb.phase)) == {0, 1, 2} and set(np.unique(pid.phase)) == {-1}
+    assert cli.main(["directions", "--record", "3", str(tmp_path / "m.csv"), "--quiet"]) == 0
+    assert "m-pid.csv" in capsys.readouterr().out
+    assert (tmp_path / "m.csv").exists() and (tmp_path / "m-pid.csv").exists()
+    for args, message in (
+        (["x", str(tmp_path / "m.csv")], "SEED"),
+        (["3", str(tmp_path / "m.txt")], ".csv or .npz"),
+        (["3", str(tmp_path / "no" / "m.csv")], "does not exist"),
+    ):
+        assert cli.main(["directions", "--record", *args]) == 2
+        assert message in capsys.readouterr().err
 
 
 def test_api_errors_are_value_errors():

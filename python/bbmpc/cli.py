@@ -801,6 +801,19 @@ def cmd_directions(a: argparse.Namespace) -> int:
         )
     else:
         gains, origin = dr.PID_GAINS[key], "refined for settle time (directions.PID_GAINS)"
+    if a.record:
+        text, path = a.record
+        if not text.isdigit():
+            raise ValueError(f"--record: SEED must be a whole number >= 0, got {text!r}")
+        flights = dr.record(setup, int(text), path, gains)
+        if a.json:
+            print(to_json(flights))
+        else:
+            pid_path = Path(path).with_name(f"{Path(path).stem}-pid{Path(path).suffix}")
+            print(f"move {text}: the bang-bang flight in {path}, the PID's in {pid_path}")
+            rows = [f | {"direction_deg": math.degrees(f["direction"])} for f in flights]
+            emit(rows, columns=DIRECTIONS_FLIGHT_COLUMNS)
+        return 0
     n = len(dr.CONTROLLERS) * a.n
     suite = dr.run(
         setup,
@@ -1153,6 +1166,13 @@ def build_parser() -> OneLineErrors:
         help="refine the PID for settle time now (own: ~10 s; Crazyflow ~25 min, RotorPy ~40 min)",
     )
     dp.add_argument("--per-flight", action="store_true", help="also print every flight")
+    dp.add_argument(
+        "--record",
+        nargs=2,
+        metavar=("SEED", "PATH"),
+        help="fly only move SEED and save both flights' records, every tick (PATH .csv or .npz "
+        "for the bang-bang controller, PATH with -pid before its suffix for the PID)",
+    )
     dp.add_argument(
         "--set",
         action="append",

@@ -32,7 +32,8 @@ of the (nominal, calm) simulator (pitch steps of ±30° and a diagonal flip, so 
 is identified as one: its identification takes ~40 s, the others' ~5 s), the ``ADAPTIVE``
 preset (estimation on, overspeed braking), the measured attitude passed each tick (in the own
 simulator `model` ``exact`` gives it the nominal loop's own law instead: see ``MODELS``;
-``Setup.changes`` — ``bbmpc directions --set NAME=VALUE`` — change options of that preset);
+``Setup.changes`` — ``bbmpc directions --set NAME=VALUE`` — change options of that preset;
+:func:`record` — ``--record SEED PATH`` — saves one move's flights tick by tick);
 and ``pid`` — the native cascaded PID with its integral terms (velocity loop ``ki_vel`` 0.5
 on ±1 m of integral, altitude ``ki_z`` 3), its ``kp_pos`` / ``kp_vel`` and then its altitude
 ``kp_z`` / ``kd_z`` refined per simulator for the earliest mean 3-D settle time
@@ -57,12 +58,14 @@ from collections.abc import Iterable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import asdict, dataclass, replace
 from functools import lru_cache
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
 from .. import maneuvers as mv
 from .._bbmpc import Controller, RateLimitedTransition, SecondOrderTransition, Vehicle, plan_axis
+from ..inputs import writable
 from ..metrics import arrival_metrics, overshoot_metrics
 from ..pid import PidController, PidGains
 from ..presets import default_vehicle
@@ -383,8 +386,12 @@ def optimum_time(setup: Setup, move: Move) -> float:
 
 def fly(setup: Setup, kind: str, seed: int, gains: PidGains | None = None) -> dict[str, Any]:
     """One evaluation flight: its move and metrics (the ratios to the PID come in :class:`Suite`)."""
+    return flight_metrics(setup, kind, seed, fly_record(setup, kind, draw(seed), gains))
+
+
+def flight_metrics(setup: Setup, kind: str, seed: int, rec: FlightRecord) -> dict[str, Any]:
+    """The move of `seed` and the metrics of `rec`, its flight with controller `kind`."""
     move = draw(seed)
-    rec = fly_record(setup, kind, move, gains)
     target = move.target
     met = arrival_metrics(rec.time, rec.position, rec.velocity, START, target)
     over = overshoot_metrics(rec.position, START, target)
@@ -556,6 +563,28 @@ def pid_gains(setup: Setup) -> PidGains:
     if key not in PID_GAINS:
         PID_GAINS[key] = tune_pid(setup)[0]
     return PID_GAINS[key]
+
+
+def record(setup: Setup, seed: int, path: str, gains: PidGains | None = None) -> list[dict[str, Any]]:
+    """Flies the move of `seed` with both controllers and saves each flight's record
+    (:meth:`FlightRecord.save`: every tick's position, velocity, attitude, command, ETA and
+    phase): the bang-bang controller's to `path` (``.csv`` or ``.npz``), the PID's beside it
+    with ``-pid`` before the suffix. Returns both flights' metrics (ratios to the PID's
+    included), as a suite row."""
+    setup.check()
+    p = Path(path)
+    if p.suffix not in (".csv", ".npz"):
+        raise ValueError(f"record: {p}: expected a .csv or .npz path")
+    paths = {CONTROLLERS[0]: p, "pid": p.with_name(f"{p.stem}-pid{p.suffix}")}
+    for q in paths.values():
+        writable(q)
+    g = gains or pid_gains(setup)
+    flights = []
+    for kind in CONTROLLERS:
+        rec = fly_record(setup, kind, draw(seed), g)
+        rec.save(paths[kind])
+        flights.append(flight_metrics(setup, kind, seed, rec))
+    return _with_ratios(flights)
 
 
 def _fly_job(setup: Setup, kind: str, seed: int, gains: PidGains) -> dict[str, Any]:
