@@ -809,8 +809,7 @@ def cmd_directions(a: argparse.Namespace) -> int:
         if a.json:
             print(to_json(flights))
         else:
-            pid_path = Path(path).with_name(f"{Path(path).stem}-pid{Path(path).suffix}")
-            print(f"move {text}: the bang-bang flight in {path}, the PID's in {pid_path}")
+            print(f"move {text}: the bang-bang flight in {path}, the PID's in {dr.pid_record_path(path)}")
             rows = [f | {"direction_deg": math.degrees(f["direction"])} for f in flights]
             emit(rows, columns=DIRECTIONS_FLIGHT_COLUMNS)
         return 0

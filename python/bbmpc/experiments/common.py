@@ -57,12 +57,11 @@ narrower integral band (0.15 m) left campaign plants with 30 % mass error outsid
 success); integrating during climbs (|v_z| ≤ 1 m/s) wound up (settle 2.10 → 2.84 s)."""
 
 
-def adaptive_with(changes: Mapping[str, Any]) -> dict[str, Any]:
-    """``ADAPTIVE`` with `changes` (keyword arguments of :class:`bbmpc.Controller`) applied —
-    what ``bbmpc directions --set NAME=VALUE`` flies. A name the controller does not take or a
+def check_adaptive_changes(changes: Mapping[str, Any]) -> None:
+    """Checks changes to ``ADAPTIVE`` (keyword arguments of :class:`bbmpc.Controller`), as
+    ``bbmpc directions --set NAME=VALUE`` gives them: a name the controller does not take or a
     value out of its range is a ``ValueError`` that names it (checked on the reference
     vehicle, so a suite fails before its first flight, not in a worker)."""
-    config = {**ADAPTIVE, **changes}
     for name, value in changes.items():
         try:
             Controller(default_vehicle(), **{name: value})
@@ -70,7 +69,6 @@ def adaptive_with(changes: Mapping[str, Any]) -> dict[str, Any]:
             raise ValueError(f"set: {name!r} is not a Controller option") from None
         except ValueError as e:
             raise ValueError(f"set: {name}={value!r}: {e}") from None
-    return config
 
 
 ONLINE_DURATION = 0.335

@@ -72,7 +72,7 @@ from ..presets import default_vehicle
 from ..record import FlightRecord
 from ..sim import SimConfig, Simulator
 from . import offmodel
-from .common import adaptive_with
+from .common import ADAPTIVE, check_adaptive_changes
 
 SIMS = ("own", "rotorpy", "crazyflow")
 LOOPS = ("first", "second", "coupled")
@@ -176,8 +176,9 @@ class Setup:
     (``--set NAME=VALUE``): keyword arguments of :class:`bbmpc.Controller`."""
 
     def adaptive(self) -> dict[str, Any]:
-        """The bang-bang controller's configuration: ``ADAPTIVE`` with the changes."""
-        return adaptive_with(dict(self.changes))
+        """The bang-bang controller's configuration: ``ADAPTIVE`` with the changes (checked
+        by :meth:`check`)."""
+        return {**ADAPTIVE, **dict(self.changes)}
 
     def check(self) -> None:
         if self.sim not in SIMS:
@@ -200,7 +201,7 @@ class Setup:
             raise ValueError("wind: offmodel draws its own wind (0-1.5 m/s); give one or the other")
         if self.wind > 0 and self.sim == "crazyflow":
             raise ValueError("wind: the Crazyflow adapter has no wind")
-        self.adaptive()
+        check_adaptive_changes(dict(self.changes))
 
     def wind_of(self, move: Move) -> tuple[float, float, float]:
         if self.wind == 0 or not windy(move.seed, self.wind_share):
@@ -565,6 +566,12 @@ def pid_gains(setup: Setup) -> PidGains:
     return PID_GAINS[key]
 
 
+def pid_record_path(path: str | Path) -> Path:
+    """Where :func:`record` saves the PID's flight beside the bang-bang one's `path`."""
+    p = Path(path)
+    return p.with_name(f"{p.stem}-pid{p.suffix}")
+
+
 def record(setup: Setup, seed: int, path: str, gains: PidGains | None = None) -> list[dict[str, Any]]:
     """Flies the move of `seed` with both controllers and saves each flight's record
     (:meth:`FlightRecord.save`: every tick's position, velocity, attitude, command, ETA and
@@ -575,7 +582,7 @@ def record(setup: Setup, seed: int, path: str, gains: PidGains | None = None) ->
     p = Path(path)
     if p.suffix not in (".csv", ".npz"):
         raise ValueError(f"record: {p}: expected a .csv or .npz path")
-    paths = {CONTROLLERS[0]: p, "pid": p.with_name(f"{p.stem}-pid{p.suffix}")}
+    paths = {CONTROLLERS[0]: p, "pid": pid_record_path(p)}
     for q in paths.values():
         writable(q)
     g = gains or pid_gains(setup)
