@@ -106,33 +106,63 @@ fn brake_checked<T: Real>(
     };
     // The searched variable is a deceleration: scale the time tolerance by the limit.
     let tol = solver.with_tolerance(solver.tolerance * a_max);
+    // The stop point falls as the deceleration grows, so one evaluation tells on which side
+    // of it the root lies. The search bracket starts as the whole range [lo, a_max] and,
+    // warm-started, as the narrow window around the hint; a window that misses still halves
+    // the range (the hint's ends are kept, not thrown away).
+    let mut evaluations = 0;
+    let (mut a, mut fa) = (lo, None);
+    let (mut b, mut fb) = (a_max, None);
     if let Some(h) = problem
         .hint
         .filter(|h| h.is_finite() && *h > lo && *h < a_max)
     {
         let w = tol.tolerance * c(4.0) + h * c(0.01);
         let (a0, b0) = ((h - w).max(lo), (h + w).min(a_max));
-        let (fa, fb) = (stop(a0), stop(b0));
-        // The stop point falls as the deceleration grows: f(a0) > 0 ≥ f(b0) brackets it.
-        if fa > T::zero() && fb <= T::zero() {
-            let r = tol.solve(stop, Bracket::new(a0, fa, b0, fb)?)?;
-            let eta = time_to_speed(u, vd, dn - r.x, k).unwrap_or_else(|| coast(d, u));
-            return Ok(done(r.x, eta, true, r.iterations + 2));
+        let f0 = stop(a0);
+        evaluations += 1;
+        if f0 > T::zero() {
+            (a, fa) = (a0, Some(f0));
+            let f1 = stop(b0);
+            evaluations += 1;
+            if f1 <= T::zero() {
+                (b, fb) = (b0, Some(f1));
+            } else {
+                (a, fa) = (b0, Some(f1));
+            }
+        } else {
+            (b, fb) = (a0, Some(f0));
         }
     }
-    let f_max = stop(a_max);
-    if f_max >= T::zero() {
-        let start = AxisState::new(T::zero(), u);
-        let (eta, it) = time_to_position(start, dn - a_max, k, d, vd, solver);
-        return Ok(done(a_max, eta, false, it + 1));
-    }
-    let f_lo = stop(lo);
-    if f_lo <= T::zero() {
-        return Ok(done(lo, coast(d, u), false, 2));
-    }
-    let r = tol.solve(stop, Bracket::new(lo, f_lo, a_max, f_max)?)?;
+    let f_hi = match fb {
+        Some(f) => f,
+        None => {
+            let f_max = stop(a_max);
+            evaluations += 1;
+            if f_max >= T::zero() {
+                // Even full braking stops past the target.
+                let start = AxisState::new(T::zero(), u);
+                let (eta, it) = time_to_position(start, dn - a_max, k, d, vd, solver);
+                return Ok(done(a_max, eta, false, it + evaluations));
+            }
+            f_max
+        }
+    };
+    let f_lo = match fa {
+        Some(f) => f,
+        None => {
+            let f_lo = stop(lo);
+            evaluations += 1;
+            if f_lo <= T::zero() {
+                // Coasting (or just cancelling the disturbance) already stops short of it.
+                return Ok(done(lo, coast(d, u), false, evaluations));
+            }
+            f_lo
+        }
+    };
+    let r = tol.solve(stop, Bracket::new(a, f_lo, b, f_hi)?)?;
     let eta = time_to_speed(u, vd, dn - r.x, k).unwrap_or_else(|| coast(d, u));
-    Ok(done(r.x, eta, true, r.iterations + 2))
+    Ok(done(r.x, eta, true, r.iterations + evaluations))
 }
 
 /// Time [s] to cover `d` at speed `u` > 0, at most 1e6 s: a subnormal speed (a velocity

@@ -394,6 +394,18 @@ impl<T: Real> Estimator<T> {
         // Two scalar updates (x then y): the measurement noise is diagonal, so this equals
         // the joint update and needs no matrix inverse.
         let learning = self.learning();
+        if !learning {
+            // Frozen: d and k stay as they are, so the velocities carry no information about
+            // them. Dropping the correlation the prediction built lets learning resume gently
+            // (kept, it turns the first noisy residuals into large jumps of d). Dropped
+            // first, the updates below touch only the velocity block.
+            for i in 0..2 {
+                for j in 2..5 {
+                    self.p[(i, j)] = T::zero();
+                    self.p[(j, i)] = T::zero();
+                }
+            }
+        }
         for (i, z) in v.iter().enumerate() {
             let s = self.p[(i, i)] + r;
             let mut gain = self.p.column(i) / s;
@@ -405,20 +417,14 @@ impl<T: Real> Estimator<T> {
             }
             let innovation = *z - self.x[i];
             self.x += gain * innovation;
-            joseph_update(&mut self.p, i, &gain, r);
+            if learning {
+                joseph_update::<T, 5>(&mut self.p, i, &gain, r);
+            } else {
+                joseph_update::<T, 2>(&mut self.p, i, &gain, r);
+            }
         }
         if learning {
             self.updates = self.updates.saturating_add(1);
-        } else {
-            // Frozen: d and k stay as they are, so the velocities carry no information about
-            // them. Dropping the correlation the prediction built lets learning resume gently
-            // (kept, it turns the first noisy residuals into large jumps of d).
-            for i in 0..2 {
-                for j in 2..5 {
-                    self.p[(i, j)] = T::zero();
-                    self.p[(j, i)] = T::zero();
-                }
-            }
         }
     }
 
@@ -508,21 +514,29 @@ impl<T: Real> Estimator<T> {
 }
 
 /// `P ← F·P·Fᵀ + diag(q)` for the filter's F: the identity except rows 0 and 1, which are
-/// `a·e_i + Δ·e_{2+i} + b_i·e_4`. Written out, it is ~60 multiply-adds instead of the 250 of two
-/// dense 5×5 products (the Cortex-M4F's adaptive tick was dominated by them).
+/// `a·e_i + Δ·e_{2+i} + b_i·e_4`. Written out with P's symmetry, it is ~65 multiply-adds instead
+/// of the 250 of two dense 5×5 products (the Cortex-M4F's adaptive tick was dominated by them).
 fn propagate_covariance<T: Real>(p: &mut Mat5<T>, a: T, dt: T, b: [T; 2], q: [T; 5]) {
-    // F·P: rows 0 and 1 only (rows 2..5 of F are the identity). Row 2+i and 4 are unchanged.
+    // Q = F·P: rows 0 and 1 only (rows 2..5 of F are the identity); each reads only its own
+    // row and the unchanged rows 2+i and 4, so in place.
     for i in 0..2 {
         for j in 0..5 {
             p[(i, j)] = a * p[(i, j)] + dt * p[(2 + i, j)] + b[i] * p[(4, j)];
         }
     }
-    // (F·P)·Fᵀ: columns 0 and 1 only, likewise.
+    // Q·Fᵀ changes columns 0 and 1. Below row 1 they are Q's rows 0 and 1 transposed (P is
+    // symmetric); the top 2×2 block is written out.
+    let block = |i: usize, j: usize| a * p[(i, j)] + dt * p[(i, 2 + j)] + b[j] * p[(i, 4)];
+    let (p00, p01, p11) = (block(0, 0), block(0, 1), block(1, 1));
     for j in 0..2 {
-        for i in 0..5 {
-            p[(i, j)] = a * p[(i, j)] + dt * p[(i, 2 + j)] + b[j] * p[(i, 4)];
+        for i in 2..5 {
+            p[(i, j)] = p[(j, i)];
         }
     }
+    p[(0, 0)] = p00;
+    p[(0, 1)] = p01;
+    p[(1, 0)] = p01;
+    p[(1, 1)] = p11;
     for (i, qi) in q.iter().enumerate() {
         p[(i, i)] += *qi;
     }
@@ -532,18 +546,20 @@ fn propagate_covariance<T: Real>(p: &mut Mat5<T>, a: T, dt: T, b: [T; 2], q: [T;
 /// the (possibly frozen, so suboptimal) `gain`: `P ← A·P·Aᵀ + r·g·gᵀ`, `A = I − g·e_iᵀ`.
 /// With `M = P − g·P_iᵀ` (P_i its column i, P symmetric) that is `M + (r·g − M_i)·gᵀ`:
 /// two rank-one updates of the upper triangle (30 multiply-adds) and its mirror, instead of two
-/// dense products (250) and an outer one.
-fn joseph_update<T: Real>(p: &mut Mat5<T>, i: usize, gain: &Vec5<T>, r: T) {
+/// dense products (250) and an outer one. Only the leading `N × N` block is updated: the rest
+/// is unchanged when the gain is zero beyond `N` and P couples nothing below `N` with beyond
+/// it (the frozen filter's velocity block, `N = 2`).
+fn joseph_update<T: Real, const N: usize>(p: &mut Mat5<T>, i: usize, gain: &Vec5<T>, r: T) {
     let pi: Vec5<T> = p.column(i).into_owned();
     // M_i = P_i − g·P_ii; the result is symmetric: the upper triangle, then its mirror.
     let pii = pi[i];
     let u: Vec5<T> = Vec5::from_fn(|row, _| r * gain[row] - (pi[row] - gain[row] * pii));
-    for row in 0..5 {
-        for col in row..5 {
+    for row in 0..N {
+        for col in row..N {
             p[(row, col)] += u[row] * gain[col] - gain[row] * pi[col];
         }
     }
-    for row in 1..5 {
+    for row in 1..N {
         for col in 0..row {
             p[(row, col)] = p[(col, row)];
         }
@@ -648,8 +664,26 @@ mod tests {
                 }
                 let dense = a_mat * p * a_mat.transpose() + gain * gain.transpose() * r;
                 let mut fast = p;
-                joseph_update(&mut fast, i, &gain, r);
+                joseph_update::<f64, 5>(&mut fast, i, &gain, r);
                 assert!((fast - dense).amax() < 1e-12, "correct {i}, seed {seed}");
+                if seed % 2 == 1 {
+                    // Frozen, as `correct` does it: the velocity/rest correlation dropped
+                    // first, then only the velocity block updated — the dense result with
+                    // that correlation dropped after.
+                    let drop = |m: &mut Mat5<f64>| {
+                        for v in 0..2 {
+                            for j in 2..5 {
+                                m[(v, j)] = 0.0;
+                                m[(j, v)] = 0.0;
+                            }
+                        }
+                    };
+                    let (mut fast, mut dense) = (p, dense);
+                    drop(&mut fast);
+                    drop(&mut dense);
+                    joseph_update::<f64, 2>(&mut fast, i, &gain, r);
+                    assert!((fast - dense).amax() < 1e-12, "frozen {i}, seed {seed}");
+                }
             }
         }
     }

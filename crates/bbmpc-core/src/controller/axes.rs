@@ -230,7 +230,7 @@ impl<T: Real> Controller<T> {
     #[inline(never)]
     fn shared_flip(
         &self,
-        st: &State<T>,
+        st: &mut State<T>,
         crit: AxisId,
         tick: &Tick<T>,
         k: T,
@@ -254,10 +254,22 @@ impl<T: Real> Controller<T> {
             self.aim(tick.e[nc] - at_switch.position, tick, nc),
             at_switch.velocity,
             T::zero(),
-        );
-        let braking = brake_accel(&problem, nc_model, &self.config.solver)
-            .map(|b| b.accel)
-            .unwrap_or(st.nc_brake_accel);
+        )
+        .with_hint(st.warm_brake[nc]);
+        // Warm-started from last tick's answer, which moves little from tick to tick (the
+        // cold search was a quarter of a coupled loop's accelerating tick). The synchronised
+        // axis does not brake yet, so its braking warm start is free; at the switch it is
+        // the prediction its first braking tick re-solves.
+        let braking = match brake_accel(&problem, nc_model, &self.config.solver) {
+            Ok(b) => {
+                st.warm_brake[nc] = b.exact.then_some(b.accel.abs());
+                b.accel
+            }
+            Err(_) => {
+                st.warm_brake[nc] = None;
+                st.nc_brake_accel
+            }
+        };
         let other = veh.pitch_for_accel(first) - veh.pitch_for_accel(braking);
         let share = own / (own * own + other * other).sqrt();
         self.compensation.for_shared_flip(crit, k, share)
