@@ -245,3 +245,15 @@ def test_crazyflow_suite():
     s = dr.run(dr.Setup("crazyflow"), n=2, gains=dr.pid_gains(dr.Setup("crazyflow")))
     for f in s.flights:
         assert math.isfinite(f["arrival_time"]) and f["final_error"] < 0.1
+
+
+def test_planning_the_vertical_with_the_move_stops_climbing_diagonals_within_5_cm():
+    """`plan_vertical=True` (the altitude change's acceleration budgeted, the plans at the
+    lift left after it): the coupled loop's climbing and descending diagonals of the suite's
+    first moves stop within 5 cm and settle there, on the plan's full tilt at most."""
+    planned = dr.run(dr.Setup(loop="coupled", changes=(("plan_vertical", True),)), n=6)
+    flights = planned.of("bangbang-adaptive")
+    assert any(abs(f["climb"]) > 0.3 for f in flights)
+    for f in flights:
+        assert f["overshoot_beyond"] <= 0.05 and f["final_error"] < 0.05, f
+        assert math.isfinite(f["settle_time"])

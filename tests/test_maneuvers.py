@@ -82,6 +82,28 @@ def test_cli_compare_writes_figures(tmp_path, capsys):
     assert all(p.stat().st_size > 5000 for p in pngs)
 
 
+def test_compare_set_changes_both_bang_bang_controllers_only(capsys):
+    """`bbmpc compare --set NAME=VALUE` flies both bang-bang controllers with the change (here
+    the vertical planned with the move: forward-up's 1.75 m climb costs the horizontal its
+    climbing lift, so it arrives later, as accurately), the PID as before; a bad option is a
+    usage error naming it, and the independent simulators refuse it."""
+
+    def table(*extra: str) -> dict:
+        assert main(["compare", "--no-plots", "--quiet", "--json", *extra]) == 0
+        rows = json.loads(capsys.readouterr().out)["table3"]
+        return {(r["maneuver"], r["controller"]): r for r in rows}
+
+    plain, planned = table(), table("--set", "plan_vertical=True")
+    assert planned[("forward-up", "pid")] == plain[("forward-up", "pid")]
+    up = planned[("forward-up", "bangbang-comp")]
+    assert up["arrival_time"] > plain[("forward-up", "bangbang-comp")]["arrival_time"]
+    assert up["overshoot"] < 0.05 and up["final_error"] < 0.01
+    assert main(["compare", "--no-plots", "--quiet", "--set", "plan_vertically=True"]) == 2
+    assert "plan_vertically" in capsys.readouterr().err
+    assert main(["compare", "--sim", "rotorpy", "--set", "plan_vertical=True"]) == 2
+    assert "own simulator" in capsys.readouterr().err
+
+
 def test_cli_fly_json_and_errors(tmp_path, capsys):
     assert main(["fly", "sideways", "--controller", "pid", "--json", "--save", str(tmp_path / "r.npz")]) == 0
     d = json.loads(capsys.readouterr().out)

@@ -168,6 +168,7 @@ class Controller:
         overspeed_brake: float | None = None,
         delay_limit: float | None = None,
         brake_reserve: float | None = None,
+        plan_vertical: bool | None = None,
     ) -> Self: ...
     def update(
         self,

@@ -314,6 +314,9 @@ def _write_compare_figures(rows: list[Row], recs: Any, circle: Any, crecs: Any, 
 
 
 def cmd_compare(a: argparse.Namespace) -> int:
+    changes = tuple(parse_setting(x) for x in a.set or ())
+    if changes and a.sim != "bbmpc":
+        raise ValueError("--set: the own simulator's comparison only (--sim bbmpc)")
     if a.sim == "rotorpy":
         return cmd_compare_rotorpy(a)
     if a.sim == "crazyflow":
@@ -331,8 +334,9 @@ def cmd_compare(a: argparse.Namespace) -> int:
         transition=a.transition,
         progress=lambda j: _progress(j, not a.quiet, desc="flights"),
         estimation=a.estimation,
+        changes=changes,
     )
-    circle, crecs = fly_circle(veh, sim, transition=a.transition, estimation=a.estimation)
+    circle, crecs = fly_circle(veh, sim, transition=a.transition, estimation=a.estimation, changes=changes)
     elapsed = time.perf_counter() - t0
     speed = relative_to(rows)
     if a.json:
@@ -986,6 +990,14 @@ def build_parser() -> OneLineErrors:
     c.add_argument("--no-plots", action="store_true", help="write no figures")
     c.add_argument("--csv", action="store_true", help="print Table 3 as CSV")
     c.add_argument("--circle", action="store_true", help="RotorPy: also fly the circle (slow)")
+    c.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        help="own simulator: change one option of both bang-bang controllers (a keyword of "
+        "bbmpc.Controller, SI units and radians; a Python literal: --set plan_vertical=True); "
+        "repeatable",
+    )
     c.set_defaults(func=cmd_compare)
 
     f = sub.add_parser("fly", parents=[sim, out], help="fly one maneuver (a name or a .toml file)")

@@ -150,6 +150,7 @@ fn build<T: Real>(d: &Draw) -> Option<Controller<T>> {
         transition,
         // Half the drawn configurations model a coupled attitude loop.
         coupled_tilt: d.iterations.is_multiple_of(2),
+        plan_vertical: d.iterations.is_multiple_of(3),
         estimator: EstimatorConfig {
             enabled: d.estimation,
             ..d0.estimator

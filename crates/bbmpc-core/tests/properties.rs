@@ -99,11 +99,12 @@ proptest! {
     }
 }
 
-#[test]
-fn with_estimation_the_plan_counts_the_steady_lift_not_the_climb_command() {
+/// Two controllers for `d`: with the estimator on and off.
+fn with_and_without_estimation(
+    veh: Vehicle<f64>,
+    d: ControllerConfig<f64>,
+) -> (Controller<f64>, Controller<f64>) {
     use bbmpc_core::EstimatorConfig;
-    let veh = Vehicle::new(0.42_f64, 0.56, 0.5, 9.80665).unwrap();
-    let d = ControllerConfig::<f64>::default();
     let adaptive = ControllerConfig {
         estimator: EstimatorConfig {
             enabled: true,
@@ -111,8 +112,16 @@ fn with_estimation_the_plan_counts_the_steady_lift_not_the_climb_command() {
         },
         ..d
     };
-    let mut on = Controller::new(veh, adaptive).unwrap();
-    let mut off = Controller::new(veh, d).unwrap();
+    (
+        Controller::new(veh, adaptive).unwrap(),
+        Controller::new(veh, d).unwrap(),
+    )
+}
+
+#[test]
+fn with_estimation_the_plan_counts_the_steady_lift_not_the_climb_command() {
+    let veh = Vehicle::new(0.42_f64, 0.56, 0.5, 9.80665).unwrap();
+    let (mut on, mut off) = with_and_without_estimation(veh, ControllerConfig::default());
     // Level: nothing to learn yet, lift 1 — the same plan either way.
     let level = |c: &mut Controller<f64>| c.update([0.0; 3], [0.0; 3], [3.0, 0.0, 0.0], 0.0, 0.0);
     let (a, b) = (level(&mut on).unwrap(), level(&mut off).unwrap());
@@ -128,4 +137,38 @@ fn with_estimation_the_plan_counts_the_steady_lift_not_the_climb_command() {
     assert_eq!(b.pitch, veh.max_pitch);
     assert!((a.eta - b.eta).abs() < 1e-9, "{} vs {}", a.eta, b.eta);
     assert!((a.thrust - b.thrust).abs() < 1e-9 && a.thrust > 1.9 * veh.mass * veh.g);
+}
+
+#[test]
+fn a_climb_planned_with_the_vertical_counts_the_lift_its_braking_will_have() {
+    let veh = Vehicle::new(0.42_f64, 0.56, 0.5, 9.80665).unwrap();
+    let d = ControllerConfig {
+        plan_vertical: true,
+        ..ControllerConfig::default()
+    };
+    let (mut on, mut off) = with_and_without_estimation(veh, d);
+    // Level: nothing to learn yet, lift 1 — the same plan either way, at full tilt.
+    let level = |c: &mut Controller<f64>| c.update([0.0; 3], [0.0; 3], [3.0, 0.0, 0.0], 0.0, 0.0);
+    let (a, b) = (level(&mut on).unwrap(), level(&mut off).unwrap());
+    assert_eq!((a.pitch, a.eta), (b.pitch, b.eta));
+    assert_eq!(a.pitch, veh.max_pitch);
+    let level_eta = a.eta;
+    on.reset();
+    off.reset();
+    // A 2 m climb over 3 m: the altitude hold spends its budget A (here the cap) on the
+    // climb, and the plan counts only the lift left after it, g − A. The tilt delivers that
+    // with the climbing thrust: (g + A)·tanθ = (g − A)·tan θ_max, so the braking, when the
+    // climb decelerates at −A, still has what the plan counted.
+    let climb = |c: &mut Controller<f64>| c.update([0.0; 3], [0.0; 3], [3.0, 0.0, 2.0], 0.0, 0.0);
+    let (a, b) = (climb(&mut on).unwrap(), climb(&mut off).unwrap());
+    assert!((a.pitch - b.pitch).abs() < 1e-12 && (a.eta - b.eta).abs() < 1e-9);
+    assert!((a.thrust - b.thrust).abs() < 1e-9);
+    let (forward, up) = (
+        a.thrust / veh.mass * a.pitch.sin(),
+        a.thrust / veh.mass * a.pitch.cos() - veh.g,
+    );
+    assert!(up > 0.25 * veh.g && up <= 0.3 * veh.g + 1e-9, "{up}");
+    let counted = (veh.g - up) * veh.max_pitch.tan();
+    assert!((forward - counted).abs() < 1e-9, "{forward} vs {counted}");
+    assert!(a.pitch < veh.max_pitch && a.eta > level_eta);
 }

@@ -63,7 +63,7 @@
 /**
  * Size of [`BbmpcController`]'s storage in 64-bit words.
  */
-#define BBMPC_CONTROLLER_STORAGE_WORDS 204
+#define BBMPC_CONTROLLER_STORAGE_WORDS 205
 
 /**
  * Controller settings; fill with `bbmpc_config_default` and change what you need.

@@ -32,7 +32,7 @@ pub const BBMPC_ERROR_TARGET_SPEED_UNREACHABLE: i32 = 7;
 pub const BBMPC_ERROR_UNINITIALIZED: i32 = 8;
 
 /// Size of [`BbmpcController`]'s storage in 64-bit words.
-pub const BBMPC_CONTROLLER_STORAGE_WORDS: usize = 204;
+pub const BBMPC_CONTROLLER_STORAGE_WORDS: usize = 205;
 const MAGIC: u32 = 0xB8B8_4D50;
 
 /// Opaque, caller-owned controller storage (place it anywhere: static, stack, struct).

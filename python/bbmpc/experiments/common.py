@@ -123,11 +123,13 @@ def make_controller(
     sim: SimConfig,
     transition: str | None = None,
     estimation: bool = False,
+    changes: Iterable[tuple[str, Any]] = (),
 ) -> Named:
     """A controller by name (see ``CONTROLLERS``) for `sim`'s control rate. `transition`, a
     spec for :func:`parse_transition`, sets the compensation of either bang-bang controller;
     without it ``bangbang`` flies uncompensated and ``bangbang-comp`` with ``model``.
-    `estimation` flies the bang-bang controllers in the ``ADAPTIVE`` configuration."""
+    `estimation` flies the bang-bang controllers in the ``ADAPTIVE`` configuration;
+    `changes` (keyword, value) pairs of :class:`bbmpc.Controller` go on top of either."""
     dt = 1.0 / sim.control_rate
     if kind == "pid":
         return Named("pid", PidController(vehicle, dt=dt))
@@ -135,8 +137,8 @@ def make_controller(
     if kind not in defaults:
         raise ValueError(f"unknown controller {kind!r}; known: {', '.join(CONTROLLERS)}")
     tr = parse_transition(transition or defaults[kind], sim)
-    adaptive: dict[str, Any] = ADAPTIVE if estimation else {}
-    return Named(kind, Controller(vehicle, transition=tr, dt=dt, **adaptive))
+    options: dict[str, Any] = {**(ADAPTIVE if estimation else {}), **dict(changes)}
+    return Named(kind, Controller(vehicle, transition=tr, dt=dt, **options))
 
 
 @dataclass

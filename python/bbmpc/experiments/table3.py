@@ -14,7 +14,7 @@ from ..maneuvers import Maneuver
 from ..presets import PAPER_SET
 from ..record import FlightRecord
 from ..sim import SimConfig, Simulator
-from .common import CONTROLLERS, Row, fly_rows, lap_row, make_controller
+from .common import CONTROLLERS, Row, check_adaptive_changes, fly_rows, lap_row, make_controller
 
 
 def fly_point_to_point(
@@ -26,13 +26,16 @@ def fly_point_to_point(
     transition: str | None = None,
     progress: Callable[[Iterable[Any]], Iterable[Any]] = lambda x: x,
     estimation: bool = False,
+    changes: tuple[tuple[str, Any], ...] = (),
 ) -> tuple[list[Row], dict[tuple[str, str], FlightRecord]]:
     """Each maneuver with each controller `seeds` times (noise seeds 0..seeds-1), mean metrics.
-    `transition` and `estimation` configure the bang-bang controllers (``make_controller``)."""
+    `transition`, `estimation` and `changes` configure the bang-bang controllers
+    (``make_controller``)."""
+    check_adaptive_changes(dict(changes))
 
     def fly(m: Maneuver, c_name: str, seed: int) -> FlightRecord:
         cfg = replace(sim, seed=seed)
-        ctrl = make_controller(c_name, vehicle, cfg, transition, estimation)
+        ctrl = make_controller(c_name, vehicle, cfg, transition, estimation, changes)
         return Simulator(vehicle, cfg).fly(ctrl, m)
 
     return fly_rows(names, controllers, fly, seeds, progress, workers=os.cpu_count() or 1)
@@ -44,13 +47,15 @@ def fly_circle(
     controllers: Iterable[str] = CONTROLLERS,
     transition: str | None = None,
     estimation: bool = False,
+    changes: tuple[tuple[str, Any], ...] = (),
 ) -> tuple[list[dict[str, Any]], dict[str, FlightRecord]]:
     """Three laps of the circle per controller: lap times and waypoint distances."""
+    check_adaptive_changes(dict(changes))
     m = mv.circle()
     out = []
     recs = {}
     for c_name in controllers:
-        ctrl = make_controller(c_name, vehicle, sim, transition, estimation)
+        ctrl = make_controller(c_name, vehicle, sim, transition, estimation, changes)
         rec = Simulator(vehicle, sim).fly(ctrl, m)
         recs[c_name] = rec
         out.append(lap_row(c_name, rec, m))

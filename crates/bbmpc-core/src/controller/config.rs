@@ -74,6 +74,19 @@ pub struct ControllerConfig<T> {
     /// transitions: rate-limited, second order). False: independent per-axis loops, the
     /// paper's model.
     pub coupled_tilt: bool,
+    /// Plan the vertical with the move: during a move the altitude hold spends at most the
+    /// vertical acceleration that brings the altitude there by the horizontal's time to go
+    /// (a double step, at most 0.3 g, flown along its square-root curve), the plans count
+    /// only the lift left after it, the tilt delivers the planned acceleration with the
+    /// tick's whole vertical force, and the altitude integral runs only while the position
+    /// holds. A climb's thrust surplus then no longer becomes speed the braking cannot take
+    /// off when the climb decelerates (RotorPy, 24 random moves half in wind: worst overshoot
+    /// 0.160 -> 0.053 m; Crazyflow 0.168 -> 0.103 m). It costs moves that change altitude by
+    /// much over a short distance their horizontal authority (Table 3's forward-up, 1.75 m
+    /// over 4.5 m, arrives 1.887 -> 2.359 s), and a hover error sags untrimmed through a move
+    /// (the own off-model suite settles later). False: the altitude hold's PD, the plans at
+    /// the steady lift (the default). Not in the C ABI's configuration yet (false there).
+    pub plan_vertical: bool,
     /// Known delay [s] between a command and its effect (estimation plus transport). The
     /// measured state is first predicted that far ahead with the last command's acceleration,
     /// so the plan starts where the vehicle will be when this command acts. 0 disables.
@@ -106,6 +119,7 @@ impl<T: Real> Default for ControllerConfig<T> {
             max_thrust: T::zero(),
             transition: Transition::None,
             coupled_tilt: false,
+            plan_vertical: false,
             latency: T::zero(),
             // Off: on, the nominal Table 3 is up to 2.6 % slower (forward-up; README).
             estimator: EstimatorConfig {

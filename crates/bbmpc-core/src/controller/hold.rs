@@ -12,23 +12,78 @@ const ALTITUDE_INTEGRAL_BAND: f64 = 1.0;
 const ALTITUDE_INTEGRAL_MAX_CLIMB: f64 = 0.25;
 /// Bound on |∫e_z| [m·s].
 const ALTITUDE_INTEGRAL_LIMIT: f64 = 1.0;
+/// Within this distance of the altitude [m] a move's budgeted climb ends in the linear zone.
+const MOVE_LINEAR_ZONE: f64 = 0.1;
 /// Descents are commanded at no more than this fraction of g (thrust stays positive).
 const MAX_DESCENT_FRACTION_OF_G: f64 = 0.8;
 
 /// Vertical acceleration demanded by the altitude hold [m/s²], updating its integral.
+///
+/// The integral runs only if `integrate`. Without a `limit` the hold is its PD, kp·e − kd·v.
+/// With one [m/s²] (the vertical planned with the move, see [`vertical_budget`]) it asks for
+/// at most `limit` besides its integral: a climb rate r(e) that is p·e within limit/p² of
+/// the altitude and, farther, the speed from which `limit` stops it there (√(2·limit·…),
+/// ArduPilot's `sqrt_controller`), tracked as a = ṙ + kd·(r − v) — the rate's own change fed
+/// forward during a move, so the climb follows the curve and the linear zone's poles are −kd
+/// and −p, p raised so that the zone is at most `MOVE_LINEAR_ZONE`: the altitude change is
+/// flown as the double step its budget was sized for, not as the PD's exponential approach.
+/// While holding, p = kp/kd and nothing is fed forward: within limit/p² that is the PD.
 pub(crate) fn altitude_accel<T: Real>(
     cfg: &ControllerConfig<T>,
     st: &mut State<T>,
     g: T,
     ez: T,
     vz: T,
+    limit: Option<T>,
+    integrate: bool,
 ) -> T {
     let lim: T = c(ALTITUDE_INTEGRAL_LIMIT);
-    if ez.abs() <= c(ALTITUDE_INTEGRAL_BAND) && vz.abs() <= c(ALTITUDE_INTEGRAL_MAX_CLIMB) {
+    if integrate
+        && ez.abs() <= c(ALTITUDE_INTEGRAL_BAND)
+        && vz.abs() <= c(ALTITUDE_INTEGRAL_MAX_CLIMB)
+    {
         st.z_integral = (st.z_integral + ez * cfg.dt).clamp(-lim, lim);
     }
-    let az = cfg.altitude_kp * ez - cfg.altitude_kd * vz + cfg.altitude_ki * st.z_integral;
+    let (kp, kd) = (cfg.altitude_kp, cfg.altitude_kd);
+    let pd = match limit.filter(|l| kd > T::zero() && kp > T::zero() && *l > T::zero()) {
+        Some(limit) => {
+            // The rate asked for, and its change along the way (fed forward, so the climb
+            // follows the curve with the hold's own damping gain: poles −kd and −p).
+            let p = if integrate {
+                kp / kd
+            } else {
+                (kp / kd).max((limit / c(MOVE_LINEAR_ZONE)).sqrt())
+            };
+            let linear = limit / (p * p);
+            let (rate, slope) = if ez.abs() <= linear {
+                (p * ez, p)
+            } else {
+                let two: T = c(2.0);
+                let r = (two * limit * (ez.abs() - linear / two)).sqrt();
+                (ez.signum() * r, limit / r)
+            };
+            let fed = if integrate { T::zero() } else { -slope * vz };
+            (fed + kd * (rate - vz)).clamp(-limit, limit)
+        }
+        None => kp * ez - kd * vz,
+    };
+    let az = pd + cfg.altitude_ki * st.z_integral;
     az.clamp(-g * c(MAX_DESCENT_FRACTION_OF_G), g)
+}
+
+/// The vertical acceleration a move may spend on its altitude change [m/s²]: the least that
+/// takes altitude error `ez` [m] at climb rate `vz` [m/s] to rest at the altitude in
+/// `horizon` [s] (a double step of ±A: A = (2e − vT + √2·√(2e² − 2evT + v²T²))/T², v toward
+/// the altitude), at most `cap`. The horizontal plans count only the lift left after it, so
+/// the vertical's own deceleration never takes braking authority the plan relied on.
+pub(crate) fn vertical_budget<T: Real>(ez: T, vz: T, horizon: T, cap: T) -> T {
+    let e = ez.abs();
+    let v = vz * ez.signum();
+    let t = horizon.max(c(0.05));
+    let two: T = c(2.0);
+    let disc = (two * e * e - two * e * v * t + v * v * t * t).max(T::zero());
+    let a = (two * e - v * t + two.sqrt() * disc.sqrt()) / (t * t);
+    a.clamp(T::zero(), cap)
 }
 
 /// Horizontal acceleration of the hold PID per axis [m/s²], updating its integral; `d` is
@@ -73,6 +128,79 @@ pub(crate) fn hold_accel<T: Real>(
 mod tests {
     use super::*;
     use crate::controller::config::HoldGains;
+
+    /// The budget is the double step that just makes it: flown from (e, v) as +A then −A
+    /// (switching where the velocity reaches the value it decelerates from), the vehicle
+    /// is at rest on the altitude at the horizon, within the integration's resolution.
+    #[test]
+    fn the_vertical_budget_is_the_double_step_that_arrives_at_rest_on_time() {
+        for (ez, vz, horizon) in [
+            (0.4, 0.0, 1.2),
+            (-0.35, 0.0, 1.0),
+            (0.3, 0.4, 1.5),
+            (0.3, -0.3, 1.5),
+            (-0.2, 0.5, 0.9),
+        ] {
+            let a = vertical_budget::<f64>(ez, vz, horizon, 100.0);
+            // Along the error: x from 0 to |e|, velocity toward it.
+            let (target, mut x, mut v) = (ez.abs(), 0.0_f64, vz * ez.signum());
+            // The switch of the double step: t1 = (T − v0/a)/2 from v0 + a·t1 − a·(T − t1) = 0.
+            let t1 = (horizon - v / a) / 2.0;
+            let n = 200_000;
+            let dt = horizon / n as f64;
+            for i in 0..n {
+                let u = if (i as f64 + 0.5) * dt < t1 { a } else { -a };
+                v += u * dt;
+                x += v * dt;
+            }
+            assert!(
+                (x - target).abs() < 1e-3,
+                "{ez} {vz} {horizon}: at {x}, not {target}"
+            );
+            assert!(v.abs() < 1e-4, "{ez} {vz} {horizon}: still {v}");
+        }
+        // Nothing to do costs nothing; a hard one is held to the cap.
+        assert_eq!(vertical_budget::<f64>(0.0, 0.0, 1.0, 3.0), 0.0);
+        assert_eq!(vertical_budget::<f64>(2.0, 0.0, 0.5, 3.0), 3.0);
+    }
+
+    /// Holding, within the limit the hold is its PD; it never asks for more than the limit
+    /// besides its integral, and far from the altitude a move climbs at the rate from which
+    /// `limit` stops it there.
+    #[test]
+    fn the_altitude_hold_stays_within_its_vertical_limit() {
+        let cfg = ControllerConfig::<f64> {
+            altitude_kp: 12.0,
+            altitude_kd: 7.0,
+            altitude_ki: 0.0,
+            ..ControllerConfig::default()
+        };
+        let mut st = State::<f64>::new();
+        let g = 9.81;
+        // Holding near the altitude: the PD, unchanged.
+        let pd = altitude_accel(&cfg, &mut st, g, 0.01, 0.02, Some(2.0), true);
+        assert!((pd - (12.0 * 0.01 - 7.0 * 0.02)).abs() < 1e-12);
+        for (ez, vz) in [(0.5, 0.0), (-0.5, 0.0), (0.3, -0.6), (2.0, 1.0)] {
+            let a = altitude_accel(&cfg, &mut st, g, ez, vz, Some(1.0), false);
+            assert!(a.abs() <= 1.0 + 1e-12, "{ez} {vz}: {a}");
+        }
+        // On the square-root curve of the limit a move's hold decelerates at the limit: it
+        // arrives at rest where the curve ends, in the small linear zone.
+        let (limit, ez) = (1.0_f64, 1.0_f64);
+        let linear = MOVE_LINEAR_ZONE;
+        let rate = (2.0 * limit * (ez - linear / 2.0)).sqrt();
+        let a = altitude_accel(&cfg, &mut st, g, ez, rate, Some(limit), false);
+        assert!((a + limit).abs() < 1e-9, "{a}");
+        // Slower than the curve it climbs at the limit, faster it brakes at it.
+        assert_eq!(
+            altitude_accel(&cfg, &mut st, g, ez, 0.5 * rate, Some(limit), false),
+            limit
+        );
+        assert_eq!(
+            altitude_accel(&cfg, &mut st, g, ez, 1.5 * rate, Some(limit), false),
+            -limit
+        );
+    }
 
     /// The hold taking over a stop on a double integrator whose acceleration lags the
     /// command by a first-order τ = 0.1 s, the hold told `lag` [s]. It takes over where the

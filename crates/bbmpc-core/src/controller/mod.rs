@@ -162,6 +162,12 @@ const TERMINAL_SPEED_FRACTION: f64 = 0.95;
 const MIN_LIFT: f64 = 0.2;
 /// See [`MIN_LIFT`].
 const MAX_LIFT: f64 = 2.0;
+/// At most this fraction of g of a move's lift goes to its altitude change.
+const MAX_VERTICAL_BUDGET: f64 = 0.3;
+/// The altitude hold may always use this fraction of g against disturbances ...
+const MIN_VERTICAL_LIMIT: f64 = 0.1;
+/// ... and this much while holding position.
+const HOLD_VERTICAL_LIMIT: f64 = 0.5;
 
 impl<T: Real> Controller<T> {
     /// A controller for `vehicle`, validating both arguments.
@@ -473,23 +479,29 @@ impl<T: Real> Controller<T> {
         target_speed: T,
     ) -> Result<(Command<T>, Tilt<T>)> {
         let veh = &self.vehicle;
-        let az = hold::altitude_accel(&self.config, st, veh.g, st.target[2] - p[2], v[2]);
-        // With estimation, the horizontal acceleration of a tilt θ is (g + a_z + d_z)·tanθ,
-        // d_z being what the estimator has learnt the vehicle really does with the thrust. The
-        // plans count the *steady* lift, g + d_z plus the altitude integral's share of a_z: a
-        // move lasts seconds, and the altitude hold's proportional and damping terms are a
-        // transient of a fraction of one (planned with this tick's whole a_z, a stiffer
-        // altitude hold made RotorPy's 6 m diagonals overshoot 0.09 -> 0.15 m; with the
-        // steady lift the same hold brings them to 0.03-0.08 m). Without estimation the lift
-        // stays 1.
-        let lift = match belief.vertical {
-            Some(dz) => {
-                let steady = self.config.altitude_ki * st.z_integral;
-                ((veh.g + steady + dz) / veh.g).clamp(c(MIN_LIFT), c(MAX_LIFT))
-            }
-            None => T::one(),
-        };
         let (e, vh) = self.heading_frame_state(st, belief, p, v);
+        let ez = st.target[2] - p[2];
+        let (az, lift, lift_tilt) = if self.config.plan_vertical {
+            self.vertical_with_the_move(st, belief, &e, &vh, ez, v[2])
+        } else {
+            let az = hold::altitude_accel(&self.config, st, veh.g, ez, v[2], None, true);
+            // With estimation, the horizontal acceleration of a tilt θ is (g + a_z + d_z)·tanθ,
+            // d_z being what the estimator has learnt the vehicle really does with the thrust.
+            // The plans count the *steady* lift, g + d_z plus the altitude integral's share of
+            // a_z: a move lasts seconds, and the altitude hold's proportional and damping terms
+            // are a transient of a fraction of one (planned with this tick's whole a_z, a
+            // stiffer altitude hold made RotorPy's 6 m diagonals overshoot 0.09 -> 0.15 m; with
+            // the steady lift the same hold brings them to 0.03-0.08 m). Without estimation
+            // the lift stays 1.
+            let lift = match belief.vertical {
+                Some(dz) => {
+                    let steady = self.config.altitude_ki * st.z_integral;
+                    ((veh.g + steady + dz) / veh.g).clamp(c(MIN_LIFT), c(MAX_LIFT))
+                }
+                None => T::one(),
+            };
+            (az, lift, lift)
+        };
         let model = PerAxis::from_fn(|axis| self.axis_model(axis, st.last_sec_pitch, lift, belief));
         let crit = select_critical_axis(st, &e, self.config.axis_hysteresis);
         let m = &model[crit];
@@ -536,7 +548,9 @@ impl<T: Real> Controller<T> {
             acc[nc] = self.non_critical_accel(st, nc, &tick, &nc_model, &mut out)?;
             acc
         };
-        let tilt = self.tilts.tilt_for([accel.x / lift, accel.y / lift]);
+        let tilt = self
+            .tilts
+            .tilt_for([accel.x / lift_tilt, accel.y / lift_tilt]);
         let cmd = Command {
             pitch: tilt.pitch,
             roll: tilt.roll,
@@ -549,6 +563,57 @@ impl<T: Real> Controller<T> {
             iterations: out.iterations,
         };
         Ok((cmd, tilt))
+    }
+
+    /// The altitude hold's a_z, the lift the plans count and the lift the tilt divides by,
+    /// with the vertical planned with the move (`ControllerConfig::plan_vertical`): during a
+    /// move the hold spends at most the budget that brings the altitude there by the
+    /// horizontal's time to go, the plans count only the lift left after it (g + d_z plus
+    /// the altitude integral's share, less the budget), and the tilt delivers the planned
+    /// acceleration with this tick's whole vertical force (g + a_z + d_z). A climb's thrust
+    /// surplus is then not turned into speed that the braking cannot take off again when the
+    /// climb decelerates. The altitude integral runs only while the position holds: during a
+    /// move it would wind up on the altitude change itself.
+    fn vertical_with_the_move(
+        &self,
+        st: &mut State<T>,
+        belief: &Belief<T>,
+        e: &PerAxis<T>,
+        vh: &PerAxis<T>,
+        ez: T,
+        vz: T,
+    ) -> (T, T, T) {
+        let g = self.vehicle.g;
+        let holding = st.phase == Phase::Hold;
+        let (budget, limit) = if holding {
+            (T::zero(), g * c(HOLD_VERTICAL_LIMIT))
+        } else {
+            let horizon = self.horizontal_time_to_go(e, vh);
+            let need = hold::vertical_budget(ez, vz, horizon, g * c(MAX_VERTICAL_BUDGET));
+            // Only lowered within a move: the braking the plans chose counts on the lift left
+            // after it (a late vertical settles late; it does not take braking authority).
+            let budget = st.vertical_budget.map_or(need, |b| b.min(need));
+            st.vertical_budget = Some(budget);
+            (budget, budget.max(g * c(MIN_VERTICAL_LIMIT)))
+        };
+        let az = hold::altitude_accel(&self.config, st, g, ez, vz, Some(limit), holding);
+        let dz = belief.vertical.unwrap_or(T::zero());
+        let steady = self.config.altitude_ki * st.z_integral;
+        let lift = ((g + steady + dz - budget) / g).clamp(c(MIN_LIFT), c(MAX_LIFT));
+        let lift_now = ((g + az + dz) / g).clamp(c(MIN_LIFT), c(MAX_LIFT));
+        (az, lift, lift_now)
+    }
+
+    /// The horizontal move's least time to go [s]: the slower axis as a double integrator
+    /// at full tilt (no drag, so never more than what the plans will take).
+    fn horizontal_time_to_go(&self, e: &PerAxis<T>, v: &PerAxis<T>) -> T {
+        let two: T = c(2.0);
+        let time = |axis: AxisId| {
+            let a = self.tilts.full_accel(axis);
+            let toward = v[axis] * e[axis].signum();
+            (two * (a * e[axis].abs() + toward * toward / two).sqrt() - toward) / a
+        };
+        time(AxisId::X).max(time(AxisId::Y))
     }
 
     /// What levelling out costs now (see [`LevelOut`]): while a stop re-optimises its braking

@@ -63,6 +63,9 @@ pub(crate) struct State<T> {
     pub last_accel: PerAxis<T>,
     /// The last commands' acceleration through the attitude loop's lag [m/s²].
     pub lagged_accel: PerAxis<T>,
+    /// The vertical acceleration this move spends on its altitude change [m/s²]: set on its
+    /// first tick, then only lowered (see `hold::vertical_budget`).
+    pub vertical_budget: Option<T>,
 }
 
 impl<T: Real> State<T> {
@@ -90,6 +93,7 @@ impl<T: Real> State<T> {
             heading: Heading::north(),
             last_accel: PerAxis::splat(T::zero()),
             lagged_accel: PerAxis::splat(T::zero()),
+            vertical_budget: None,
         }
     }
 
