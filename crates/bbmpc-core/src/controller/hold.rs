@@ -17,27 +17,38 @@ const MOVE_LINEAR_ZONE: f64 = 0.1;
 /// Descents are commanded at no more than this fraction of g (thrust stays positive).
 const MAX_DESCENT_FRACTION_OF_G: f64 = 0.8;
 
+/// How the altitude hold flies this tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Vertical<T> {
+    /// The PD kp·e − kd·v and the integral (the default controller's hold).
+    Pd,
+    /// The vertical planned with the move, the position holding: at most this acceleration
+    /// [m/s²] besides the integral; within limit/p² (p = kp/kd) that is the PD.
+    Holding(T),
+    /// The vertical planned with the move, during the move: its budgeted acceleration
+    /// [m/s²] along the square-root curve, the curve's slope fed forward; no integral.
+    Moving(T),
+}
+
 /// Vertical acceleration demanded by the altitude hold [m/s²], updating its integral.
 ///
-/// The integral runs only if `integrate`. Without a `limit` the hold is its PD, kp·e − kd·v.
-/// With one [m/s²] (the vertical planned with the move, see [`vertical_budget`]) it asks for
-/// at most `limit` besides its integral: a climb rate r(e) that is p·e within limit/p² of
-/// the altitude and, farther, the speed from which `limit` stops it there (√(2·limit·…),
-/// ArduPilot's `sqrt_controller`), tracked as a = ṙ + kd·(r − v) — the rate's own change fed
-/// forward during a move, so the climb follows the curve and the linear zone's poles are −kd
-/// and −p, p raised so that the zone is at most `MOVE_LINEAR_ZONE`: the altitude change is
-/// flown as the double step its budget was sized for, not as the PD's exponential approach.
-/// While holding, p = kp/kd and nothing is fed forward: within limit/p² that is the PD.
+/// With a limit (the vertical planned with the move, see [`vertical_budget`]) it asks for
+/// at most that besides its integral: a climb rate r(e) that is p·e within limit/p² of the
+/// altitude and, farther, the speed from which the limit stops it there (√(2·limit·…),
+/// ArduPilot's `sqrt_controller`), tracked as kd·(r − v). During a move the rate's own change
+/// ṙ is fed forward, so the climb follows the curve and the linear zone's poles are −kd and
+/// −p, p raised so that the zone is at most `MOVE_LINEAR_ZONE`: the altitude change is flown
+/// as the double step its budget was sized for, not as the PD's exponential approach.
 pub(crate) fn altitude_accel<T: Real>(
     cfg: &ControllerConfig<T>,
     st: &mut State<T>,
     g: T,
     ez: T,
     vz: T,
-    limit: Option<T>,
-    integrate: bool,
+    mode: Vertical<T>,
 ) -> T {
     let lim: T = c(ALTITUDE_INTEGRAL_LIMIT);
+    let integrate = !matches!(mode, Vertical::Moving(_));
     if integrate
         && ez.abs() <= c(ALTITUDE_INTEGRAL_BAND)
         && vz.abs() <= c(ALTITUDE_INTEGRAL_MAX_CLIMB)
@@ -45,16 +56,18 @@ pub(crate) fn altitude_accel<T: Real>(
         st.z_integral = (st.z_integral + ez * cfg.dt).clamp(-lim, lim);
     }
     let (kp, kd) = (cfg.altitude_kp, cfg.altitude_kd);
-    let pd = match limit.filter(|l| kd > T::zero() && kp > T::zero() && *l > T::zero()) {
-        Some(limit) => {
-            // The rate asked for, and its change along the way (fed forward, so the climb
-            // follows the curve with the hold's own damping gain: poles −kd and −p).
-            let p = if integrate {
-                kp / kd
-            } else {
+    let pd = match mode {
+        Vertical::Holding(limit) | Vertical::Moving(limit)
+            if kd > T::zero() && kp > T::zero() && limit > T::zero() =>
+        {
+            let moving = matches!(mode, Vertical::Moving(_));
+            let p = if moving {
                 (kp / kd).max((limit / c(MOVE_LINEAR_ZONE)).sqrt())
+            } else {
+                kp / kd
             };
             let linear = limit / (p * p);
+            // The rate asked for, and its slope along the way.
             let (rate, slope) = if ez.abs() <= linear {
                 (p * ez, p)
             } else {
@@ -62,10 +75,10 @@ pub(crate) fn altitude_accel<T: Real>(
                 let r = (two * limit * (ez.abs() - linear / two)).sqrt();
                 (ez.signum() * r, limit / r)
             };
-            let fed = if integrate { T::zero() } else { -slope * vz };
+            let fed = if moving { -slope * vz } else { T::zero() };
             (fed + kd * (rate - vz)).clamp(-limit, limit)
         }
-        None => kp * ez - kd * vz,
+        _ => kp * ez - kd * vz,
     };
     let az = pd + cfg.altitude_ki * st.z_integral;
     az.clamp(-g * c(MAX_DESCENT_FRACTION_OF_G), g)
@@ -178,10 +191,10 @@ mod tests {
         let mut st = State::<f64>::new();
         let g = 9.81;
         // Holding near the altitude: the PD, unchanged.
-        let pd = altitude_accel(&cfg, &mut st, g, 0.01, 0.02, Some(2.0), true);
+        let pd = altitude_accel(&cfg, &mut st, g, 0.01, 0.02, Vertical::Holding(2.0));
         assert!((pd - (12.0 * 0.01 - 7.0 * 0.02)).abs() < 1e-12);
         for (ez, vz) in [(0.5, 0.0), (-0.5, 0.0), (0.3, -0.6), (2.0, 1.0)] {
-            let a = altitude_accel(&cfg, &mut st, g, ez, vz, Some(1.0), false);
+            let a = altitude_accel(&cfg, &mut st, g, ez, vz, Vertical::Moving(1.0));
             assert!(a.abs() <= 1.0 + 1e-12, "{ez} {vz}: {a}");
         }
         // On the square-root curve of the limit a move's hold decelerates at the limit: it
@@ -189,15 +202,15 @@ mod tests {
         let (limit, ez) = (1.0_f64, 1.0_f64);
         let linear = MOVE_LINEAR_ZONE;
         let rate = (2.0 * limit * (ez - linear / 2.0)).sqrt();
-        let a = altitude_accel(&cfg, &mut st, g, ez, rate, Some(limit), false);
+        let a = altitude_accel(&cfg, &mut st, g, ez, rate, Vertical::Moving(limit));
         assert!((a + limit).abs() < 1e-9, "{a}");
         // Slower than the curve it climbs at the limit, faster it brakes at it.
         assert_eq!(
-            altitude_accel(&cfg, &mut st, g, ez, 0.5 * rate, Some(limit), false),
+            altitude_accel(&cfg, &mut st, g, ez, 0.5 * rate, Vertical::Moving(limit)),
             limit
         );
         assert_eq!(
-            altitude_accel(&cfg, &mut st, g, ez, 1.5 * rate, Some(limit), false),
+            altitude_accel(&cfg, &mut st, g, ez, 1.5 * rate, Vertical::Moving(limit)),
             -limit
         );
     }

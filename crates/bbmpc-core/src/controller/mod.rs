@@ -24,6 +24,7 @@ use crate::transition::{AxisLosses, Compensation, LinearLoss};
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
 use axes::{hand_over, select_critical_axis, LevelOut, Tick, TickPlan};
+use hold::Vertical;
 use state::State;
 
 /// One tick's output.
@@ -484,7 +485,7 @@ impl<T: Real> Controller<T> {
         let (az, lift, lift_tilt) = if self.config.plan_vertical {
             self.vertical_with_the_move(st, belief, &e, &vh, ez, v[2])
         } else {
-            let az = hold::altitude_accel(&self.config, st, veh.g, ez, v[2], None, true);
+            let az = hold::altitude_accel(&self.config, st, veh.g, ez, v[2], Vertical::Pd);
             // With estimation, the horizontal acceleration of a tilt θ is (g + a_z + d_z)·tanθ,
             // d_z being what the estimator has learnt the vehicle really does with the thrust.
             // The plans count the *steady* lift, g + d_z plus the altitude integral's share of
@@ -585,8 +586,8 @@ impl<T: Real> Controller<T> {
     ) -> (T, T, T) {
         let g = self.vehicle.g;
         let holding = st.phase == Phase::Hold;
-        let (budget, limit) = if holding {
-            (T::zero(), g * c(HOLD_VERTICAL_LIMIT))
+        let (budget, mode) = if holding {
+            (T::zero(), Vertical::Holding(g * c(HOLD_VERTICAL_LIMIT)))
         } else {
             let horizon = self.horizontal_time_to_go(e, vh);
             let need = hold::vertical_budget(ez, vz, horizon, g * c(MAX_VERTICAL_BUDGET));
@@ -594,9 +595,12 @@ impl<T: Real> Controller<T> {
             // after it (a late vertical settles late; it does not take braking authority).
             let budget = st.vertical_budget.map_or(need, |b| b.min(need));
             st.vertical_budget = Some(budget);
-            (budget, budget.max(g * c(MIN_VERTICAL_LIMIT)))
+            (
+                budget,
+                Vertical::Moving(budget.max(g * c(MIN_VERTICAL_LIMIT))),
+            )
         };
-        let az = hold::altitude_accel(&self.config, st, g, ez, vz, Some(limit), holding);
+        let az = hold::altitude_accel(&self.config, st, g, ez, vz, mode);
         let dz = belief.vertical.unwrap_or(T::zero());
         let steady = self.config.altitude_ki * st.z_integral;
         let lift = ((g + steady + dz - budget) / g).clamp(c(MIN_LIFT), c(MAX_LIFT));
