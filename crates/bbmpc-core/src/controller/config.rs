@@ -78,14 +78,15 @@ pub struct ControllerConfig<T> {
     /// vertical acceleration that brings the altitude there by the horizontal's time to go
     /// (a double step, at most 0.3 g, flown along its square-root curve), the plans count
     /// only the lift left after it, the tilt delivers the planned acceleration with the
-    /// tick's whole vertical force, and the altitude integral runs only while the position
-    /// holds. A climb's thrust surplus then no longer becomes speed the braking cannot take
-    /// off when the climb decelerates (RotorPy, 24 random moves half in wind: worst overshoot
-    /// 0.160 -> 0.053 m; Crazyflow 0.168 -> 0.103 m). It costs moves that change altitude by
-    /// much over a short distance their horizontal authority (Table 3's forward-up, 1.75 m
-    /// over 4.5 m, arrives 1.887 -> 2.359 s), and a hover error sags untrimmed through a move
-    /// (the own off-model suite settles later). False: the altitude hold's PD, the plans at
-    /// the steady lift (the default). Not in the C ABI's configuration yet (false there).
+    /// tick's whole vertical force, the altitude integral runs only while the position holds
+    /// and the learnt hover error is fed forward (filtered over 0.5 s) instead. A climb's
+    /// thrust surplus then no longer becomes speed the braking cannot take off when the climb
+    /// decelerates (RotorPy, 24 random moves half in wind: worst overshoot 0.160 -> 0.049 m,
+    /// no flight beyond 5 cm). It costs moves that change altitude by much over a short
+    /// distance their horizontal authority (Table 3's forward-up, 1.75 m over 4.5 m, arrives
+    /// 1.887 -> 2.570 s) and RotorPy's 3-D settle some of its lead, hence off by default.
+    /// False: the altitude hold's PD, the plans at the steady lift. Not in the C ABI's
+    /// configuration yet (false there).
     pub plan_vertical: bool,
     /// Known delay [s] between a command and its effect (estimation plus transport). The
     /// measured state is first predicted that far ahead with the last command's acceleration,

@@ -12,8 +12,6 @@ const ALTITUDE_INTEGRAL_BAND: f64 = 1.0;
 const ALTITUDE_INTEGRAL_MAX_CLIMB: f64 = 0.25;
 /// Bound on |∫e_z| [m·s].
 const ALTITUDE_INTEGRAL_LIMIT: f64 = 1.0;
-/// Within this distance of the altitude [m] a move's budgeted climb ends in the linear zone.
-const MOVE_LINEAR_ZONE: f64 = 0.1;
 /// Descents are commanded at no more than this fraction of g (thrust stays positive).
 const MAX_DESCENT_FRACTION_OF_G: f64 = 0.8;
 
@@ -23,22 +21,22 @@ pub(crate) enum Vertical<T> {
     /// The PD kp·e − kd·v and the integral (the default controller's hold).
     Pd,
     /// The vertical planned with the move, the position holding: at most this acceleration
-    /// [m/s²] besides the integral; within limit/p² (p = kp/kd) that is the PD.
+    /// [m/s²] besides the integral and the trim.
     Holding(T),
-    /// The vertical planned with the move, during the move: its budgeted acceleration
-    /// [m/s²] along the square-root curve, the curve's slope fed forward; no integral.
+    /// The vertical planned with the move, during the move: at most its budgeted
+    /// acceleration [m/s²] besides the trim; the integral waits.
     Moving(T),
 }
 
-/// Vertical acceleration demanded by the altitude hold [m/s²], updating its integral.
+/// Vertical acceleration demanded by the altitude hold [m/s²], updating its integral;
+/// `trim` [m/s²] is fed forward (the learnt hover error, 0 for [`Vertical::Pd`]).
 ///
-/// With a limit (the vertical planned with the move, see [`vertical_budget`]) it asks for
-/// at most that besides its integral: a climb rate r(e) that is p·e within limit/p² of the
-/// altitude and, farther, the speed from which the limit stops it there (√(2·limit·…),
-/// ArduPilot's `sqrt_controller`), tracked as kd·(r − v). During a move the rate's own change
-/// ṙ is fed forward, so the climb follows the curve and the linear zone's poles are −kd and
-/// −p, p raised so that the zone is at most `MOVE_LINEAR_ZONE`: the altitude change is flown
-/// as the double step its budget was sized for, not as the PD's exponential approach.
+/// With a limit (the vertical planned with the move, see [`vertical_budget`]) the hold asks
+/// for at most that besides its integral and trim: a climb rate r(e) that is p·e within
+/// limit/p² of the altitude (p = kp/kd: there it is the PD) and, farther, the speed from
+/// which the limit stops it there (√(2·limit·(|e| − limit/(2p²))), ArduPilot's
+/// `sqrt_controller`), tracked as kd·(r − v): a large change of altitude is flown at the
+/// budgeted acceleration instead of the PD's one of kp·e.
 pub(crate) fn altitude_accel<T: Real>(
     cfg: &ControllerConfig<T>,
     st: &mut State<T>,
@@ -46,10 +44,10 @@ pub(crate) fn altitude_accel<T: Real>(
     ez: T,
     vz: T,
     mode: Vertical<T>,
+    trim: T,
 ) -> T {
     let lim: T = c(ALTITUDE_INTEGRAL_LIMIT);
-    let integrate = !matches!(mode, Vertical::Moving(_));
-    if integrate
+    if !matches!(mode, Vertical::Moving(_))
         && ez.abs() <= c(ALTITUDE_INTEGRAL_BAND)
         && vz.abs() <= c(ALTITUDE_INTEGRAL_MAX_CLIMB)
     {
@@ -60,27 +58,19 @@ pub(crate) fn altitude_accel<T: Real>(
         Vertical::Holding(limit) | Vertical::Moving(limit)
             if kd > T::zero() && kp > T::zero() && limit > T::zero() =>
         {
-            let moving = matches!(mode, Vertical::Moving(_));
-            let p = if moving {
-                (kp / kd).max((limit / c(MOVE_LINEAR_ZONE)).sqrt())
-            } else {
-                kp / kd
-            };
+            let p = kp / kd;
             let linear = limit / (p * p);
-            // The rate asked for, and its slope along the way.
-            let (rate, slope) = if ez.abs() <= linear {
-                (p * ez, p)
+            let rate = if ez.abs() <= linear {
+                p * ez
             } else {
                 let two: T = c(2.0);
-                let r = (two * limit * (ez.abs() - linear / two)).sqrt();
-                (ez.signum() * r, limit / r)
+                ez.signum() * (two * limit * (ez.abs() - linear / two)).sqrt()
             };
-            let fed = if moving { -slope * vz } else { T::zero() };
-            (fed + kd * (rate - vz)).clamp(-limit, limit)
+            (kd * (rate - vz)).clamp(-limit, limit)
         }
         _ => kp * ez - kd * vz,
     };
-    let az = pd + cfg.altitude_ki * st.z_integral;
+    let az = trim + pd + cfg.altitude_ki * st.z_integral;
     az.clamp(-g * c(MAX_DESCENT_FRACTION_OF_G), g)
 }
 
@@ -191,28 +181,28 @@ mod tests {
         let mut st = State::<f64>::new();
         let g = 9.81;
         // Holding near the altitude: the PD, unchanged.
-        let pd = altitude_accel(&cfg, &mut st, g, 0.01, 0.02, Vertical::Holding(2.0));
+        let pd = altitude_accel(&cfg, &mut st, g, 0.01, 0.02, Vertical::Holding(2.0), 0.0);
         assert!((pd - (12.0 * 0.01 - 7.0 * 0.02)).abs() < 1e-12);
         for (ez, vz) in [(0.5, 0.0), (-0.5, 0.0), (0.3, -0.6), (2.0, 1.0)] {
-            let a = altitude_accel(&cfg, &mut st, g, ez, vz, Vertical::Moving(1.0));
+            let a = altitude_accel(&cfg, &mut st, g, ez, vz, Vertical::Moving(1.0), 0.0);
             assert!(a.abs() <= 1.0 + 1e-12, "{ez} {vz}: {a}");
         }
-        // On the square-root curve of the limit a move's hold decelerates at the limit: it
-        // arrives at rest where the curve ends, in the small linear zone.
+        // On the square-root curve of the limit the hold neither speeds up nor brakes
+        // harder; slower than the curve it climbs at the limit, faster it brakes at it.
         let (limit, ez) = (1.0_f64, 1.0_f64);
-        let linear = MOVE_LINEAR_ZONE;
+        let p = 12.0_f64 / 7.0;
+        let linear = limit / (p * p);
         let rate = (2.0 * limit * (ez - linear / 2.0)).sqrt();
-        let a = altitude_accel(&cfg, &mut st, g, ez, rate, Vertical::Moving(limit));
-        assert!((a + limit).abs() < 1e-9, "{a}");
-        // Slower than the curve it climbs at the limit, faster it brakes at it.
-        assert_eq!(
-            altitude_accel(&cfg, &mut st, g, ez, 0.5 * rate, Vertical::Moving(limit)),
-            limit
-        );
-        assert_eq!(
-            altitude_accel(&cfg, &mut st, g, ez, 1.5 * rate, Vertical::Moving(limit)),
-            -limit
-        );
+        let on = |st: &mut State<f64>, v: f64| {
+            altitude_accel(&cfg, st, g, ez, v, Vertical::Moving(limit), 0.0)
+        };
+        assert!(on(&mut st, rate).abs() < 1e-9);
+        assert_eq!(on(&mut st, 0.5 * rate), limit);
+        assert_eq!(on(&mut st, 1.5 * rate), -limit);
+        // The trim goes on top, and a move leaves the integral alone.
+        let before = st.z_integral;
+        let trimmed = altitude_accel(&cfg, &mut st, g, 0.01, 0.0, Vertical::Moving(1.0), 0.7);
+        assert!((trimmed - (0.7 + 12.0 * 0.01)).abs() < 1e-12 && st.z_integral == before);
     }
 
     /// The hold taking over a stop on a double integrator whose acceleration lags the

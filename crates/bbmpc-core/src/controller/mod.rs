@@ -169,6 +169,8 @@ const MAX_VERTICAL_BUDGET: f64 = 0.3;
 const MIN_VERTICAL_LIMIT: f64 = 0.1;
 /// ... and this much while holding position.
 const HOLD_VERTICAL_LIMIT: f64 = 0.5;
+/// Time constant [s] of the hover error the vertical plan feeds forward.
+const TRIM_TIME: f64 = 0.5;
 
 impl<T: Real> Controller<T> {
     /// A controller for `vehicle`, validating both arguments.
@@ -485,7 +487,8 @@ impl<T: Real> Controller<T> {
         let (az, lift, lift_tilt) = if self.config.plan_vertical {
             self.vertical_with_the_move(st, belief, &e, &vh, ez, v[2])
         } else {
-            let az = hold::altitude_accel(&self.config, st, veh.g, ez, v[2], Vertical::Pd);
+            let az =
+                hold::altitude_accel(&self.config, st, veh.g, ez, v[2], Vertical::Pd, T::zero());
             // With estimation, the horizontal acceleration of a tilt θ is (g + a_z + d_z)·tanθ,
             // d_z being what the estimator has learnt the vehicle really does with the thrust.
             // The plans count the *steady* lift, g + d_z plus the altitude integral's share of
@@ -573,8 +576,9 @@ impl<T: Real> Controller<T> {
     /// the altitude integral's share, less the budget), and the tilt delivers the planned
     /// acceleration with this tick's whole vertical force (g + a_z + d_z). A climb's thrust
     /// surplus is then not turned into speed that the braking cannot take off again when the
-    /// climb decelerates. The altitude integral runs only while the position holds: during a
-    /// move it would wind up on the altitude change itself.
+    /// climb decelerates. The altitude integral runs only while the position holds (during a
+    /// move it would wind up on the altitude change itself); the learnt hover error −d_z,
+    /// filtered over `TRIM_TIME`, is fed forward instead.
     fn vertical_with_the_move(
         &self,
         st: &mut State<T>,
@@ -600,10 +604,17 @@ impl<T: Real> Controller<T> {
                 Vertical::Moving(budget.max(g * c(MIN_VERTICAL_LIMIT))),
             )
         };
-        let az = hold::altitude_accel(&self.config, st, g, ez, vz, mode);
+        // The learnt hover error is fed forward, slowly: a mass or thrust error (constant)
+        // is trimmed during the move, where the integral waits; lift that changes with speed
+        // within a move (RotorPy's) mostly is not.
         let dz = belief.vertical.unwrap_or(T::zero());
+        let dt = self.config.dt;
+        st.vertical_trim =
+            st.vertical_trim + (-dz - st.vertical_trim) * (dt / (c::<T>(TRIM_TIME) + dt));
+        let trim = st.vertical_trim;
+        let az = hold::altitude_accel(&self.config, st, g, ez, vz, mode, trim);
         let steady = self.config.altitude_ki * st.z_integral;
-        let lift = ((g + steady + dz - budget) / g).clamp(c(MIN_LIFT), c(MAX_LIFT));
+        let lift = ((g + steady + dz + trim - budget) / g).clamp(c(MIN_LIFT), c(MAX_LIFT));
         let lift_now = ((g + az + dz) / g).clamp(c(MIN_LIFT), c(MAX_LIFT));
         (az, lift, lift_now)
     }

@@ -66,6 +66,9 @@ pub(crate) struct State<T> {
     /// The vertical acceleration this move spends on its altitude change [m/s²]: set on its
     /// first tick, then only lowered (see `hold::vertical_budget`).
     pub vertical_budget: Option<T>,
+    /// The learnt hover error fed forward into the thrust [m/s²] (the vertical plan's):
+    /// −d_z through a first-order filter.
+    pub vertical_trim: T,
 }
 
 impl<T: Real> State<T> {
@@ -94,6 +97,7 @@ impl<T: Real> State<T> {
             last_accel: PerAxis::splat(T::zero()),
             lagged_accel: PerAxis::splat(T::zero()),
             vertical_budget: None,
+            vertical_trim: T::zero(),
         }
     }
 
@@ -106,6 +110,7 @@ impl<T: Real> State<T> {
             last_sec_pitch: self.last_sec_pitch,
             heading: self.heading,
             z_integral: self.z_integral,
+            vertical_trim: self.vertical_trim,
             last_accel: self.last_accel,
             lagged_accel: self.lagged_accel,
             ..State::new()
