@@ -250,7 +250,7 @@ def test_crazyflow_suite():
 def test_planning_the_vertical_with_the_move_stops_climbing_diagonals_within_5_cm():
     """`plan_vertical=True` (the altitude change's acceleration budgeted, the plans at the
     lift left after it): the coupled loop's climbing and descending diagonals of the suite's
-    first moves stop within 5 cm and settle there, on the plan's full tilt at most."""
+    first moves stop within 5 cm and settle there."""
     planned = dr.run(dr.Setup(loop="coupled", changes=(("plan_vertical", True),)), n=6)
     flights = planned.of("bangbang-adaptive")
     assert any(abs(f["climb"]) > 0.3 for f in flights)

@@ -500,7 +500,7 @@ impl<T: Real> Controller<T> {
             let lift = match belief.vertical {
                 Some(dz) => {
                     let steady = self.config.altitude_ki * st.z_integral;
-                    ((veh.g + steady + dz) / veh.g).clamp(c(MIN_LIFT), c(MAX_LIFT))
+                    lift_factor(veh.g + steady + dz, veh.g)
                 }
                 None => T::one(),
             };
@@ -614,8 +614,8 @@ impl<T: Real> Controller<T> {
         let trim = st.vertical_trim;
         let az = hold::altitude_accel(&self.config, st, g, ez, vz, mode, trim);
         let steady = self.config.altitude_ki * st.z_integral;
-        let lift = ((g + steady + dz + trim - budget) / g).clamp(c(MIN_LIFT), c(MAX_LIFT));
-        let lift_now = ((g + az + dz) / g).clamp(c(MIN_LIFT), c(MAX_LIFT));
+        let lift = lift_factor(g + steady + dz + trim - budget, g);
+        let lift_now = lift_factor(g + az + dz, g);
         (az, lift, lift_now)
     }
 
@@ -731,6 +731,12 @@ impl<T: Real> Controller<T> {
             thrust
         }
     }
+}
+
+/// The lift factor of a vertical force per unit mass `force` [m/s²] (g at hover), within
+/// the bounds the plans accept.
+fn lift_factor<T: Real>(force: T, g: T) -> T {
+    (force / g).clamp(c(MIN_LIFT), c(MAX_LIFT))
 }
 
 /// Checks the measured state and the target; returns the target speed.
