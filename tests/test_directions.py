@@ -76,8 +76,16 @@ def test_a_small_own_suite_has_finite_metrics(suite):
     # counts within 5 cm, and the aim-short margin is 3 cm).
     for f in suite.flights:
         assert 0.9 < f["arrival_optimum_ratio"] < 2.0, (f["seed"], f["controller"])
+    for f in suite.flights:
+        parts = [f[f"settle_time_{part}"] for part in dr.PARTS]
+        assert max(parts) <= f["settle_time"] + 1e-12  # each part is within the 3-D error
+        assert f["settles_last"] in dr.PARTS
     s = suite.summary()
     assert 0.0 <= s["bangbang-adaptive"]["settles_no_later"] <= 1.0
+    # The flights settling later than the PID are counted once, by the part that settled last.
+    bb = s["bangbang-adaptive"]
+    late = round((1.0 - bb["settles_no_later"]) * bb["flights"])
+    assert sum(bb[f"later_by_{part}"] for part in dr.PARTS) == late
     assert s["pid"]["never_settled"] == 0
     assert suite.pid_gains == dr.PID_GAINS["own-first"]
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from bbmpc.metrics import arrival_metrics, lap_metrics, overshoot_metrics, settle_time
+from bbmpc.metrics import arrival_metrics, lap_metrics, overshoot_metrics, settle_components, settle_time
 from bbmpc.record import FlightRecord
 
 
@@ -99,3 +99,31 @@ def test_horizontal_overshoot_along_track_and_beyond():
     short = overshoot_metrics(p[:2], (0, 0, 1), (4, 0, 1))
     assert short.along_track == 0.0 and short.beyond == 0.0
     assert overshoot_metrics(p, (4, 0, 0), (4, 0, 1)).beyond == 0.0  # a purely vertical move
+
+
+def test_settle_components_split_the_error_along_across_and_vertically():
+    # A diagonal move from the origin to (3, 3, 0): along its direction the vehicle is in from
+    # 2 s, across it from 3 s, vertically from 4 s; the 3-D settle is the last of them.
+    t = np.arange(6.0)
+    u = np.array([1.0, 1.0]) / np.sqrt(2.0)
+    n = np.array([-u[1], u[0]])
+    along = np.array([-2.0, -0.5, 0.04, -0.03, 0.0, 0.0])
+    across = np.array([0.0, 0.2, 0.1, 0.04, 0.0, 0.01])
+    up = np.array([0.3, 0.2, 0.1, 0.06, 0.02, 0.0])
+    p = np.zeros((6, 3))
+    p[:, :2] = np.array([3.0, 3.0]) + along[:, None] * u + across[:, None] * n
+    p[:, 2] = up
+    c = settle_components(t, p, (0, 0, 0), (3, 3, 0))
+    assert (c.along, c.cross, c.vertical) == (2.0, 3.0, 4.0)
+    assert c.last() == "vertical"
+    assert settle_time(t, p, (3, 3, 0)) >= max(c.along, c.cross, c.vertical)
+    p[-1, 2] = 0.2  # leaves vertically at the end: never settles, and is what settled last
+    c = settle_components(t, p, (0, 0, 0), (3, 3, 0))
+    assert np.isnan(c.vertical) and c.last() == "vertical"
+    # A purely vertical move: the horizontal error counts as across.
+    c = settle_components(t, p, (3, 3, 1), (3, 3, 0))
+    assert c.along == 0.0 and c.cross == settle_time(t, p, (3, 3, 0), horizontal=True)
+    with pytest.raises(ValueError, match="radius"):
+        settle_components(t, p, (0, 0, 0), (3, 3, 0), radius=-1.0)
+    with pytest.raises(ValueError, match="expected"):
+        settle_components(t, p[:, :2], (0, 0, 0), (3, 3, 0))

@@ -768,6 +768,7 @@ DIRECTIONS_FLIGHT_COLUMNS: list[Column] = [
     ("overshoot_beyond", "beyond[m]", ">9.3f"),
     ("final_error", "final[m]", ">8.3f"),
     ("settle_ratio", "settle/PID", ">10.3f"),
+    ("settles_last", "last", ">9"),
 ]
 
 
@@ -845,6 +846,14 @@ def cmd_directions(a: argparse.Namespace) -> int:
     blank = {"settles_no_later": nan, "settles_xy_no_later": nan}
     summary = [{"controller": k, **blank, **v} for k, v in suite.summary().items()]
     emit(summary, columns=DIRECTIONS_COLUMNS)
+    for row in summary:
+        if "later_by_along" in row:
+            late = {part: int(row[f"later_by_{part}"]) for part in dr.PARTS}
+            print(
+                f"{row['controller']}: {sum(late.values())} flights settle later than the PID; "
+                f"what settled last there: along the move {late['along']}, across it {late['cross']}, "
+                f"vertically {late['vertical']}"
+            )
     if a.per_flight:
         print()
         rows = [f | {"direction_deg": math.degrees(f["direction"])} for f in suite.flights]

@@ -16,6 +16,10 @@ For a point-to-point flight from ``start`` to ``target`` (distance L, unit direc
   within ``radius`` (default 5 cm) of the target to the end of the record — "within 5 cm for
   good" — in 3-D or horizontal distance; NaN if the last sample is outside. A record that
   ends too soon after the move cannot show a later departure: fly well past the arrival.
+* **settle time per component** (:func:`settle_components`): the settle time of each part of
+  the error on its own — horizontally along the move, horizontally across it, vertically —
+  so a late 3-D settle can be told apart: the component that settles last is what made it
+  late.
 * **overshoot beyond the target** (:func:`overshoot_metrics`, horizontal): along track,
   ``max(0, max_t s_h(t) − L_h)`` with the horizontal progress s_h and distance L_h; and the
   largest horizontal distance to the target over the samples past it (``s_h ≥ L_h``; 0 if
@@ -107,6 +111,54 @@ def settle_time(
     k = 2 if horizontal else 3
     d = np.linalg.norm(p[:, :k] - np.asarray(target, dtype=float)[:k], axis=1)
     return _settle(t, d, radius)
+
+
+@dataclass
+class SettleComponents:
+    """Settle times [s] of the parts of a move's error (NaN: that part never settles)."""
+
+    along: float
+    """Horizontally along the move (start to target)."""
+    cross: float
+    """Horizontally across the move."""
+    vertical: float
+
+    def last(self) -> str:
+        """The part that settles last: "along", "cross" or "vertical" (one that never settles
+        is last)."""
+        times = {"along": self.along, "cross": self.cross, "vertical": self.vertical}
+        return max(times, key=lambda k: times[k] if np.isfinite(times[k]) else np.inf)
+
+
+def settle_components(
+    time: np.ndarray,
+    position: np.ndarray,
+    start: Sequence[float],
+    target: Sequence[float],
+    radius: float = 0.05,
+) -> SettleComponents:
+    """The settle time (within `radius` [m] for good, see :func:`settle_time`) of each part of
+    the error of a move from `start` to `target`: along and across its horizontal direction,
+    and vertically. Each is at most the 3-D settle time. A move without horizontal extent
+    counts its whole horizontal error as across."""
+    t = np.asarray(time, dtype=float)
+    p = np.asarray(position, dtype=float)
+    if t.ndim != 1 or p.shape != (t.size, 3) or t.size == 0:
+        raise ValueError(f"expected time (N,) and position (N, 3), N >= 1; got {t.shape}, {p.shape}")
+    if not (np.isfinite(radius) and radius > 0):
+        raise ValueError(f"radius must be positive, got {radius}")
+    pt = np.asarray(target, dtype=float)
+    e = p - pt
+    d = pt[:2] - np.asarray(start, dtype=float)[:2]
+    length = float(np.linalg.norm(d))
+    u = d / length if length > 0 else np.array([1.0, 0.0])
+    along = e[:, :2] @ u if length > 0 else np.zeros(t.size)
+    cross = e[:, 1] * u[0] - e[:, 0] * u[1] if length > 0 else np.linalg.norm(e[:, :2], axis=1)
+    return SettleComponents(
+        _settle(t, np.abs(along), radius),
+        _settle(t, np.abs(cross), radius),
+        _settle(t, np.abs(e[:, 2]), radius),
+    )
 
 
 @dataclass

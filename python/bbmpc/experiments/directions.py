@@ -46,9 +46,13 @@ evaluation move. ``PID_GAINS`` holds the refined gains; :func:`tune_pid` re-runs
 Per flight (:func:`bbmpc.metrics`): the arrival (first within 5 cm along track), the settle
 time (within 5 cm for good) in 3-D and horizontally, the horizontal overshoot along track and
 the largest horizontal distance beyond the target, the final 3-D error, and the ratio of each
-time to the PID's on the same seed. Per controller (:meth:`Suite.summary`): medians, worst
-cases (over the flights that settle; the others counted), and the share of flights where the
-bang-bang controller settles no later than the PID.
+time to the PID's on the same seed, and the settle time of each part of the error (along
+the move, across it, vertically: :func:`bbmpc.metrics.settle_components`). Per controller
+(:meth:`Suite.summary`): medians, worst cases (over the flights that settle; the others
+counted), the share of flights where the bang-bang controller settles no later than the PID,
+and, of the flights where it settles later, how many the part along the move, across it or
+the vertical made late (``later_by_along``, ``later_by_cross``, ``later_by_vertical``: the part
+that settled last).
 """
 
 from __future__ import annotations
@@ -66,7 +70,7 @@ import numpy as np
 from .. import maneuvers as mv
 from .._bbmpc import Controller, RateLimitedTransition, SecondOrderTransition, Vehicle, plan_axis
 from ..inputs import writable
-from ..metrics import arrival_metrics, overshoot_metrics
+from ..metrics import arrival_metrics, overshoot_metrics, settle_components
 from ..pid import PidController, PidGains
 from ..presets import default_vehicle
 from ..record import FlightRecord
@@ -396,6 +400,7 @@ def flight_metrics(setup: Setup, kind: str, seed: int, rec: FlightRecord) -> dic
     target = move.target
     met = arrival_metrics(rec.time, rec.position, rec.velocity, START, target)
     over = overshoot_metrics(rec.position, START, target)
+    parts = settle_components(rec.time, rec.position, START, target)
     wind = setup.wind_of(move)
     return {
         "seed": seed,
@@ -408,6 +413,10 @@ def flight_metrics(setup: Setup, kind: str, seed: int, rec: FlightRecord) -> dic
         "arrival_time": met.arrival_time,
         "settle_time": met.settle_time,
         "settle_time_horizontal": met.settle_time_horizontal,
+        "settle_time_along": parts.along,
+        "settle_time_cross": parts.cross,
+        "settle_time_vertical": parts.vertical,
+        "settles_last": parts.last(),
         "overshoot_along_track": over.along_track,
         "overshoot_beyond": over.beyond,
         "final_error": met.final_error,
@@ -416,6 +425,9 @@ def flight_metrics(setup: Setup, kind: str, seed: int, rec: FlightRecord) -> dic
 
 
 TIMES = ("arrival_time", "settle_time", "settle_time_horizontal")
+PARTS = ("along", "cross", "vertical")
+"""The parts of a move's error (:func:`bbmpc.metrics.settle_components`): a flight settling
+later than the PID counts in the summary's ``later_by_<part>`` for the part that settled last."""
 RATIOS = {k: k.replace("_time", "") + "_ratio" for k in TIMES}
 """Per time, the key of its ratio to the PID's."""
 
@@ -454,6 +466,7 @@ class Suite:
         out: dict[str, dict[str, float]] = {}
         keys = (
             *TIMES,
+            *(f"settle_time_{part}" for part in PARTS),
             "overshoot_along_track",
             "overshoot_beyond",
             "final_error",
@@ -475,6 +488,14 @@ class Suite:
                 ):
                     ok = [_no_later(f[k], ref[f["seed"]][k]) for f in fs if f["seed"] in ref]
                     row[name] = float(np.mean(ok)) if ok else float("nan")
+                # What made the late 3-D settles late: the part of the error settling last.
+                late = [
+                    f
+                    for f in fs
+                    if f["seed"] in ref and not _no_later(f["settle_time"], ref[f["seed"]]["settle_time"])
+                ]
+                for part in PARTS:
+                    row[f"later_by_{part}"] = float(sum(f["settles_last"] == part for f in late))
             out[kind] = row
         return out
 
