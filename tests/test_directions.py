@@ -47,6 +47,34 @@ def test_the_wind_share_is_met_on_any_run_of_seeds():
     assert dr.Setup().wind_of(dr.draw(0)) == (0.0, 0.0, 0.0)
 
 
+def test_the_plant_optimum_is_the_bang_bang_plan_on_the_flights_own_plant():
+    from bbmpc import Vehicle, plan_axis
+    from bbmpc.experiments import offmodel
+    from bbmpc.presets import default_vehicle
+
+    move = dr.draw(3)
+    e = (move.target[0] - dr.START[0], move.target[1] - dr.START[1])
+    # Calm and nominal: the later axis' plan, which is the critical axis' (the old yardstick).
+    assert dr.plant_optimum_time(dr.Setup(), move) == pytest.approx(dr.optimum_time(dr.Setup(), move))
+    # Off-model: the drawn mass, drag and wind (k·w per axis).
+    spec = offmodel.draw(3)
+    nominal = default_vehicle()
+    veh = Vehicle(
+        nominal.mass * spec.mass_scale, nominal.drag_coefficient * spec.drag_scale, nominal.max_pitch
+    )
+    k = veh.drag_rate
+    expected = max(
+        plan_axis(0.0, 0.0, e[i], 0.0, veh, axis=a, disturbance=k * spec.wind[i], tolerance=1e-6).eta
+        for i, a in enumerate("xy")
+    )
+    assert dr.plant_optimum_time(dr.Setup(offmodel=True), move) == pytest.approx(expected, rel=1e-9)
+    # A tailwind along the whole move shortens it, a headwind lengthens it.
+    calm = dr.plant_optimum_time(dr.Setup(), move)
+    wind = dr.Setup(wind=1.0)
+    along = math.cos(move.wind_direction - move.direction)
+    assert (dr.plant_optimum_time(wind, move) - calm) * along < 0
+
+
 @pytest.fixture(scope="module")
 def suite():
     return dr.run(dr.Setup(), n=4)
@@ -76,6 +104,7 @@ def test_a_small_own_suite_has_finite_metrics(suite):
     # counts within 5 cm, and the aim-short margin is 3 cm).
     for f in suite.flights:
         assert 0.9 < f["arrival_optimum_ratio"] < 2.0, (f["seed"], f["controller"])
+        assert 0.9 < f["settle_optimum_ratio"] < 3.0, (f["seed"], f["controller"])
     for f in suite.flights:
         parts = [f[f"settle_time_{part}"] for part in dr.PARTS]
         assert max(parts) <= f["settle_time"] + 1e-12  # each part is within the 3-D error

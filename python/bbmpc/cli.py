@@ -750,6 +750,7 @@ DIRECTIONS_COLUMNS: list[Column] = [
     ("arrival_optimum_ratio_median", "arrival/optimum p50", ">19.3f"),
     ("settle_ratio_median", "settle/PID p50", ">14.3f"),
     ("settle_ratio_max", "max", ">6.3f"),
+    ("settle_optimum_ratio_median", "settle/optimum p50", ">18.3f"),
     ("settles_no_later", "settles no later", ">16.2f"),
     ("settles_xy_no_later", "(xy)", ">5.2f"),
 ]

@@ -45,8 +45,10 @@ evaluation move. ``PID_GAINS`` holds the refined gains; :func:`tune_pid` re-runs
 
 Per flight (:func:`bbmpc.metrics`): the arrival (first within 5 cm along track), the settle
 time (within 5 cm for good) in 3-D and horizontally, the horizontal overshoot along track and
-the largest horizontal distance beyond the target, the final 3-D error, and the ratio of each
-time to the PID's on the same seed, and the settle time of each part of the error (along
+the largest horizontal distance beyond the target, the final 3-D error, the settle time's
+ratio to the bang-bang optimum on the flight's own plant (:func:`plant_optimum_time`: the
+drawn mass, drag and wind off-model — the yardstick beside the PID), the ratio of each time
+to the PID's on the same seed, and the settle time of each part of the error (along
 the move, across it, vertically: :func:`bbmpc.metrics.settle_components`). Per controller
 (:meth:`Suite.summary`): medians, worst cases (over the flights that settle; the others
 counted), the share of flights where the bang-bang controller settles no later than the PID,
@@ -375,18 +377,47 @@ def optimum_time(setup: Setup, move: Move) -> float:
     plan on the simulator's nominal model (the own simulator's vehicle, RotorPy's and
     Crazyflow's identified ones), instantaneous attitude, no wind — the yardstick beside the
     PID (as :func:`bbmpc.experiments.offmodel.optimum_time`; the heading is 0)."""
+    critical = max(abs(math.cos(move.direction)), abs(math.sin(move.direction))) * move.distance
+    return float(plan_axis(0.0, 0.0, critical, 0.0, _nominal_vehicle(setup), tolerance=1e-6).eta)
+
+
+def _nominal_vehicle(setup: Setup) -> Vehicle:
+    """The simulator's nominal vehicle: the own simulator's, RotorPy's and Crazyflow's
+    identified ones (30° tilt)."""
     if setup.sim == "own":
-        veh = default_vehicle()
-    elif setup.sim == "rotorpy":
+        return default_vehicle()
+    if setup.sim == "rotorpy":
         from . import rotorpy as rc
 
-        veh = rc.generic_model("hummingbird", 30.0)[0]
-    else:
-        from .. import crazyflow_sim as cs
+        return rc.generic_model("hummingbird", 30.0)[0]
+    from .. import crazyflow_sim as cs
 
-        veh = cs.identified().vehicle(math.radians(30.0), g=9.81)
-    critical = max(abs(math.cos(move.direction)), abs(math.sin(move.direction))) * move.distance
-    return float(plan_axis(0.0, 0.0, critical, 0.0, veh, tolerance=1e-6).eta)
+    return cs.identified().vehicle(math.radians(30.0), g=9.81)
+
+
+def plant_optimum_time(setup: Setup, move: Move) -> float:
+    """The bang-bang optimum of the move on the flight's own plant [s]: each horizontal axis'
+    plan from rest to rest (Eq. 3–5: instantaneous attitude, constant altitude) under the
+    flight's wind (k·w), the later of the two — on the drawn mass and drag off-model, on the
+    nominal or identified model elsewhere (as :func:`optimum_time`). What a controller that
+    knew the plant could do at best horizontally; it leaves out the attitude loop, the latency
+    and the altitude change, so flights take longer (a settle within 5 cm can come a little
+    sooner: the stop may end inside the tolerance)."""
+    nominal = _nominal_vehicle(setup)
+    if setup.sim == "own" and setup.offmodel:
+        plant = own_plant(setup, move)
+        mass = plant.plant_mass if plant.plant_mass is not None else nominal.mass
+        drag = plant.plant_drag if plant.plant_drag is not None else nominal.drag_coefficient
+        veh = Vehicle(mass, drag, max_pitch=nominal.max_pitch, max_roll=nominal.max_roll, g=nominal.g)
+        wind = plant.wind
+    else:
+        veh, wind = nominal, setup.wind_of(move)
+    k = veh.drag_rate
+    e = (move.target[0] - START[0], move.target[1] - START[1])
+    return max(
+        float(plan_axis(0.0, 0.0, e[i], 0.0, veh, axis=axis, disturbance=k * wind[i], tolerance=1e-6).eta)
+        for i, axis in enumerate(("x", "y"))
+    )
 
 
 def fly(setup: Setup, kind: str, seed: int, gains: PidGains | None = None) -> dict[str, Any]:
@@ -401,6 +432,7 @@ def flight_metrics(setup: Setup, kind: str, seed: int, rec: FlightRecord) -> dic
     met = arrival_metrics(rec.time, rec.position, rec.velocity, START, target)
     over = overshoot_metrics(rec.position, START, target)
     parts = settle_components(rec.time, rec.position, START, target)
+    best = plant_optimum_time(setup, move)
     wind = setup.wind_of(move)
     return {
         "seed": seed,
@@ -421,6 +453,8 @@ def flight_metrics(setup: Setup, kind: str, seed: int, rec: FlightRecord) -> dic
         "overshoot_beyond": over.beyond,
         "final_error": met.final_error,
         "arrival_optimum_ratio": met.arrival_time / optimum_time(setup, move),
+        "plant_optimum_time": best,
+        "settle_optimum_ratio": met.settle_time / best,
     }
 
 
@@ -471,6 +505,7 @@ class Suite:
             "overshoot_beyond",
             "final_error",
             "arrival_optimum_ratio",
+            "settle_optimum_ratio",
             *RATIOS.values(),
         )
         for kind in dict.fromkeys(f["controller"] for f in self.flights):
