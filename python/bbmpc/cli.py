@@ -847,11 +847,11 @@ def cmd_directions(a: argparse.Namespace) -> int:
     blank = {"settles_no_later": nan, "settles_xy_no_later": nan}
     summary = [{"controller": k, **blank, **v} for k, v in suite.summary().items()]
     emit(summary, columns=DIRECTIONS_COLUMNS)
-    for row in summary:
+    for kind, row in suite.summary().items():
         if "later_by_along" in row:
             late = {part: int(row[f"later_by_{part}"]) for part in dr.PARTS}
             print(
-                f"{row['controller']}: {sum(late.values())} flights settle later than the PID; "
+                f"{kind}: {sum(late.values())} flights settle later than the PID; "
                 f"what settled last there: along the move {late['along']}, across it {late['cross']}, "
                 f"vertically {late['vertical']}"
             )
