@@ -92,6 +92,17 @@ def _settle(time: np.ndarray, distance: np.ndarray, radius: float) -> float:
     return float(time[last + 1]) if last + 1 < time.size else float("nan")
 
 
+def _settle_inputs(time: np.ndarray, position: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """`time` (N,) and `position` (N, 3) as float arrays, checked with `radius` > 0."""
+    t = np.asarray(time, dtype=float)
+    p = np.asarray(position, dtype=float)
+    if t.ndim != 1 or p.shape != (t.size, 3) or t.size == 0:
+        raise ValueError(f"expected time (N,) and position (N, 3), N >= 1; got {t.shape}, {p.shape}")
+    if not (np.isfinite(radius) and radius > 0):
+        raise ValueError(f"radius must be positive, got {radius}")
+    return t, p
+
+
 def settle_time(
     time: np.ndarray,
     position: np.ndarray,
@@ -102,12 +113,7 @@ def settle_time(
     """The first sample time [s] from which the (N, 3) `position` stays within `radius` [m] of
     `target` to the end of the record, in 3-D distance or, `horizontal`, in x-y; NaN if the
     last sample is outside (see the module docs)."""
-    t = np.asarray(time, dtype=float)
-    p = np.asarray(position, dtype=float)
-    if t.ndim != 1 or p.shape != (t.size, 3) or t.size == 0:
-        raise ValueError(f"expected time (N,) and position (N, 3), N >= 1; got {t.shape}, {p.shape}")
-    if not (np.isfinite(radius) and radius > 0):
-        raise ValueError(f"radius must be positive, got {radius}")
+    t, p = _settle_inputs(time, position, radius)
     k = 2 if horizontal else 3
     d = np.linalg.norm(p[:, :k] - np.asarray(target, dtype=float)[:k], axis=1)
     return _settle(t, d, radius)
@@ -141,12 +147,7 @@ def settle_components(
     the error of a move from `start` to `target`: along and across its horizontal direction,
     and vertically. Each is at most the 3-D settle time. A move without horizontal extent
     counts its whole horizontal error as across."""
-    t = np.asarray(time, dtype=float)
-    p = np.asarray(position, dtype=float)
-    if t.ndim != 1 or p.shape != (t.size, 3) or t.size == 0:
-        raise ValueError(f"expected time (N,) and position (N, 3), N >= 1; got {t.shape}, {p.shape}")
-    if not (np.isfinite(radius) and radius > 0):
-        raise ValueError(f"radius must be positive, got {radius}")
+    t, p = _settle_inputs(time, position, radius)
     pt = np.asarray(target, dtype=float)
     e = p - pt
     d = pt[:2] - np.asarray(start, dtype=float)[:2]
