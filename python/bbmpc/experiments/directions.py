@@ -493,9 +493,10 @@ class Suite:
 
     def summary(self, reference: str = "pid") -> dict[str, dict[str, float]]:
         """Per controller: the median and worst (largest, over the finite values) of every
-        metric and ratio, the flights that never arrive or settle, and the share that settles
+        metric and ratio, the flights that never arrive or settle, the share that settles
         (3-D, and horizontally) no later than `reference` (a flight settling where the
-        reference never does counts; one never settling does not)."""
+        reference never does counts; one never settling does not), and of the others how many
+        each part of the error made late (``later_by_<part>``, see ``PARTS``)."""
         ref = {f["seed"]: f for f in self.of(reference)}
         out: dict[str, dict[str, float]] = {}
         keys = (
