@@ -845,9 +845,10 @@ def cmd_directions(a: argparse.Namespace) -> int:
     )
     nan = float("nan")  # the PID is not compared with itself
     blank = {"settles_no_later": nan, "settles_xy_no_later": nan}
-    summary = [{"controller": k, **blank, **v} for k, v in suite.summary().items()]
+    summaries = suite.summary()
+    summary = [{"controller": k, **blank, **v} for k, v in summaries.items()]
     emit(summary, columns=DIRECTIONS_COLUMNS)
-    for kind, row in suite.summary().items():
+    for kind, row in summaries.items():
         if "later_by_along" in row:
             late = {part: int(row[f"later_by_{part}"]) for part in dr.PARTS}
             print(
