@@ -18,7 +18,7 @@ import pytest
 from bbmpc import cli
 from bbmpc import maneuvers as mv
 from bbmpc.experiments import directions as dr
-from bbmpc.experiments import tuning
+from bbmpc.experiments import offmodel, tuning
 from bbmpc.pid import PidGains
 from bbmpc.record import FlightRecord
 
@@ -139,9 +139,50 @@ def test_other_loops_and_offmodel_plants_fly():
     assert plant.attitude_natural_frequency > 0 and plant.plant_mass is not None
 
 
+def test_offmodel_factors_draw_only_what_they_name():
+    move = dr.draw(3)
+    drawn = dr.own_plant(dr.Setup(offmodel=True), move)
+    nominal = dr.own_plant(dr.Setup(offmodel=True, offmodel_factors=()), move)
+    calm = dr.own_plant(dr.Setup(), move)
+    # No factor: the nominal loop, calm and noiseless, on the model's mass and drag.
+    for field in ("attitude_time_constant", "attitude_rate_limit", "latency", "wind", "position_noise"):
+        assert getattr(nominal, field) == getattr(calm, field), field
+    veh = dr.default_vehicle()
+    assert nominal.plant_mass == pytest.approx(veh.mass)
+    assert nominal.plant_drag == pytest.approx(veh.drag_coefficient)
+    # Wind only: the drawn wind, the rest nominal.
+    windy = dr.own_plant(dr.Setup(offmodel=True, offmodel_factors=("wind",)), move)
+    assert windy.wind == drawn.wind != (0.0, 0.0, 0.0)
+    assert windy.plant_mass == nominal.plant_mass and windy.velocity_noise == 0.0
+    # Every factor named: the full draw.
+    full = dr.own_plant(dr.Setup(offmodel=True, offmodel_factors=tuple(reversed(offmodel.FACTORS))), move)
+    assert full == drawn
+    # The plant's optimum follows the plant drawn.
+    assert dr.plant_optimum_time(dr.Setup(offmodel=True, offmodel_factors=()), move) == pytest.approx(
+        dr.optimum_time(dr.Setup(), move), rel=1e-6
+    )
+    with pytest.raises(ValueError, match="offmodel_factors"):
+        dr.Setup(offmodel=True, offmodel_factors=("gusts",)).check()
+    with pytest.raises(ValueError, match="give offmodel"):
+        dr.Setup(offmodel_factors=("wind",)).check()
+    with pytest.raises(ValueError, match="off-model factors"):
+        offmodel.only(offmodel.draw(0), ("gusts",))
+
+
+def test_cli_offmodel_only_says_what_it_drew(capsys):
+    args = ["directions", "-n", "1", "--model", "exact", "--offmodel", "--offmodel-only"]
+    assert cli.main([*args, "wind, mass"]) == 0
+    assert "off-model plants (only wind, mass drawn)" in capsys.readouterr().out
+    assert cli.main([*args, "none", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["setup"]["offmodel_factors"] == []
+
+
 @pytest.mark.parametrize(
     "args,message",
     [
+        (["--offmodel-only", "wind"], "--offmodel"),
+        (["--offmodel", "--offmodel-only", "wnd"], "--offmodel-only"),
+        (["--offmodel", "--offmodel-only", ","], "--offmodel-only"),
         (["--sim", "crazyflow", "--wind", "1"], "wind"),
         (["--sim", "rotorpy", "--offmodel"], "offmodel"),
         (["--sim", "rotorpy", "--loop", "second"], "loop"),

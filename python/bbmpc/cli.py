@@ -785,12 +785,44 @@ def parse_setting(text: str) -> tuple[str, Any]:
     return name.strip(), parsed
 
 
+def offmodel_factors(text: str) -> tuple[str, ...]:
+    """``--offmodel-only``'s comma-separated factors (``none``: no factor)."""
+    from .experiments.offmodel import FACTORS
+
+    names = tuple(x.strip() for x in text.split(",") if x.strip())
+    if names == ("none",):
+        return ()
+    unknown = [x for x in names if x not in FACTORS]
+    if unknown or not names:
+        raise ValueError(
+            f"--offmodel-only: expected 'none' or some of {','.join(FACTORS)} (comma-separated), got {text!r}"
+        )
+    return names
+
+
+def off_model_text(setup: Any) -> str:
+    from .experiments.offmodel import FACTORS
+
+    if not setup.offmodel:
+        return ""
+    if set(setup.offmodel_factors) == set(FACTORS):
+        return ", off-model plants"
+    if not setup.offmodel_factors:
+        return ", the nominal plant (no off-model factor drawn)"
+    return f", off-model plants (only {', '.join(setup.offmodel_factors)} drawn)"
+
+
 def cmd_directions(a: argparse.Namespace) -> int:
     from .experiments import directions as dr
     from .pid import PidGains
 
     changes = tuple(parse_setting(x) for x in a.set or ())
+    factors = offmodel_factors(a.offmodel_only) if a.offmodel_only is not None else None
+    if factors is not None and not a.offmodel:
+        raise ValueError("--offmodel-only: chooses among the off-model factors; give --offmodel too")
     setup = dr.Setup(a.sim, a.loop or "first", a.offmodel, a.wind, a.wind_share, a.model, changes)
+    if factors is not None:
+        setup = replace(setup, offmodel_factors=factors)
     setup.check()
     if a.pid_gains and a.tune_pid:
         raise ValueError("--pid-gains and --tune-pid: give one or the other")
@@ -839,7 +871,7 @@ def cmd_directions(a: argparse.Namespace) -> int:
     if setup.changes:
         where += ", bang-bang with " + ", ".join(f"{k}={v!r}" for k, v in setup.changes)
     print(
-        f"{a.n} moves per controller in {where}{', off-model plants' if a.offmodel else ''}{wind} "
+        f"{a.n} moves per controller in {where}{off_model_text(setup)}{wind} "
         f"({time.perf_counter() - t0:.0f} s); PID kp_pos={gains.kp_pos:g}, kp_vel={gains.kp_vel:g}, "
         f"ki_vel={gains.ki_vel:g}, kp_z={gains.kp_z:g}, kd_z={gains.kd_z:g}, ki_z={gains.ki_z:g} ({origin})"
     )
@@ -1147,6 +1179,13 @@ def build_parser() -> OneLineErrors:
         action="store_true",
         help="own simulator: draw each plant off the model (mass, drag, attitude loop, latency, "
         "wind, noise) as bbmpc offmodel does",
+    )
+    dp.add_argument(
+        "--offmodel-only",
+        metavar="FACTORS",
+        help="with --offmodel: draw only these factors off the model, comma-separated, of "
+        "wind,drag,mass,attitude,latency,noise (the others at the model's value; 'none': the "
+        "nominal plant on the same moves)",
     )
     dp.add_argument(
         "--model",

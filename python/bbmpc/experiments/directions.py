@@ -17,6 +17,8 @@ Simulators (``sim``):
   (mass ×0.85–1.15, Cd ×0.7–1.3, attitude τ 0.03–0.06 s — the second-order ωn scaled by
   0.04 s/τ — and 5–8 rad/s, latency 0–20 ms, wind 0–1.5 m/s, noise 0.02 m and 0.02 m/s;
   its own seed stream, its move ignored); the controllers are told only the nominal loop.
+  ``offmodel_factors`` draws only some of these (``--offmodel-only wind,mass``; the others at
+  the model's value, ``none`` the nominal plant on the same moves): which mismatch costs what.
 * ``rotorpy`` — the Hummingbird at 250 Hz.
 * ``crazyflow`` — the cf21B_500 at 500 Hz (no wind: the adapter has none).
 
@@ -79,6 +81,7 @@ from ..record import FlightRecord
 from ..sim import SimConfig, Simulator
 from . import offmodel
 from .common import ADAPTIVE, check_adaptive_changes
+from .offmodel import FACTORS as OFFMODEL_FACTORS
 
 SIMS = ("own", "rotorpy", "crazyflow")
 LOOPS = ("first", "second", "coupled")
@@ -180,6 +183,9 @@ class Setup:
     changes: tuple[tuple[str, Any], ...] = ()
     """(name, value) changes to the bang-bang controller's ``ADAPTIVE`` configuration
     (``--set NAME=VALUE``): keyword arguments of :class:`bbmpc.Controller`."""
+    offmodel_factors: tuple[str, ...] = OFFMODEL_FACTORS
+    """With `offmodel`: the factors drawn off the model (``offmodel.FACTORS``), the others at
+    the model's value (:func:`bbmpc.experiments.offmodel.only`; ``--offmodel-only``)."""
 
     def adaptive(self) -> dict[str, Any]:
         """The bang-bang controller's configuration: ``ADAPTIVE`` with the changes (checked
@@ -203,6 +209,12 @@ class Setup:
             raise ValueError(f"model: expected one of {', '.join(MODELS)}, got {self.model!r}")
         if self.sim != "own" and self.model != "identified":
             raise ValueError(f"model: {self.sim} flies the identified model only")
+        unknown = sorted(set(self.offmodel_factors) - set(offmodel.FACTORS))
+        if unknown:
+            known = ", ".join(offmodel.FACTORS)
+            raise ValueError(f"offmodel_factors: expected some of {known}, got {unknown}")
+        if not self.offmodel and set(self.offmodel_factors) != set(offmodel.FACTORS):
+            raise ValueError("offmodel_factors: chooses among the off-model factors; give offmodel too")
         if self.wind > 0 and self.offmodel:
             raise ValueError("wind: offmodel draws its own wind (0-1.5 m/s); give one or the other")
         if self.wind > 0 and self.sim == "crazyflow":
@@ -300,9 +312,9 @@ def own_plant(setup: Setup, move: Move) -> SimConfig:
     cfg = replace(nominal(setup.loop), wind=setup.wind_of(move))
     if not setup.offmodel:
         return cfg
-    spec = offmodel.draw(move.seed)
+    spec = offmodel.only(offmodel.draw(move.seed), setup.offmodel_factors)
     veh = default_vehicle()
-    drawn = offmodel.plant(spec, veh)
+    drawn = offmodel.plant(spec, veh, noise="noise" in setup.offmodel_factors)
     # Scale a second-order loop's speed as the drawn τ scales the first-order one.
     wn = cfg.attitude_natural_frequency * SimConfig().attitude_time_constant / spec.attitude_time_constant
     return replace(

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any, Callable
 
 import numpy as np
@@ -74,13 +74,44 @@ def draw(seed: int) -> OffModelSpec:
     )
 
 
-def plant(spec: OffModelSpec, veh: Vehicle) -> SimConfig:
+FACTORS = ("wind", "drag", "mass", "attitude", "latency", "noise")
+"""What a drawn plant differs from the model in (:func:`only`)."""
+
+
+def only(spec: OffModelSpec, factors: Iterable[str]) -> OffModelSpec:
+    """`spec` with every factor not in `factors` (names of ``FACTORS``) at the model's value:
+    no wind, the model's drag and mass, the nominal attitude loop, no latency (``noise`` acts
+    in :func:`plant`). The move is kept. An ablation: which mismatch costs what."""
+    keep = set(factors)
+    unknown = keep - set(FACTORS)
+    if unknown:
+        raise ValueError(f"off-model factors: expected some of {', '.join(FACTORS)}, got {sorted(unknown)}")
+    nominal: dict[str, dict[str, Any]] = {
+        "wind": {"wind": (0.0, 0.0, 0.0)},
+        "drag": {"drag_scale": 1.0},
+        "mass": {"mass_scale": 1.0},
+        "attitude": {
+            "attitude_time_constant": NOMINAL.attitude_time_constant,
+            "attitude_rate_limit": NOMINAL.attitude_rate_limit,
+        },
+        "latency": {"latency": 0.0},
+    }
+    changes: dict[str, Any] = {}
+    for factor, values in nominal.items():
+        if factor not in keep:
+            changes.update(values)
+    return replace(spec, **changes)
+
+
+def plant(spec: OffModelSpec, veh: Vehicle, noise: bool = True) -> SimConfig:
+    """The simulator of `spec`; `noise`: the measurement noise (σ 0.02 m, 0.02 m/s) or none."""
+    sigma = 0.02 if noise else 0.0
     return SimConfig(
         attitude_time_constant=spec.attitude_time_constant,
         attitude_rate_limit=spec.attitude_rate_limit,
         latency=spec.latency,
-        position_noise=0.02,
-        velocity_noise=0.02,
+        position_noise=sigma,
+        velocity_noise=sigma,
         seed=spec.seed,
         wind=spec.wind,
         plant_mass=veh.mass * spec.mass_scale,
