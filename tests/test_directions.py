@@ -169,6 +169,20 @@ def test_offmodel_factors_draw_only_what_they_name():
         offmodel.only(offmodel.draw(0), ("gusts",))
 
 
+def test_the_plant_model_is_the_drawn_loop():
+    setup = dr.Setup(offmodel=True, model="plant", offmodel_factors=("attitude",))
+    plant = dr.own_plant(setup, dr.draw(5))
+    law = dr.loop_law(plant)
+    assert (law.max_rate, law.time_constant) == (plant.attitude_rate_limit, plant.attitude_time_constant)
+    assert law.max_rate != dr.exact_model("first").max_rate
+    second = dr.own_plant(dr.Setup(loop="second", offmodel=True, model="plant"), dr.draw(5))
+    assert dr.loop_law(second).natural_frequency == second.attitude_natural_frequency
+    s = dr.run(setup, n=1)
+    assert all(math.isfinite(f["settle_time"]) for f in s.flights)
+    with pytest.raises(ValueError, match="give offmodel"):
+        dr.Setup(model="plant").check()
+
+
 def test_cli_offmodel_only_says_what_it_drew(capsys):
     args = ["directions", "-n", "1", "--model", "exact", "--offmodel", "--offmodel-only"]
     assert cli.main([*args, "wind, mass"]) == 0

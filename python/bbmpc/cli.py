@@ -1189,10 +1189,11 @@ def build_parser() -> OneLineErrors:
     )
     dp.add_argument(
         "--model",
-        choices=("identified", "exact"),
+        choices=("identified", "exact", "plant"),
         default="identified",
         help="own simulator: the bang-bang controller's attitude model, identified from an "
-        "open-loop record (default) or the nominal loop's own law",
+        "open-loop record (default), the nominal loop's own law, or (with --offmodel) the drawn "
+        "plant's loop: what knowing it is worth",
     )
     dp.add_argument("-n", type=bounded(int, 1, 10**5), default=50, help="moves (default 50)")
     dp.add_argument("--seed", type=bounded(int, 0, 2**62), default=0, help="first seed (default 0)")

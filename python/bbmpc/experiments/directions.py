@@ -86,11 +86,13 @@ from .offmodel import FACTORS as OFFMODEL_FACTORS
 SIMS = ("own", "rotorpy", "crazyflow")
 LOOPS = ("first", "second", "coupled")
 CONTROLLERS = ("bangbang-adaptive", "pid")
-MODELS = ("identified", "exact")
+MODELS = ("identified", "exact", "plant")
 """The bang-bang controller's attitude model in the own simulator: what :func:`bbmpc.identify`
-fits (the default, as off-model), or the nominal loop's own law (``first``, ``coupled``: the
-rate-limited first-order model, coupled for ``coupled``; ``second``: the second-order law, no
-delay)."""
+fits (the default, as off-model), the nominal loop's own law (``exact``; ``first``,
+``coupled``: the rate-limited first-order model, coupled for ``coupled``; ``second``: the
+second-order law, no delay), or the flight's own loop's law (``plant``: off-model, the drawn
+time constant, natural frequency and rate limit — a yardstick of what knowing the attitude
+loop is worth, not a controller a user could fly; the latency is still learnt)."""
 DURATION = 8.0
 """[s] per flight."""
 START = (0.0, 0.0, 1.5)
@@ -207,6 +209,8 @@ class Setup:
             raise ValueError(f"wind_share must be in [0, 1], got {self.wind_share}")
         if self.model not in MODELS:
             raise ValueError(f"model: expected one of {', '.join(MODELS)}, got {self.model!r}")
+        if self.model == "plant" and not self.offmodel:
+            raise ValueError("model: 'plant' is the drawn plant's loop; give offmodel too (else use 'exact')")
         if self.sim != "own" and self.model != "identified":
             raise ValueError(f"model: {self.sim} flies the identified model only")
         unknown = sorted(set(self.offmodel_factors) - set(offmodel.FACTORS))
@@ -294,10 +298,9 @@ def own_model(loop: str) -> tuple[Vehicle, Any]:
     return idn.vehicle(veh.max_pitch, g=veh.g), idn.transition()
 
 
-def exact_model(loop: str) -> Any:
-    """The nominal `loop`'s own law as a transition model (the coupled loop's: the
-    rate-limited first-order model turning the tilt as one rotation)."""
-    cfg = nominal(loop)
+def loop_law(cfg: SimConfig) -> Any:
+    """The attitude loop of `cfg` as a transition model: its second-order law (no delay) or
+    its rate-limited first-order one (coupled if the loop is)."""
     if cfg.attitude_natural_frequency > 0:
         return SecondOrderTransition(
             cfg.attitude_natural_frequency, cfg.attitude_damping, cfg.attitude_rate_limit, 0.0
@@ -305,6 +308,12 @@ def exact_model(loop: str) -> Any:
     return RateLimitedTransition(
         cfg.attitude_rate_limit, cfg.attitude_time_constant, coupled=cfg.attitude_coupled
     )
+
+
+def exact_model(loop: str) -> Any:
+    """The nominal `loop`'s own law as a transition model (the coupled loop's: the
+    rate-limited first-order model turning the tilt as one rotation)."""
+    return loop_law(nominal(loop))
 
 
 def own_plant(setup: Setup, move: Move) -> SimConfig:
@@ -330,6 +339,8 @@ def _fly_own(setup: Setup, kind: str, gains: PidGains, m: mv.Maneuver, plant: Si
     dt = 1.0 / plant.control_rate
     if kind == "pid":
         ctrl: Any = PidController(veh, gains, dt=dt)
+    elif setup.model == "plant":
+        ctrl = Controller(veh, transition=loop_law(plant), dt=dt, **setup.adaptive())
     elif setup.model == "exact":
         ctrl = Controller(veh, transition=exact_model(setup.loop), dt=dt, **setup.adaptive())
     else:
@@ -597,7 +608,8 @@ def tune_pid(
     for st in stages:
         if st not in STAGES:
             raise ValueError(f"stages: expected some of {', '.join(STAGES)}, got {st!r}")
-    calm = Setup(setup.sim, setup.loop, model=setup.model)
+    # The PID does not depend on the bang-bang controller's model.
+    calm = Setup(setup.sim, setup.loop, model="exact" if setup.model == "plant" else setup.model)
     moves = {m.maneuver().name: m for m in training_moves(setup.sim, n_moves)}
 
     def fly_gains(gains: PidGains, m: mv.Maneuver) -> FlightRecord:
