@@ -487,8 +487,27 @@ impl<T: Real> Controller<T> {
         let (az, lift, lift_tilt) = if self.config.plan_vertical {
             self.vertical_with_the_move(st, belief, &e, &vh, ez, v[2])
         } else {
-            let az =
-                hold::altitude_accel(&self.config, st, veh.g, ez, v[2], Vertical::Pd, T::zero());
+            // Once the position holds, the learnt hover error (filtered as with the vertical
+            // plan) takes the altitude integral's place: d_z is the whole error of the
+            // commanded vertical acceleration, so the hold flies PD − d_z. The integral, slow
+            // and wound up by the move, left a heavier plant sagging 5–9 cm for 1–2 s after
+            // the horizontal stop (`bbmpc directions --offmodel --offmodel-only mass`: 24 of 50
+            // flights settled late vertically); added to it, d_z counted the error twice.
+            // During the move the plans count d_z in the lift and the integral works as before.
+            let trim = match belief.vertical {
+                Some(dz) => {
+                    let dt = self.config.dt;
+                    st.vertical_trim = st.vertical_trim
+                        + (-dz - st.vertical_trim) * (dt / (c::<T>(TRIM_TIME) + dt));
+                    if st.phase == Phase::Hold {
+                        st.vertical_trim - self.config.altitude_ki * st.z_integral
+                    } else {
+                        T::zero()
+                    }
+                }
+                None => T::zero(),
+            };
+            let az = hold::altitude_accel(&self.config, st, veh.g, ez, v[2], Vertical::Pd, trim);
             // With estimation, the horizontal acceleration of a tilt θ is (g + a_z + d_z)·tanθ,
             // d_z being what the estimator has learnt the vehicle really does with the thrust.
             // The plans count the *steady* lift, g + d_z plus the altitude integral's share of

@@ -66,7 +66,8 @@ pub(crate) struct State<T> {
     /// The vertical acceleration this move spends on its altitude change [m/s²]: set on its
     /// first tick, then only lowered (see `hold::vertical_budget`).
     pub vertical_budget: Option<T>,
-    /// The learnt hover error fed forward into the thrust [m/s²] (the vertical plan's):
+    /// The learnt hover error fed forward into the thrust [m/s²] (during moves with the
+    /// vertical plan; in the default hold once the position holds):
     /// −d_z through a first-order filter.
     pub vertical_trim: T,
 }
