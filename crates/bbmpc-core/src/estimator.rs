@@ -129,6 +129,8 @@ pub struct Estimates<T> {
     /// Vertical acceleration error of the altitude command [m/s²] (negative: the vehicle is
     /// heavier, or its thrust weaker, than the model).
     pub vertical_disturbance: T,
+    /// Standard deviation of the vertical error estimate [m/s²].
+    pub vertical_disturbance_std: T,
     /// The collective thrust that hovers this vehicle [N], from the vertical error.
     pub hover_thrust: T,
     /// How much later than its model the attitude loop acts [s] (negative: earlier).
@@ -271,6 +273,7 @@ impl<T: Real> Estimator<T> {
             drag_rate: self.x[4],
             disturbance_std: [self.p[(2, 2)].sqrt(), self.p[(3, 3)].sqrt()],
             vertical_disturbance: self.z[1],
+            vertical_disturbance_std: self.pz[(1, 1)].sqrt(),
             hover_thrust: self.hover_thrust(),
             attitude_delay: self.delay.delay(),
             updates: self.updates,

@@ -267,7 +267,8 @@ impl Controller {
 
     /// The estimator's belief, or None with estimation off: {"disturbance": (dx, dy) [m/s²]
     /// in the world frame, "disturbance_std": (σx, σy), "drag_rate": k [1/s],
-    /// "vertical_disturbance": d_z [m/s²], "hover_thrust" [N], "attitude_delay": how much
+    /// "vertical_disturbance": d_z [m/s²], "vertical_disturbance_std": σz,
+    /// "hover_thrust" [N], "attitude_delay": how much
     /// later than its model the attitude loop acts [s], "updates": n}.
     #[getter]
     fn estimates<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
@@ -282,6 +283,7 @@ impl Controller {
         )?;
         d.set_item("drag_rate", e.drag_rate)?;
         d.set_item("vertical_disturbance", e.vertical_disturbance)?;
+        d.set_item("vertical_disturbance_std", e.vertical_disturbance_std)?;
         d.set_item("hover_thrust", e.hover_thrust)?;
         d.set_item("attitude_delay", e.attitude_delay)?;
         d.set_item("updates", e.updates)?;

@@ -137,6 +137,8 @@ struct Belief<T> {
     drag_rate: T,
     /// The estimated vertical acceleration error d_z [m/s²] (None without estimation).
     vertical: Option<T>,
+    /// Its standard deviation [m/s²] (0 without estimation).
+    vertical_std: T,
     /// The attitude loop's learnt delay beyond the model [s], predicted across like latency.
     delay: T,
 }
@@ -171,6 +173,11 @@ const MIN_VERTICAL_LIMIT: f64 = 0.1;
 const HOLD_VERTICAL_LIMIT: f64 = 0.5;
 /// Time constant [s] of the hover error the vertical plan feeds forward.
 const TRIM_TIME: f64 = 0.5;
+/// The default hold trims with the learnt hover error only while its standard deviation is
+/// at most this [m/s²]: a filter that has hardly learnt (noisy thrust commands keep its gate
+/// shut) can sit at its bound of g/2 (`bbmpc campaign` seeds 2544, 5791: σ 0.8–1.1 after 6–8
+/// updates against 0.09–0.17 where it learns).
+const TRIM_MAX_STD: f64 = 0.3;
 
 impl<T: Real> Controller<T> {
     /// A controller for `vehicle`, validating both arguments.
@@ -447,6 +454,7 @@ impl<T: Real> Controller<T> {
                 disturbance: PerAxis::splat(T::zero()),
                 drag_rate: self.vehicle.drag_rate(),
                 vertical: None,
+                vertical_std: T::zero(),
                 delay: T::zero(),
             };
         };
@@ -455,6 +463,7 @@ impl<T: Real> Controller<T> {
             disturbance: PerAxis::new(dx, dy),
             drag_rate: est.drag_rate,
             vertical: Some(est.vertical_disturbance),
+            vertical_std: est.vertical_disturbance_std,
             delay: est.attitude_delay,
         }
     }
@@ -499,7 +508,7 @@ impl<T: Real> Controller<T> {
                     let dt = self.config.dt;
                     st.vertical_trim = st.vertical_trim
                         + (-dz - st.vertical_trim) * (dt / (c::<T>(TRIM_TIME) + dt));
-                    if st.phase == Phase::Hold {
+                    if st.phase == Phase::Hold && belief.vertical_std <= c(TRIM_MAX_STD) {
                         st.vertical_trim - self.config.altitude_ki * st.z_integral
                     } else {
                         T::zero()
