@@ -43,6 +43,16 @@ def test_estimation_fixes_a_gust_and_light_plant_failure():
         assert 0.0 <= f["rest_overshoot"] < 1.0
 
 
+@pytest.mark.parametrize("seed", [2544, 5791])
+def test_a_hardly_learnt_hover_error_does_not_trim_the_hold(seed):
+    """Seeds 2544 and 5791 (a plant ~30 % heavier, velocity noise 0.03-0.05 m/s, gusts): the
+    thrust-transient gate lets the vertical filter learn on 6-8 ticks only, and its hover
+    error sits at its bound g/2 with σ ~1 m/s². Trimming the hold with it left the vehicle
+    0.25-0.38 m above the target; the hold keeps its integral while σ > 0.3 m/s²."""
+    f = campaign.fly(seed)
+    assert f["success"] and f["final_error"] < 0.05
+
+
 def test_a_fast_roll_fly_through_on_a_light_plant_flies():
     """Seed 7 (a 2.6 m/s fly-through, a plant 30 % lighter): planning the roll axis' braking at
     the pitch it will brake at once made its plan refuse the fly-through speed as above the
