@@ -20,6 +20,9 @@ const MAX_DESCENT_FRACTION_OF_G: f64 = 0.8;
 pub(crate) enum Vertical<T> {
     /// The PD kp·e − kd·v and the integral (the default controller's hold).
     Pd,
+    /// The PD and the trim in place of the integral, which keeps running (the default hold
+    /// with a confident learnt hover error, once the position holds).
+    Trimmed,
     /// The vertical planned with the move, the position holding: at most this acceleration
     /// [m/s²] besides the integral and the trim.
     Holding(T),
@@ -30,6 +33,7 @@ pub(crate) enum Vertical<T> {
 
 /// Vertical acceleration demanded by the altitude hold [m/s²], updating its integral;
 /// `trim` [m/s²] is fed forward (the learnt hover error, 0 for [`Vertical::Pd`]).
+/// [`Vertical::Trimmed`] leaves the integral's term out: the trim is the whole hover error.
 ///
 /// With a limit (the vertical planned with the move, see [`vertical_budget`]) the hold asks
 /// for at most that besides its integral and trim: a climb rate r(e) that is p·e within
@@ -70,7 +74,12 @@ pub(crate) fn altitude_accel<T: Real>(
         }
         _ => kp * ez - kd * vz,
     };
-    let az = trim + pd + cfg.altitude_ki * st.z_integral;
+    let integral = if mode == Vertical::Trimmed {
+        T::zero()
+    } else {
+        cfg.altitude_ki * st.z_integral
+    };
+    let az = trim + pd + integral;
     az.clamp(-g * c(MAX_DESCENT_FRACTION_OF_G), g)
 }
 

@@ -503,20 +503,20 @@ impl<T: Real> Controller<T> {
             // the horizontal stop (`bbmpc directions --offmodel --offmodel-only mass`: 24 of 50
             // flights settled late vertically); added to it, d_z counted the error twice.
             // During the move the plans count d_z in the lift and the integral works as before.
-            let trim = match belief.vertical {
+            let (mode, trim) = match belief.vertical {
                 Some(dz) => {
                     let dt = self.config.dt;
                     st.vertical_trim = st.vertical_trim
                         + (-dz - st.vertical_trim) * (dt / (c::<T>(TRIM_TIME) + dt));
                     if st.phase == Phase::Hold && belief.vertical_std <= c(TRIM_MAX_STD) {
-                        st.vertical_trim - self.config.altitude_ki * st.z_integral
+                        (Vertical::Trimmed, st.vertical_trim)
                     } else {
-                        T::zero()
+                        (Vertical::Pd, T::zero())
                     }
                 }
-                None => T::zero(),
+                None => (Vertical::Pd, T::zero()),
             };
-            let az = hold::altitude_accel(&self.config, st, veh.g, ez, v[2], Vertical::Pd, trim);
+            let az = hold::altitude_accel(&self.config, st, veh.g, ez, v[2], mode, trim);
             // With estimation, the horizontal acceleration of a tilt θ is (g + a_z + d_z)·tanθ,
             // d_z being what the estimator has learnt the vehicle really does with the thrust.
             // The plans count the *steady* lift, g + d_z plus the altitude integral's share of
