@@ -119,7 +119,7 @@ fn with_and_without_estimation(
 }
 
 #[test]
-fn with_estimation_the_plan_counts_the_steady_lift_not_the_climb_command() {
+fn with_estimation_the_plan_counts_the_steady_lift_and_the_tilt_the_whole_force() {
     let veh = Vehicle::new(0.42_f64, 0.56, 0.5, 9.80665).unwrap();
     let (mut on, mut off) = with_and_without_estimation(veh, ControllerConfig::default());
     // Level: nothing to learn yet, lift 1 — the same plan either way.
@@ -130,13 +130,24 @@ fn with_estimation_the_plan_counts_the_steady_lift_not_the_climb_command() {
     off.reset();
     // A 2 m climb: the altitude hold commands its full +g, so the thrust doubles for the
     // moment — a transient of a fraction of the move, not a lift to plan the move with: the
-    // same full tilt and the same ETA as without estimation, and the same climbing thrust.
+    // same ETA as without estimation, and the same climbing force. With estimation the
+    // tilt delivers the planned acceleration with that doubled vertical force, g·tanθmax
+    // = 2g·tanθ, where the paper's controller flies full tilt and accelerates at twice it.
     let climb = |c: &mut Controller<f64>| c.update([0.0; 3], [0.0; 3], [3.0, 0.0, 2.0], 0.0, 0.0);
     let (a, b) = (climb(&mut on).unwrap(), climb(&mut off).unwrap());
-    assert_eq!(a.pitch, veh.max_pitch);
+    let half = (veh.max_pitch.tan() / 2.0).atan();
+    assert!((a.pitch - half).abs() < 1e-9, "{} vs {}", a.pitch, half);
     assert_eq!(b.pitch, veh.max_pitch);
     assert!((a.eta - b.eta).abs() < 1e-9, "{} vs {}", a.eta, b.eta);
-    assert!((a.thrust - b.thrust).abs() < 1e-9 && a.thrust > 1.9 * veh.mass * veh.g);
+    // The same vertical force (the thrust is sized for the tilt flown): 2·m·g.
+    let lift = |c: &bbmpc_core::Command<f64>| c.thrust * c.pitch.cos() * c.roll.cos();
+    assert!(
+        (lift(&a) - lift(&b)).abs() < 1e-6 * lift(&b),
+        "{} vs {}",
+        lift(&a),
+        lift(&b)
+    );
+    assert!(lift(&a) > 1.9 * veh.mass * veh.g);
 }
 
 #[test]

@@ -523,16 +523,23 @@ impl<T: Real> Controller<T> {
             // a_z: a move lasts seconds, and the altitude hold's proportional and damping terms
             // are a transient of a fraction of one (planned with this tick's whole a_z, a
             // stiffer altitude hold made RotorPy's 6 m diagonals overshoot 0.09 -> 0.15 m; with
-            // the steady lift the same hold brings them to 0.03-0.08 m). Without estimation
-            // the lift stays 1.
-            let lift = match belief.vertical {
+            // the steady lift the same hold brings them to 0.03-0.08 m). The tilt, though,
+            // delivers the planned acceleration with this tick's whole vertical force, as with
+            // the vertical plan: divided by the steady lift, a climb's thrust surplus became
+            // speed that the braking could not take off once the climb decelerates, and the
+            // non-critical axis' minimum-effort profile missed by the lift's swing (RotorPy, 24
+            // moves half in wind: 3 -> 2 settle later than the PID, worst overshoot 0.160 ->
+            // 0.142 m; Crazyflow settle/PID median 1.029 -> 0.939). The own simulator's thrust
+            // acts at once, so there the surplus was usable speed (nominal plant: no later
+            // 48 -> 40 %). Without estimation both lifts stay 1.
+            match belief.vertical {
                 Some(dz) => {
                     let steady = self.config.altitude_ki * st.z_integral;
-                    lift_factor(veh.g + steady + dz, veh.g)
+                    let lift = lift_factor(veh.g + steady + dz, veh.g);
+                    (az, lift, lift_factor(veh.g + az + dz, veh.g))
                 }
-                None => T::one(),
-            };
-            (az, lift, lift)
+                None => (az, T::one(), T::one()),
+            }
         };
         let model = PerAxis::from_fn(|axis| self.axis_model(axis, st.last_sec_pitch, lift, belief));
         let crit = select_critical_axis(st, &e, self.config.axis_hysteresis);
