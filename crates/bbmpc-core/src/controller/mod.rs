@@ -493,7 +493,7 @@ impl<T: Real> Controller<T> {
         let veh = &self.vehicle;
         let (e, vh) = self.heading_frame_state(st, belief, p, v);
         let ez = st.target[2] - p[2];
-        let (az, lift, lift_tilt) = if self.config.plan_vertical {
+        let (az, lift) = if self.config.plan_vertical {
             self.vertical_with_the_move(st, belief, &e, &vh, ez, v[2])
         } else {
             // Once the position holds, the learnt hover error (filtered as with the vertical
@@ -523,23 +523,16 @@ impl<T: Real> Controller<T> {
             // a_z: a move lasts seconds, and the altitude hold's proportional and damping terms
             // are a transient of a fraction of one (planned with this tick's whole a_z, a
             // stiffer altitude hold made RotorPy's 6 m diagonals overshoot 0.09 -> 0.15 m; with
-            // the steady lift the same hold brings them to 0.03-0.08 m). The tilt, though,
-            // delivers the planned acceleration with this tick's whole vertical force, as with
-            // the vertical plan: divided by the steady lift, a climb's thrust surplus became
-            // speed that the braking could not take off once the climb decelerates, and the
-            // non-critical axis' minimum-effort profile missed by the lift's swing (RotorPy, 24
-            // moves half in wind: 3 -> 2 settle later than the PID, worst overshoot 0.160 ->
-            // 0.142 m; Crazyflow settle/PID median 1.029 -> 0.939). The own simulator's thrust
-            // acts at once, so there the surplus was usable speed (nominal plant: no later
-            // 48 -> 40 %). Without estimation both lifts stay 1.
-            match belief.vertical {
+            // the steady lift the same hold brings them to 0.03-0.08 m). Without estimation
+            // the lift stays 1.
+            let lift = match belief.vertical {
                 Some(dz) => {
                     let steady = self.config.altitude_ki * st.z_integral;
-                    let lift = lift_factor(veh.g + steady + dz, veh.g);
-                    (az, lift, lift_factor(veh.g + az + dz, veh.g))
+                    lift_factor(veh.g + steady + dz, veh.g)
                 }
-                None => (az, T::one(), T::one()),
-            }
+                None => T::one(),
+            };
+            (az, lift)
         };
         let model = PerAxis::from_fn(|axis| self.axis_model(axis, st.last_sec_pitch, lift, belief));
         let crit = select_critical_axis(st, &e, self.config.axis_hysteresis);
@@ -587,6 +580,20 @@ impl<T: Real> Controller<T> {
             acc[nc] = self.non_critical_accel(st, nc, &tick, &nc_model, &mut out)?;
             acc
         };
+        // The tilt delivers the planned acceleration with this tick's whole vertical force
+        // g + a_z + d_z (the plans count the steady lift). Divided by the steady lift, as the
+        // default hold's tilt was, a climb's thrust surplus became speed that the braking could
+        // not take off once the climb decelerates, and the non-critical axis' minimum-effort
+        // profile missed by the lift's swing (RotorPy, 24 moves half in wind: 3 -> 2 settle
+        // later than the PID, worst overshoot 0.160 -> 0.142 m; Crazyflow settle/PID median
+        // 1.029 -> 0.939). The own simulator's thrust acts at once, so there the surplus was
+        // usable speed (nominal plant: no later 48 -> 40 %). Computed here, not carried from
+        // the vertical branch, to keep it out of the plans' stack frame (M4F: 36 B).
+        let lift_tilt = match belief.vertical {
+            Some(dz) => lift_factor(veh.g + az + dz, veh.g),
+            None if self.config.plan_vertical => lift_factor(veh.g + az, veh.g),
+            None => T::one(),
+        };
         let tilt = self
             .tilts
             .tilt_for([accel.x / lift_tilt, accel.y / lift_tilt]);
@@ -604,7 +611,7 @@ impl<T: Real> Controller<T> {
         Ok((cmd, tilt))
     }
 
-    /// The altitude hold's a_z, the lift the plans count and the lift the tilt divides by,
+    /// The altitude hold's a_z and the lift the plans count (the tilt divides by the tick's lift),
     /// with the vertical planned with the move (`ControllerConfig::plan_vertical`): during a
     /// move the hold spends at most the budget that brings the altitude there by the
     /// horizontal's time to go, the plans count only the lift left after it (g + d_z plus
@@ -622,7 +629,7 @@ impl<T: Real> Controller<T> {
         vh: &PerAxis<T>,
         ez: T,
         vz: T,
-    ) -> (T, T, T) {
+    ) -> (T, T) {
         let g = self.vehicle.g;
         let holding = st.phase == Phase::Hold;
         let (budget, mode) = if holding {
@@ -650,8 +657,7 @@ impl<T: Real> Controller<T> {
         let az = hold::altitude_accel(&self.config, st, g, ez, vz, mode, trim);
         let steady = self.config.altitude_ki * st.z_integral;
         let lift = lift_factor(g + steady + dz + trim - budget, g);
-        let lift_now = lift_factor(g + az + dz, g);
-        (az, lift, lift_now)
+        (az, lift)
     }
 
     /// The horizontal move's least time to go [s]: the slower axis as a double integrator
