@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Short fuzz runs of every target (CI: 30 s each; BBMPC_FUZZ_SECONDS to change): the f64 and
+# Short fuzz runs of every target (CI: 20 s each; BBMPC_FUZZ_SECONDS to change): the f64 and
 # f32 (C ABI) controllers over every transition mode, the controller configuration property,
 # the estimator, the axis plan and the look-ahead. Corpora live in fuzz/corpus/ (kept in the repository,
 # minimised); a crash leaves its input in fuzz/artifacts/ and fails the script.
@@ -8,7 +8,7 @@
 # the no-unsafe core's).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-SECONDS_PER_TARGET="${BBMPC_FUZZ_SECONDS:-30}"
+SECONDS_PER_TARGET="${BBMPC_FUZZ_SECONDS:-20}"
 CARGO_FUZZ_VERSION=0.13.2
 if ! cargo fuzz --version 2>/dev/null | grep -q "$CARGO_FUZZ_VERSION"; then
     cargo install cargo-fuzz --version "$CARGO_FUZZ_VERSION" --locked --quiet

@@ -103,3 +103,35 @@ def test_cli_identify(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "natural frequency 12.50 rad/s" in out and "SecondOrderTransition(" in out
     assert main(["identify", str(tmp_path / "missing.npz")]) != 0
+
+
+@pytest.mark.parametrize("coupled", [False, True])
+def test_the_native_attitude_laws_equal_the_python_loops(coupled):
+    """`simulate_tilt`, `simulate_first_order` and `simulate_attitude` run natively
+    (`bbmpc_sim::tilt_response`); the Python loops they replaced (`tests/oracle.py`) agree on a
+    record of random steps, diagonal flips included, with an irregular time base."""
+    from oracle import simulate_attitude_python, simulate_first_order_python, simulate_tilt_python
+
+    from bbmpc.identification import simulate_attitude, simulate_first_order, simulate_tilt
+
+    rng = np.random.default_rng(7)
+    t = np.cumsum(rng.uniform(0.0015, 0.0025, 3000))
+    command = np.repeat(rng.uniform(-0.5, 0.5, (30, 2)), 100, axis=0)
+    start = np.array([0.05, -0.02])
+    for args in [(14.0, 0.7, 6.0, 0.012, 0.95), (30.0, 1.2, 0.0, 0.0, 1.0)]:
+        native = simulate_tilt(t, command, start, *args, coupled=coupled)
+        python = simulate_tilt_python(t, command, start, *args, coupled=coupled)
+        np.testing.assert_allclose(native, python, atol=1e-12)
+        np.testing.assert_allclose(
+            simulate_attitude(t, command[:, 0], 0.05, *args),
+            simulate_attitude_python(t, command[:, 0], 0.05, *args),
+            atol=1e-12,
+        )
+    for args in [(0.04, 6.0, 0.95), (0.01, 40.0, 1.1)]:
+        np.testing.assert_allclose(
+            simulate_first_order(t, command, start, *args, coupled=coupled),
+            simulate_first_order_python(t, command, start, *args, coupled=coupled),
+            atol=1e-12,
+        )
+    with pytest.raises(ValueError, match=r"command must be \(N, 2\)"):
+        simulate_first_order(t, command[:-1], start, 0.04, 6.0)

@@ -15,6 +15,8 @@ __all__ = [
     "_fly",
     "_normals",
     "_rest_overshoot_bound",
+    "_tilt_first_order",
+    "_tilt_second_order",
     "AxisPlan",
     "BbmpcError",
     "Command",
@@ -302,3 +304,22 @@ def _rest_overshoot_bound(
     time: float,
     max_ticks: int,
 ) -> float: ...
+def _tilt_second_order(
+    time: npt.NDArray[np.float64],
+    command: npt.NDArray[np.float64],
+    start: tuple[float, float],
+    natural_frequency: float,
+    damping: float,
+    max_rate: float,
+    gain: float,
+    coupled: bool,
+) -> npt.NDArray[np.float64]: ...
+def _tilt_first_order(
+    time: npt.NDArray[np.float64],
+    command: npt.NDArray[np.float64],
+    start: tuple[float, float],
+    time_constant: float,
+    max_rate: float,
+    gain: float,
+    coupled: bool,
+) -> npt.NDArray[np.float64]: ...

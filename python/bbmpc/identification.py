@@ -32,7 +32,13 @@ from typing import Any
 
 import numpy as np
 
-from ._bbmpc import RateLimitedTransition, SecondOrderTransition, Vehicle
+from ._bbmpc import (
+    RateLimitedTransition,
+    SecondOrderTransition,
+    Vehicle,
+    _tilt_first_order,
+    _tilt_second_order,
+)
 from .record import FlightRecord
 
 G = 9.80665
@@ -142,22 +148,11 @@ def simulate_attitude(
     gain: float = 1.0,
 ) -> np.ndarray:
     """The second-order loop's angle at each sample time of `t`, driven by `command` delayed
-    by `delay` (semi-implicit Euler with 4 sub-steps per sample)."""
-    delayed = np.interp(t - delay, t, command, left=command[0])
-    out = np.empty_like(t)
-    theta, rate = float(start), 0.0
-    wn2, c = natural_frequency**2, 2.0 * damping * natural_frequency
-    out[0] = theta
-    for i in range(1, len(t)):
-        h = (t[i] - t[i - 1]) / 4.0
-        cmd = gain * delayed[i - 1]
-        for _ in range(4):
-            rate += h * (wn2 * (cmd - theta) - c * rate)
-            if max_rate > 0:
-                rate = max(-max_rate, min(max_rate, rate))
-            theta += h * rate
-        out[i] = theta
-    return out
+    by `delay` (semi-implicit Euler with 4 sub-steps per sample): one axis of
+    :func:`simulate_tilt`, per-axis bounded."""
+    both = np.column_stack([command, np.zeros_like(command)])
+    angles = simulate_tilt(t, both, np.array([start, 0.0]), natural_frequency, damping, max_rate, delay, gain)
+    return angles[:, 0]
 
 
 def simulate_tilt(
@@ -173,31 +168,20 @@ def simulate_tilt(
 ) -> np.ndarray:
     """Both angles (N, 2) of the second-order loop driven by `command` (N, 2) = (pitch, roll)
     delayed by `delay`: each rate bounded by `max_rate` on its own, or (`coupled`) the rate
-    vector's norm (semi-implicit Euler with 4 sub-steps per sample)."""
+    vector's norm (semi-implicit Euler with 4 sub-steps per sample; native,
+    `bbmpc_sim::tilt_response`, which the fits call thousands of times — the Python loop it
+    replaced is `tests/oracle.py::simulate_tilt_python`)."""
     delayed = np.column_stack([np.interp(t - delay, t, command[:, j], left=command[0, j]) for j in range(2)])
-    out = np.empty((len(t), 2))
-    th, ph = float(start[0]), float(start[1])
-    rt, rp = 0.0, 0.0
-    wn2, c = natural_frequency**2, 2.0 * damping * natural_frequency
-    out[0] = th, ph
-    for i in range(1, len(t)):
-        h = (t[i] - t[i - 1]) / 4.0
-        ct, cp = gain * delayed[i - 1, 0], gain * delayed[i - 1, 1]
-        for _ in range(4):
-            rt += h * (wn2 * (ct - th) - c * rt)
-            rp += h * (wn2 * (cp - ph) - c * rp)
-            if max_rate > 0:
-                if coupled:
-                    norm = math.hypot(rt, rp)
-                    if norm > max_rate:
-                        rt, rp = rt * max_rate / norm, rp * max_rate / norm
-                else:
-                    rt = max(-max_rate, min(max_rate, rt))
-                    rp = max(-max_rate, min(max_rate, rp))
-            th += h * rt
-            ph += h * rp
-        out[i] = th, ph
-    return out
+    return _tilt_second_order(
+        np.ascontiguousarray(t, dtype=float),
+        np.ascontiguousarray(delayed, dtype=float),
+        (float(start[0]), float(start[1])),
+        float(natural_frequency),
+        float(damping),
+        float(max_rate),
+        float(gain),
+        bool(coupled),
+    )
 
 
 def simulate_first_order(
@@ -211,27 +195,17 @@ def simulate_first_order(
 ) -> np.ndarray:
     """Both angles (N, 2) of the first-order loop ``θ̇ = clamp((G·θ_cmd − θ)/τ)`` driven by
     `command` (N, 2): the lag exactly over 4 sub-steps per sample, then the rate limit on each
-    angle or (`coupled`) on the norm of the step."""
-    out = np.empty((len(t), 2))
-    th, ph = float(start[0]), float(start[1])
-    out[0] = th, ph
-    for i in range(1, len(t)):
-        h = (t[i] - t[i - 1]) / 4.0
-        f = -math.expm1(-h / time_constant)
-        lim = max_rate * h
-        ct, cp = gain * command[i - 1, 0], gain * command[i - 1, 1]
-        for _ in range(4):
-            dt_, dp = (ct - th) * f, (cp - ph) * f
-            if coupled:
-                n = math.hypot(dt_, dp)
-                if n > lim:
-                    dt_, dp = dt_ * lim / n, dp * lim / n
-            else:
-                dt_, dp = max(-lim, min(lim, dt_)), max(-lim, min(lim, dp))
-            th += dt_
-            ph += dp
-        out[i] = th, ph
-    return out
+    angle or (`coupled`) on the norm of the step (native, as :func:`simulate_tilt`; the Python
+    loop is `tests/oracle.py::simulate_first_order_python`)."""
+    return _tilt_first_order(
+        np.ascontiguousarray(t, dtype=float),
+        np.ascontiguousarray(command, dtype=float),
+        (float(start[0]), float(start[1])),
+        float(time_constant),
+        float(max_rate),
+        float(gain),
+        bool(coupled),
+    )
 
 
 def fit_first_order(

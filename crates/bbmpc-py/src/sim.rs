@@ -426,3 +426,87 @@ pub fn _rest_overshoot_bound(
     };
     Ok(py.detach(|| bound.overshoot()))
 }
+
+/// The record's (time, command) as the native laws take them: `time` (N,), `command` (N, 2).
+fn tilt_record(
+    time: &numpy::PyReadonlyArray1<'_, f64>,
+    command: &numpy::PyReadonlyArray2<'_, f64>,
+) -> PyResult<(Vec<f64>, Vec<[f64; 2]>)> {
+    let (t, c) = (time.as_array(), command.as_array());
+    if c.ncols() != 2 || c.nrows() != t.len() {
+        return Err(err(format!(
+            "command must be (N, 2) for N = {} samples, got {:?}",
+            t.len(),
+            c.shape()
+        )));
+    }
+    let rows = c.rows().into_iter().map(|r| [r[0], r[1]]).collect();
+    Ok((t.to_vec(), rows))
+}
+
+fn rows2<'py>(py: Python<'py>, v: Vec<[f64; 2]>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let n = v.len();
+    let flat: Vec<f64> = v.into_iter().flatten().collect();
+    let a = Array2::from_shape_vec((n, 2), flat).map_err(|e| err(e.to_string()))?;
+    Ok(PyArray2::from_owned_array(py, a))
+}
+
+/// Private: the second-order loop law of `bbmpc.identification.simulate_tilt` over a record
+/// (`bbmpc_sim::tilt_response::second_order`; `command` already delayed).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)] // the law's parameters, as the fit varies them
+pub fn _tilt_second_order<'py>(
+    py: Python<'py>,
+    time: numpy::PyReadonlyArray1<'py, f64>,
+    command: numpy::PyReadonlyArray2<'py, f64>,
+    start: (f64, f64),
+    natural_frequency: f64,
+    damping: f64,
+    max_rate: f64,
+    gain: f64,
+    coupled: bool,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (t, c) = tilt_record(&time, &command)?;
+    let out = py.detach(|| {
+        sim::tilt_response::second_order(
+            &t,
+            &c,
+            [start.0, start.1],
+            natural_frequency,
+            damping,
+            max_rate,
+            gain,
+            coupled,
+        )
+    });
+    rows2(py, out)
+}
+
+/// Private: the first-order loop law of `bbmpc.identification.simulate_first_order` over a
+/// record (`bbmpc_sim::tilt_response::first_order`).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)] // the law's parameters, as the fit varies them
+pub fn _tilt_first_order<'py>(
+    py: Python<'py>,
+    time: numpy::PyReadonlyArray1<'py, f64>,
+    command: numpy::PyReadonlyArray2<'py, f64>,
+    start: (f64, f64),
+    time_constant: f64,
+    max_rate: f64,
+    gain: f64,
+    coupled: bool,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (t, c) = tilt_record(&time, &command)?;
+    let out = py.detach(|| {
+        sim::tilt_response::first_order(
+            &t,
+            &c,
+            [start.0, start.1],
+            time_constant,
+            max_rate,
+            gain,
+            coupled,
+        )
+    });
+    rows2(py, out)
+}

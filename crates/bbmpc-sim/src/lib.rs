@@ -44,6 +44,7 @@ pub mod maneuver;
 pub mod pid;
 pub mod plant;
 pub mod race;
+pub mod tilt_response;
 
 pub use bound::StopBound;
 pub use flight::{fly, noise_generator, normals, FlightSpec, Output, PositionController, Record};
