@@ -587,8 +587,8 @@ impl<T: Real> Controller<T> {
         // profile missed by the lift's swing (RotorPy, 24 moves half in wind: 3 -> 2 settle
         // later than the PID, worst overshoot 0.160 -> 0.142 m; Crazyflow settle/PID median
         // 1.029 -> 0.939). The own simulator's thrust acts at once, so there the surplus was
-        // usable speed (nominal plant: no later 48 -> 40 %). Computed here, not carried from
-        // the vertical branch, to keep it out of the plans' stack frame (M4F: 36 B).
+        // usable speed (nominal plant: no later 48 -> 40 %). One formula for both holds (the
+        // vertical plan's d_z is 0 without estimation).
         let lift_tilt = match belief.vertical {
             Some(dz) => lift_factor(veh.g + az + dz, veh.g),
             None if self.config.plan_vertical => lift_factor(veh.g + az, veh.g),
