@@ -586,9 +586,10 @@ impl<T: Real> Controller<T> {
         // not take off once the climb decelerates, and the non-critical axis' minimum-effort
         // profile missed by the lift's swing (RotorPy, 24 moves half in wind: 3 -> 2 settle
         // later than the PID, worst overshoot 0.160 -> 0.142 m; Crazyflow settle/PID median
-        // 1.029 -> 0.939). The own simulator's thrust acts at once, so there the surplus was
-        // usable speed (nominal plant: no later 48 -> 40 %). One formula for both holds (the
-        // vertical plan's d_z is 0 without estimation).
+        // 1.029 -> 0.939). In the own simulator the surplus was usable speed (nominal plant:
+        // no later 48 -> 40 %), and not because its thrust acts at once (a thrust lag added to
+        // it kept that). One formula for both holds (the vertical plan's d_z is 0 without
+        // estimation).
         let lift_tilt = match belief.vertical {
             Some(dz) => lift_factor(veh.g + az + dz, veh.g),
             None if self.config.plan_vertical => lift_factor(veh.g + az, veh.g),
