@@ -36,14 +36,14 @@ pub fn second_order(
     gain: f64,
     coupled: bool,
 ) -> Vec<[f64; 2]> {
+    if time.is_empty() {
+        return Vec::new();
+    }
     let mut out = Vec::with_capacity(time.len());
     let (mut th, mut ph) = (start[0], start[1]);
     let (mut rt, mut rp) = (0.0_f64, 0.0_f64);
     let wn2 = natural_frequency * natural_frequency;
     let c = 2.0 * damping * natural_frequency;
-    if time.is_empty() {
-        return out;
-    }
     out.push([th, ph]);
     for (w, cmd) in time.windows(2).zip(command) {
         let h = (w[1] - w[0]) / SUB_STEPS as f64;
@@ -74,11 +74,11 @@ pub fn first_order(
     gain: f64,
     coupled: bool,
 ) -> Vec<[f64; 2]> {
+    if time.is_empty() {
+        return Vec::new();
+    }
     let mut out = Vec::with_capacity(time.len());
     let (mut th, mut ph) = (start[0], start[1]);
-    if time.is_empty() {
-        return out;
-    }
     out.push([th, ph]);
     for (w, cmd) in time.windows(2).zip(command) {
         let h = (w[1] - w[0]) / SUB_STEPS as f64;
@@ -118,7 +118,7 @@ mod tests {
         let t: Vec<f64> = (0..200).map(|i| i as f64 / 500.0).collect();
         let cmd = vec![[0.5, 0.5]; t.len()];
         let out = first_order(&t, &cmd, [0.0; 2], 0.001, 2.0, 1.0, true);
-        let step = (out[1][0].hypot(out[1][1]) - 0.0) / (t[1] - t[0]);
+        let step = out[1][0].hypot(out[1][1]) / (t[1] - t[0]);
         assert!((step - 2.0).abs() < 1e-9 && (out[1][0] - out[1][1]).abs() < 1e-15);
         let axis = first_order(&t, &cmd, [0.0; 2], 0.001, 2.0, 1.0, false);
         assert!((axis[1][0] / (t[1] - t[0]) - 2.0).abs() < 1e-9);
