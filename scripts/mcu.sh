@@ -9,7 +9,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# Budgets (issue 13): f32 update with compensation on, M4F instructions; library flash; stack.
+# Budgets (issue 13): f32 update with compensation on, M4F instructions; library flash; stack
+# (of both the compensated and the adaptive update, issue 24).
 # Flash raised from 40 to 48 KiB for the coupled tilt model (issue 23: the shared-flip losses
 # compiled at three rate shares, the synchronised non-critical profile, the braking reserve;
 # 48.4 KB measured); the racing issue allows up to 64 KiB for the whole feature set. The mean
@@ -114,7 +115,9 @@ print(f"mcu: library flash {total} B (bbmpc, nalgebra, libm and the compiler_bui
       f"what this link kept), library static RAM {ram} B")
 text = open(out_path).read()
 mean, worst = map(float, re.search(r"compensated instructions per update: mean (\d+) max (\d+)", text).groups())
-stack = int(re.search(r"stack used by one update (\d+) bytes compensated", text).group(1))
+stack_m = re.search(r"stack used by one update (\d+) bytes compensated, (\d+) adaptive", text)
+# Both ticks: the adaptive one (estimation on, coupled loop) is the deeper (issue 24: <= 1 KB).
+stack = max(int(stack_m.group(1)), int(stack_m.group(2)))
 failed = []
 if mean > float(max_mean):
     failed.append(f"mean {mean:.0f} > {max_mean} instructions per update")

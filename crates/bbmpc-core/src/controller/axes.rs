@@ -226,8 +226,10 @@ impl<T: Real> Controller<T> {
     /// switch (predicted from where the axis will be then), not at the synchronised
     /// profile's second command: near a diagonal that one saturates, and a rotation planned to
     /// full tilt on both axes made the switch early and the move stop 8 cm short.
-    // Out of line: only a coupled loop's ticks pay for its braking search.
-    #[inline(never)]
+    // Inlined: called out of line, its frame and its braking search's stacked on the tick's
+    // own as the deepest chain of an adaptive tick (Cortex-M4F, `scripts/mcu.sh`: 1,060 B of
+    // stack, 1,000 B inlined; the ticks also 2-4 % fewer instructions, flash +0.9 KB).
+    #[inline(always)]
     fn shared_flip(
         &self,
         st: &mut State<T>,
