@@ -45,6 +45,7 @@ fuzz_target!(|data: &[u8]| {
         brake_reserve: next(),
         coupled_tilt: next() > 0.0,
         plan_vertical: next() > 0.0,
+        plan_climbs: next() > 0.0,
     };
     let Ok(mut ctrl) = Controller::new(veh, config) else { return };
     let (k, g, dt) = (veh.drag_rate(), veh.g, ctrl.config().dt);

@@ -171,6 +171,7 @@ class Controller:
         delay_limit: float | None = None,
         brake_reserve: float | None = None,
         plan_vertical: bool | None = None,
+        plan_climbs: bool | None = None,
     ) -> Self: ...
     def update(
         self,

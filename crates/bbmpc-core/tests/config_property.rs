@@ -151,6 +151,7 @@ fn build<T: Real>(d: &Draw) -> Option<Controller<T>> {
         // Half the drawn configurations model a coupled attitude loop.
         coupled_tilt: d.iterations.is_multiple_of(2),
         plan_vertical: d.iterations.is_multiple_of(3),
+        plan_climbs: d.iterations.is_multiple_of(5),
         estimator: EstimatorConfig {
             enabled: d.estimation,
             ..d0.estimator

@@ -2,7 +2,10 @@
 //! returns finite commands within the tilt limits; outside them, exactly the error naming the
 //! first offending field — never a panic.
 
-use bbmpc_core::{Controller, ControllerConfig, Error, RateLimitedTransition, Transition, Vehicle};
+use bbmpc_core::{
+    propagate, AxisState, Controller, ControllerConfig, Error, RateLimitedTransition, Transition,
+    Vehicle,
+};
 use proptest::prelude::*;
 
 fn finite_f64() -> impl Strategy<Value = f64> {
@@ -182,4 +185,62 @@ fn a_climb_planned_with_the_vertical_counts_the_lift_its_braking_will_have() {
     let counted = (veh.g - up) * veh.max_pitch.tan();
     assert!((forward - counted).abs() < 1e-9, "{forward} vs {counted}");
     assert!(a.pitch < veh.max_pitch && a.eta > level_eta);
+}
+
+#[test]
+fn plan_climbs_plans_the_vertical_of_climbs_and_leaves_descents_to_the_altitude_hold() {
+    let veh = Vehicle::new(0.42_f64, 0.56, 0.5, 9.80665).unwrap();
+    let config = |plan_vertical, plan_climbs| ControllerConfig {
+        plan_vertical,
+        plan_climbs,
+        ..ControllerConfig::default()
+    };
+    // Fly the same move for 300 ticks (0.6 s: into the braking) with a simple plant and
+    // return every command.
+    let fly = |cfg: ControllerConfig<f64>, target: [f64; 3]| {
+        let mut ctrl = Controller::new(veh, cfg).unwrap();
+        let (k, g, dt) = (veh.drag_rate(), veh.g, cfg.dt);
+        let (mut p, mut v) = ([0.0, 0.0, 1.0], [0.0f64; 3]);
+        let mut out = Vec::new();
+        for _ in 0..300 {
+            let c = ctrl.update(p, v, target, 0.0, 0.0).unwrap();
+            let f = c.thrust / veh.mass;
+            let acc = [
+                f * c.pitch.sin() * c.roll.cos(),
+                f * c.roll.sin(),
+                f * c.pitch.cos() * c.roll.cos() - g,
+            ];
+            for i in 0..3 {
+                let s = propagate(AxisState::new(p[i], v[i]), acc[i], k, dt);
+                (p[i], v[i]) = (s.position, s.velocity);
+            }
+            out.push((c.pitch, c.roll, c.thrust, c.eta));
+        }
+        out
+    };
+    let climb = [3.0, 1.0, 1.6];
+    let descent = [3.0, 1.0, 0.4];
+    // A climb flies exactly as with the vertical planned for every move ...
+    assert_eq!(
+        fly(config(false, true), climb),
+        fly(config(true, false), climb)
+    );
+    assert_ne!(
+        fly(config(false, true), climb),
+        fly(config(false, false), climb)
+    );
+    // ... and a descent (or a climb within 5 cm) exactly as with the altitude hold's PD.
+    assert_eq!(
+        fly(config(false, true), descent),
+        fly(config(false, false), descent)
+    );
+    assert_ne!(
+        fly(config(false, true), descent),
+        fly(config(true, false), descent)
+    );
+    let small = [3.0, 1.0, 1.04];
+    assert_eq!(
+        fly(config(false, true), small),
+        fly(config(false, false), small)
+    );
 }

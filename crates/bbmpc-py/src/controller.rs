@@ -82,7 +82,7 @@ impl Controller {
         axis_hysteresis=None, capture_radius=None, arrival_margin=None, hold_gains=None,
         altitude_gains=None, altitude_ki=None, max_thrust=None, root_finder=None, latency=None,
         estimation=None, velocity_noise=None, estimate_drag=None, overspeed_brake=None,
-        delay_limit=None, brake_reserve=None, plan_vertical=None))]
+        delay_limit=None, brake_reserve=None, plan_vertical=None, plan_climbs=None))]
     #[allow(clippy::too_many_arguments)] // one keyword per setting, as Python users expect
     fn new(
         vehicle: &Vehicle,
@@ -106,6 +106,7 @@ impl Controller {
         #[pyo3(from_py_with = crate::errors::real_or_none)] delay_limit: Option<f64>,
         #[pyo3(from_py_with = crate::errors::real_or_none)] brake_reserve: Option<f64>,
         #[pyo3(from_py_with = crate::errors::flag_or_none)] plan_vertical: Option<bool>,
+        #[pyo3(from_py_with = crate::errors::flag_or_none)] plan_climbs: Option<bool>,
     ) -> PyResult<Self> {
         let d = core_::ControllerConfig::<f64>::default();
         let hold = hold_gains.map_or(d.hold, |(kp, kd, ki)| core_::HoldGains {
@@ -136,6 +137,7 @@ impl Controller {
             transition: transition_mode,
             coupled_tilt,
             plan_vertical: plan_vertical.unwrap_or(d.plan_vertical),
+            plan_climbs: plan_climbs.unwrap_or(d.plan_climbs),
             latency: latency.unwrap_or(d.latency),
             estimator: {
                 let e = core_::EstimatorConfig {
@@ -336,6 +338,7 @@ pub fn default_config<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     out.set_item("latency", d.latency)?;
     out.set_item("estimation", d.estimator.enabled)?;
     out.set_item("plan_vertical", d.plan_vertical)?;
+    out.set_item("plan_climbs", d.plan_climbs)?;
     out.set_item("velocity_noise", d.estimator.velocity_noise)?;
     Ok(out)
 }

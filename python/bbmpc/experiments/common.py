@@ -36,6 +36,7 @@ ADAPTIVE: dict[str, Any] = {
     "brake_reserve": 0.03,
     "altitude_gains": (12.0, 7.0),
     "altitude_ki": 10.0,
+    "plan_climbs": True,
 }
 """The adaptive configuration of a bang-bang controller for plants off its model: online
 estimation of wind, drag and hover thrust; full braking through a target crossed more than
@@ -54,7 +55,13 @@ earlier too (median 4.59 → 3.65 s, arrival/optimum 1.19 → 0.99) — the inte
 helped there: (12, 7) with the old integral gain 3 had settled later (4.59 → 5.12 s), as had
 a stiffer (32, 11) off-model (the noisy thrust it commands enters the horizontal model). A
 narrower integral band (0.15 m) left campaign plants with 30 % mass error outside it (79 %
-success); integrating during climbs (|v_z| ≤ 1 m/s) wound up (settle 2.10 → 2.84 s)."""
+success); integrating during climbs (|v_z| ≤ 1 m/s) wound up (settle 2.10 → 2.84 s).
+
+Climbs plan their vertical with the move (``plan_climbs``; descents keep the PD): a climb's
+hold decelerates it while the horizontal axes brake, taking the braking authority the plans
+count on. `bbmpc directions` (24 random moves; README, *Any direction*): RotorPy half in wind
+flights beyond 5 cm 5 → 0, Crazyflow 6 → 2, their held-out seeds 4 → 1 and 5 → 1; the cost is
+the own simulator's steep climbs (`bbmpc compare --estimation` forward-up 2.029 → 2.463 s)."""
 
 
 def check_adaptive_changes(changes: Mapping[str, Any]) -> None:

@@ -88,6 +88,17 @@ pub struct ControllerConfig<T> {
     /// False: the altitude hold's PD, the plans at the steady lift. Not in the C ABI's
     /// configuration yet (false there).
     pub plan_vertical: bool,
+    /// The vertical planned with the move ([`ControllerConfig::plan_vertical`]) on climbs
+    /// only: moves whose target is more than 5 cm above the vehicle on their first tick.
+    /// A climb's altitude hold decelerates the climb while the horizontal axes brake and so
+    /// takes braking authority the plans count on; a descent's deceleration adds to it, so
+    /// descents keep the altitude hold's PD. In RotorPy and Crazyflow, whose climbs
+    /// overshot, this is where the vertical plan pays (24 random moves each, half in wind
+    /// in RotorPy: flights beyond 5 cm 5 -> 0 and 6 -> 2; README, *Any direction*); in
+    /// this package's simulator, which has neither a rotor-limited attitude loop nor a
+    /// thrust lag, the PD climbs faster (`bbmpc compare --estimation` forward-up 2.029 ->
+    /// 2.463 s). No effect with `plan_vertical` on. Not in the C ABI's configuration yet.
+    pub plan_climbs: bool,
     /// Known delay [s] between a command and its effect (estimation plus transport). The
     /// measured state is first predicted that far ahead with the last command's acceleration,
     /// so the plan starts where the vehicle will be when this command acts. 0 disables.
@@ -121,6 +132,7 @@ impl<T: Real> Default for ControllerConfig<T> {
             transition: Transition::None,
             coupled_tilt: false,
             plan_vertical: false,
+            plan_climbs: false,
             latency: T::zero(),
             // Off: on, the nominal Table 3 is up to 2.6 % slower (forward-up; README).
             estimator: EstimatorConfig {

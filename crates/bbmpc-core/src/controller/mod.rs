@@ -178,6 +178,9 @@ const TRIM_TIME: f64 = 0.5;
 /// shut) can sit at its bound of g/2 (`bbmpc campaign` seeds 2544, 5791: σ 0.8–1.1 after 6–8
 /// updates against 0.09–0.17 where it learns).
 const TRIM_MAX_STD: f64 = 0.3;
+/// A move with `plan_climbs` plans its vertical when its target is this much above the
+/// vehicle on its first tick [m].
+const CLIMB: f64 = 0.05;
 
 impl<T: Real> Controller<T> {
     /// A controller for `vehicle`, validating both arguments.
@@ -493,7 +496,10 @@ impl<T: Real> Controller<T> {
         let veh = &self.vehicle;
         let (e, vh) = self.heading_frame_state(st, belief, p, v);
         let ez = st.target[2] - p[2];
-        let (az, lift) = if self.config.plan_vertical {
+        let planned = *st
+            .vertical_planned
+            .get_or_insert(self.config.plan_vertical || (self.config.plan_climbs && ez > c(CLIMB)));
+        let (az, lift) = if planned {
             self.vertical_with_the_move(st, belief, &e, &vh, ez, v[2])
         } else {
             // Once the position holds, the learnt hover error (filtered as with the vertical
@@ -592,7 +598,7 @@ impl<T: Real> Controller<T> {
         // estimation).
         let lift_tilt = match belief.vertical {
             Some(dz) => lift_factor(veh.g + az + dz, veh.g),
-            None if self.config.plan_vertical => lift_factor(veh.g + az, veh.g),
+            None if planned => lift_factor(veh.g + az, veh.g),
             None => T::one(),
         };
         let tilt = self

@@ -66,6 +66,9 @@ pub(crate) struct State<T> {
     /// The vertical acceleration this move spends on its altitude change [m/s²]: set on its
     /// first tick, then only lowered (see `hold::vertical_budget`).
     pub vertical_budget: Option<T>,
+    /// Whether this move plans its vertical (`plan_vertical`, or `plan_climbs` and a
+    /// climb): decided on its first tick.
+    pub vertical_planned: Option<bool>,
     /// The learnt hover error fed forward into the thrust [m/s²] (during moves with the
     /// vertical plan; in the default hold once the position holds):
     /// −d_z through a first-order filter.
@@ -98,6 +101,7 @@ impl<T: Real> State<T> {
             last_accel: PerAxis::splat(T::zero()),
             lagged_accel: PerAxis::splat(T::zero()),
             vertical_budget: None,
+            vertical_planned: None,
             vertical_trim: T::zero(),
         }
     }
