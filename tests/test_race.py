@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from types import SimpleNamespace
 
 import numpy as np
@@ -66,6 +67,27 @@ def test_user_track_from_toml(tmp_path):
             tracks.load(f)
     with pytest.raises(ValueError, match="unknown track"):
         tracks.get("nürburgring")
+
+
+def test_a_passing_direction_that_needs_a_loop_warns():
+    # The hairpin above passes its gate across the legs: no warning.
+    gates = [
+        tracks.Gate((3, 0, 1.5), 0.5),
+        tracks.Gate((3, 3, 2), 0.5, (-1, 0, 0)),
+        tracks.Gate((0, 2, 1.5), 0.5),
+    ]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tracks.Track("hairpin", gates)
+    # Arriving from x = 12.5 and leaving toward x = 7, a gate at x = 14 passed toward -x is only
+    # crossed that way by flying past it and back (every controller missed it, counted right).
+    gates = [
+        tracks.Gate((12.5, 1.2, 2.8), 0.5),
+        tracks.Gate((14, 4, 3), 0.5, (-1, 0, 0)),
+        tracks.Gate((7, 5, 2), 0.5),
+    ]
+    with pytest.warns(UserWarning, match=r"gate\[1\]\.direction .*gate\[0\] is past it"):
+        tracks.Track("turn", gates)
 
 
 def test_a_crossing_counts_inside_the_disc_in_the_passing_direction():

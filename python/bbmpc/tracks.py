@@ -24,6 +24,9 @@ User tracks come from TOML::
     position = [3, 3, 2.0]
     direction = [-1, 0, 0]  # optional passing direction
     radius = 0.7            # optional
+
+An explicit direction with the previous gate past the disc along it, or the next one before
+it, warns (``UserWarning``): the path can pass it that way only by looping around it.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -97,9 +101,28 @@ class Track:
                 if np.linalg.norm(d) < 1e-6:  # an exact reversal: pass along the way in
                     d = into
             n[i] = d / np.linalg.norm(d)
+            if g.direction is not None:
+                self._warn_if_looped(i, n[i], pts)
         self.normals = n
         if self.start is not None:
             self.start = inputs.vec3("start", list(self.start))
+
+    def _warn_if_looped(self, i: int, normal: np.ndarray, pts: np.ndarray) -> None:
+        """Warns when gate `i`'s explicit passing direction has the previous gate on its exit
+        side or the next one on its entry side: a path between them crosses it in that direction
+        only by flying around it (intended, a loop; a typo, every controller misses it)."""
+        c = pts[i]
+        prev, nxt = (i - 1) % len(pts), (i + 1) % len(pts)
+        sides = [(f"gate[{prev}] is past it", float((pts[prev] - c) @ normal) > 0.0)]
+        sides.append((f"gate[{nxt}] is before it", float((pts[nxt] - c) @ normal) < 0.0))
+        for why, bad in sides:
+            if bad:
+                warnings.warn(
+                    f"track {self.name!r}: gate[{i}].direction {tuple(float(x) for x in normal)}: "
+                    f"{why} along that direction, so the path must loop around the gate to pass it",
+                    UserWarning,
+                    stacklevel=3,
+                )
 
     @property
     def positions(self) -> np.ndarray:
