@@ -228,7 +228,8 @@ impl<T: Real> Controller<T> {
     /// full tilt on both axes made the switch early and the move stop 8 cm short.
     // Inlined: called out of line, its frame and its braking search's stacked on the tick's
     // own as the deepest chain of an adaptive tick (Cortex-M4F, `scripts/mcu.sh`: 1,060 B of
-    // stack, 1,000 B inlined; the ticks also 2-4 % fewer instructions, flash +0.9 KB).
+    // stack, 1,000 B inlined; both flights' ticks also 2-4 % fewer instructions, flash
+    // +0.9 KB).
     #[inline(always)]
     fn shared_flip(
         &self,
