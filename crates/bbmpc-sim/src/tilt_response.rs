@@ -21,6 +21,30 @@ fn bound(a: f64, b: f64, limit: f64, coupled: bool) -> (f64, f64) {
     }
 }
 
+/// Drives a loop law over the record: at rest at `start`, then per sample the interval's
+/// sub-step `h` and the command scaled by `gain` (sample i is driven by command i − 1) go to
+/// `advance`, which moves the angles over that interval's [`SUB_STEPS`] sub-steps.
+fn drive(
+    time: &[f64],
+    command: &[[f64; 2]],
+    start: [f64; 2],
+    gain: f64,
+    mut advance: impl FnMut(f64, [f64; 2], &mut [f64; 2]),
+) -> Vec<[f64; 2]> {
+    if time.is_empty() {
+        return Vec::new();
+    }
+    let mut out = Vec::with_capacity(time.len());
+    let mut angles = start;
+    out.push(angles);
+    for (w, cmd) in time.windows(2).zip(command) {
+        let h = (w[1] - w[0]) / SUB_STEPS as f64;
+        advance(h, [gain * cmd[0], gain * cmd[1]], &mut angles);
+        out.push(angles);
+    }
+    out
+}
+
 /// The second-order loop `θ̈ = ωn²(G·θc − θ) − 2ζωn·θ̇`, rate bounded by `max_rate` (0: not)
 /// on each angle or (`coupled`) on the norm: semi-implicit Euler over 4 sub-steps per sample,
 /// at rest at `start`. `time` and `command` (pitch, roll per sample, already delayed) have the
@@ -36,30 +60,20 @@ pub fn second_order(
     gain: f64,
     coupled: bool,
 ) -> Vec<[f64; 2]> {
-    if time.is_empty() {
-        return Vec::new();
-    }
-    let mut out = Vec::with_capacity(time.len());
-    let (mut th, mut ph) = (start[0], start[1]);
     let (mut rt, mut rp) = (0.0_f64, 0.0_f64);
     let wn2 = natural_frequency * natural_frequency;
     let c = 2.0 * damping * natural_frequency;
-    out.push([th, ph]);
-    for (w, cmd) in time.windows(2).zip(command) {
-        let h = (w[1] - w[0]) / SUB_STEPS as f64;
-        let (ct, cp) = (gain * cmd[0], gain * cmd[1]);
+    drive(time, command, start, gain, |h, [ct, cp], [th, ph]| {
         for _ in 0..SUB_STEPS {
-            rt += h * (wn2 * (ct - th) - c * rt);
-            rp += h * (wn2 * (cp - ph) - c * rp);
+            rt += h * (wn2 * (ct - *th) - c * rt);
+            rp += h * (wn2 * (cp - *ph) - c * rp);
             if max_rate > 0.0 {
                 (rt, rp) = bound(rt, rp, max_rate, coupled);
             }
-            th += h * rt;
-            ph += h * rp;
+            *th += h * rt;
+            *ph += h * rp;
         }
-        out.push([th, ph]);
-    }
-    out
+    })
 }
 
 /// The first-order loop `θ̇ = (G·θc − θ)/τ` with its step bounded by `max_rate`·h on each angle
@@ -74,25 +88,15 @@ pub fn first_order(
     gain: f64,
     coupled: bool,
 ) -> Vec<[f64; 2]> {
-    if time.is_empty() {
-        return Vec::new();
-    }
-    let mut out = Vec::with_capacity(time.len());
-    let (mut th, mut ph) = (start[0], start[1]);
-    out.push([th, ph]);
-    for (w, cmd) in time.windows(2).zip(command) {
-        let h = (w[1] - w[0]) / SUB_STEPS as f64;
+    drive(time, command, start, gain, |h, [ct, cp], [th, ph]| {
         let f = -(-h / time_constant).exp_m1();
         let lim = max_rate * h;
-        let (ct, cp) = (gain * cmd[0], gain * cmd[1]);
         for _ in 0..SUB_STEPS {
-            let (dt, dp) = bound((ct - th) * f, (cp - ph) * f, lim, coupled);
-            th += dt;
-            ph += dp;
+            let (dt, dp) = bound((ct - *th) * f, (cp - *ph) * f, lim, coupled);
+            *th += dt;
+            *ph += dp;
         }
-        out.push([th, ph]);
-    }
-    out
+    })
 }
 
 #[cfg(test)]
