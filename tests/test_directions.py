@@ -349,3 +349,16 @@ def test_planning_the_vertical_with_the_move_stops_climbing_diagonals_within_5_c
     for f in flights:
         assert f["overshoot_beyond"] <= 0.05 and f["final_error"] < 0.05, f
         assert math.isfinite(f["settle_time"])
+
+
+def test_a_lagging_non_critical_axis_stops_on_its_own_plan():
+    """The second-order loop's diagonals whose non-critical axis has less speed for about the
+    same distance (it cannot make the critical ETA): it flies its own time-optimal stop and
+    re-optimises its braking through the loop's lag. Move 0 (2.2 m at 46°) overshot 0.094 m,
+    move 8 (2.1 m at 48°) 0.096 m before."""
+    s = dr.run(dr.Setup(loop="second"), n=9)
+    flights = {f["seed"]: f for f in s.of("bangbang-adaptive")}
+    for seed in (0, 8):
+        f = flights[seed]
+        assert f["overshoot_beyond"] <= 0.03 and f["final_error"] < 0.02, f
+        assert f["settle_time"] < 1.4, f

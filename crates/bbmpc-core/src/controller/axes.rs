@@ -466,6 +466,11 @@ impl<T: Real> Controller<T> {
             } else {
                 problem
             };
+            // Re-optimised from where the lag still takes it: during its flip the axis still
+            // accelerates, which a braking planned as if the tilt were there at once did not
+            // see (Crazyflow's diagonals: it chose 19° while the tilt still flipped from 28°
+            // and overshot 8-18 cm).
+            let problem = self.through_the_lag(st, axis, problem);
             let b = brake_accel(&problem.with_hint(st.warm_brake[axis]), model, &cfg.solver)?;
             st.warm_brake[axis] = b.exact.then_some(b.accel.abs());
             out.iterations += b.iterations;
@@ -480,11 +485,50 @@ impl<T: Real> Controller<T> {
         let step = self.vehicle.pitch_for_accel(prof.accel).abs() * c(2.0);
         let lead = self.compensation.flip_delay(step, axis);
         st.nc_brake_accel = prof.bias - prof.accel;
-        if prof.switch_time > cfg.dt * c(SWITCH_WITHIN_TICKS) + lead {
-            Ok(prof.bias + prof.accel)
+        let switch_now = if prof.saturated {
+            // This axis cannot make the critical ETA (it has less speed for about the same
+            // distance): it flies its own time-optimal stop, switched as a critical axis is,
+            // with its transition losses. The saturated profile's switch receded with the
+            // ETA, so the axis kept accelerating to catch up and braked late (Crazyflow, a
+            // 2.2 m diagonal climb: 0.20 m past the target).
+            let adjusted = self.compensation.for_axis_at(axis, model.drag_rate);
+            let losses = adjusted
+                .as_ref()
+                .unwrap_or(self.compensation.for_axis(axis));
+            let own = plan_with_valid_losses(&problem, model, losses, &cfg.solver)?;
+            out.iterations += own.iterations;
+            own.status == PlanStatus::BrakeNow
+                || (own.status == PlanStatus::Nominal
+                    && own.switch_time <= cfg.dt * c(SWITCH_WITHIN_TICKS))
         } else {
+            prof.switch_time <= cfg.dt * c(SWITCH_WITHIN_TICKS) + lead
+        };
+        if switch_now {
             st.nc_braking = true;
             Ok(prof.bias - prof.accel)
+        } else {
+            Ok(prof.bias + prof.accel)
+        }
+    }
+
+    /// `problem` as a plan whose acceleration acts at once must see it for `axis` to arrive
+    /// where the attitude loop's lag takes it. Through the first-order lag τ the hold models
+    /// (`hold_lag`), the axis accelerates at `lagged_accel` now and reaches the last command
+    /// only later: their difference d decays as e^(−t/τ), which adds the speed d·τ and, over
+    /// the rest of the move, the distance d·τ·t − d·τ². The plan therefore starts d·τ faster
+    /// and d·τ² further back. No change without an attitude model (τ = 0).
+    pub(crate) fn through_the_lag(
+        &self,
+        st: &State<T>,
+        axis: AxisId,
+        problem: AxisProblem<T>,
+    ) -> AxisProblem<T> {
+        let tau = self.hold_lag;
+        let speed = (st.lagged_accel[axis] - st.last_accel[axis]) * tau;
+        AxisProblem {
+            error: problem.error + speed * tau,
+            velocity: problem.velocity + speed,
+            ..problem
         }
     }
 }

@@ -866,6 +866,7 @@ fn loss_within<T: Real>(loss: &LinearLoss<T>, fastest: T) -> bool {
 mod tests {
     use super::*;
     use crate::prediction::{propagate, AxisState};
+    use crate::{AxisProblem, Transition};
 
     fn vehicle() -> Vehicle<f64> {
         Vehicle::new(0.42, 0.56, 30f64.to_radians(), 9.80665).unwrap()
@@ -925,6 +926,45 @@ mod tests {
             }
         }
         (p, v, overshoot, arrival)
+    }
+
+    #[test]
+    fn through_the_lag_is_where_the_first_order_lag_takes_the_axis() {
+        let loop_model = crate::RateLimitedTransition {
+            max_rate: 0.0,
+            time_constant: 0.08,
+        };
+        let cfg = ControllerConfig {
+            transition: Transition::RateLimited(loop_model),
+            ..ControllerConfig::default()
+        };
+        let ctrl = Controller::new(vehicle(), cfg).unwrap();
+        let tau = ctrl.hold_lag;
+        assert!((tau - 0.08).abs() < 1e-12, "{tau}");
+        // Mid-flip: the axis still accelerates at +4 m/s² toward the target, commanded −5.
+        let (lagged, command) = (4.0, -5.0);
+        let mut st = State::new();
+        st.lagged_accel = PerAxis::new(lagged, 0.0);
+        st.last_accel = PerAxis::new(command, 0.0);
+        let (e0, v0) = (1.2, 2.5);
+        let seen = ctrl.through_the_lag(&st, AxisId::X, AxisProblem::new(e0, v0, 0.0));
+        // The lag integrated finely: a(t) = command + (lagged − command)·e^(−t/τ).
+        let (mut x, mut v, mut t, h) = (0.0, v0, 0.0, 1e-6);
+        while t < 1.6 {
+            let a = command + (lagged - command) * (-(t + h / 2.0) / tau).exp();
+            x += (v + a * h / 2.0) * h;
+            v += a * h;
+            t += h;
+        }
+        // From the shifted state, the command acting at once gives the same error and speed.
+        let error = seen.error - seen.velocity * t - command * t * t / 2.0;
+        let speed = seen.velocity + command * t;
+        assert!((error - (e0 - x)).abs() < 1e-6, "{error} vs {}", e0 - x);
+        assert!((speed - v).abs() < 1e-6, "{speed} vs {v}");
+        // Without an attitude model nothing moves.
+        let plain = Controller::new(vehicle(), ControllerConfig::default()).unwrap();
+        let same = plain.through_the_lag(&st, AxisId::X, AxisProblem::new(e0, v0, 0.0));
+        assert_eq!((same.error, same.velocity), (e0, v0));
     }
 
     #[test]
