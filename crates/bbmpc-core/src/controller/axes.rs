@@ -118,6 +118,9 @@ pub(crate) struct TickPlan<T> {
     pub eta: T,
     pub status: PlanStatus,
     pub iterations: u32,
+    /// The critical axis' braking cannot stop in time even at the model's full deceleration:
+    /// its tilt goes to the limit, whatever the tick's vertical force.
+    pub braking_saturated: bool,
 }
 
 impl<T: Real> TickPlan<T> {
@@ -126,6 +129,7 @@ impl<T: Real> TickPlan<T> {
             eta: T::zero(),
             status: PlanStatus::AtTarget,
             iterations: 0,
+            braking_saturated: false,
         }
     }
 }
@@ -329,6 +333,7 @@ impl<T: Real> Controller<T> {
                 eta: plan.eta,
                 status: plan.status,
                 iterations: out.iterations + plan.iterations,
+                braking_saturated: false,
             };
             let switch_now = plan.status == PlanStatus::BrakeNow
                 || (plan.status == PlanStatus::Nominal
@@ -372,6 +377,7 @@ impl<T: Real> Controller<T> {
         };
         let b = brake_accel(&problem.with_hint(st.warm_brake[crit]), model, &cfg.solver)?;
         st.warm_brake[crit] = b.exact.then_some(b.accel.abs());
+        out.braking_saturated = !b.exact;
         out.status = if b.exact {
             PlanStatus::Nominal
         } else {

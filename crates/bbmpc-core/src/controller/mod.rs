@@ -601,9 +601,19 @@ impl<T: Real> Controller<T> {
             None if planned => lift_factor(veh.g + az, veh.g),
             None => T::one(),
         };
-        let tilt = self
-            .tilts
-            .tilt_for([accel.x / lift_tilt, accel.y / lift_tilt]);
+        let mut per_lift = [accel.x / lift_tilt, accel.y / lift_tilt];
+        if out.braking_saturated {
+            // Behind its stop even at the model's full deceleration, the critical axis brakes
+            // at its tilt limit. Sized through this tick's vertical force, "full" had been
+            // 28° while a descent's hold added thrust (Crazyflow, a 6.1 m diagonal: 0.054 m
+            // past its target), and the surplus is braking the plan does not count on.
+            let i = match crit {
+                AxisId::X => 0,
+                AxisId::Y => 1,
+            };
+            per_lift[i] = accel[crit] / lift_tilt.min(lift);
+        }
+        let tilt = self.tilts.tilt_for(per_lift);
         let cmd = Command {
             pitch: tilt.pitch,
             roll: tilt.roll,
@@ -926,6 +936,34 @@ mod tests {
             }
         }
         (p, v, overshoot, arrival)
+    }
+
+    #[test]
+    fn a_braking_behind_its_stop_tilts_to_the_limit_whatever_the_vertical_force() {
+        // A climb with its vertical planned: the tick's vertical force (g + a_z) exceeds the
+        // lift the plans count (g less the climb's budget), so the model's full deceleration
+        // needs less than the tilt limit. Far too fast to stop, the braking takes the limit.
+        let cfg = ControllerConfig {
+            plan_vertical: true,
+            ..ControllerConfig::default()
+        };
+        let mut ctrl = Controller::new(vehicle(), cfg).unwrap();
+        let max = ctrl.vehicle().max_pitch;
+        let target = [2.0, 0.0, 2.0];
+        ctrl.update([0.0, 0.0, 1.5], [0.0; 3], target, 0.0, 0.0)
+            .unwrap();
+        let mut cmd = ctrl
+            .update([1.7, 0.0, 1.5], [4.0, 0.0, 0.0], target, 0.0, 0.0)
+            .unwrap();
+        for i in 1..4 {
+            let x = 1.7 + 0.007 * f64::from(i);
+            cmd = ctrl
+                .update([x, 0.0, 1.5], [3.97, 0.0, 0.0], target, 0.0, 0.0)
+                .unwrap();
+        }
+        assert_eq!(ctrl.phase(), Phase::Brake);
+        assert!(cmd.vertical_accel > 0.0, "{cmd:?}");
+        assert_eq!(cmd.pitch, -max, "{cmd:?}");
     }
 
     #[test]
