@@ -474,8 +474,8 @@ impl<T: Real> Controller<T> {
             };
             // Re-optimised from where the lag still takes it: during its flip the axis still
             // accelerates, which a braking planned as if the tilt were there at once did not
-            // see (Crazyflow's diagonals: it chose 19° while the tilt still flipped from 28°
-            // and overshot 8-18 cm).
+            // see (Crazyflow, a 2.1 m diagonal descent: it chose 19° while the pitch still
+            // flipped from +28°, and the axis passed its target by 8 cm).
             let problem = self.through_the_lag(st, axis, problem);
             let b = brake_accel(&problem.with_hint(st.warm_brake[axis]), model, &cfg.solver)?;
             st.warm_brake[axis] = b.exact.then_some(b.accel.abs());
