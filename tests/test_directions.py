@@ -362,3 +362,15 @@ def test_a_lagging_non_critical_axis_stops_on_its_own_plan():
         f = flights[seed]
         assert f["overshoot_beyond"] <= 0.03 and f["final_error"] < 0.02, f
         assert f["settle_time"] < 1.4, f
+
+
+@pytest.mark.skipif(not HAVE_CRAZYFLOW, reason="the [crazyflow] extra is not installed (or scipy came first)")
+@pytest.mark.filterwarnings("ignore::UserWarning", "ignore::DeprecationWarning")
+def test_crazyflows_diagonals_stop_within_5_cm():
+    """Crazyflow's moves 0 (2.2 m at 46°, +0.43 m: x, non-critical, could not make y's ETA)
+    and 18 (6.1 m at 222°: the critical braking fell behind at 28°) went 0.198 / 0.054 m past
+    their targets before the non-critical axis' own stop and the saturated braking's full
+    tilt."""
+    for seed in (0, 18):
+        f = dr.fly(dr.Setup("crazyflow"), "bangbang-adaptive", seed)
+        assert f["overshoot_beyond"] <= 0.05 and f["final_error"] < 0.02, f
