@@ -9,7 +9,7 @@ use crate::axis::{AxisId, PerAxis};
 use crate::brake::brake_accel;
 use crate::error::Result;
 use crate::min_effort::{min_effort_accel, min_effort_profile, synchronised_profile};
-use crate::plan::{plan_with_valid_losses, AxisModel, AxisProblem, PlanStatus};
+use crate::plan::{plan_with_valid_losses, AxisModel, AxisPlan, AxisProblem, PlanStatus};
 use crate::transition::SwitchSnapshot;
 use crate::{c, max, min, Real};
 
@@ -335,10 +335,7 @@ impl<T: Real> Controller<T> {
                 iterations: out.iterations + plan.iterations,
                 braking_saturated: false,
             };
-            let switch_now = plan.status == PlanStatus::BrakeNow
-                || (plan.status == PlanStatus::Nominal
-                    && plan.switch_time <= cfg.dt * c(SWITCH_WITHIN_TICKS));
-            if !switch_now {
+            if !switches_now(&plan, cfg.dt) {
                 return Ok(plan.accel);
             }
             st.phase = Phase::Brake;
@@ -503,9 +500,7 @@ impl<T: Real> Controller<T> {
                 .unwrap_or(self.compensation.for_axis(axis));
             let own = plan_with_valid_losses(&problem, model, losses, &cfg.solver)?;
             out.iterations += own.iterations;
-            own.status == PlanStatus::BrakeNow
-                || (own.status == PlanStatus::Nominal
-                    && own.switch_time <= cfg.dt * c(SWITCH_WITHIN_TICKS))
+            switches_now(&own, cfg.dt)
         } else {
             prof.switch_time <= cfg.dt * c(SWITCH_WITHIN_TICKS) + lead
         };
@@ -537,6 +532,12 @@ impl<T: Real> Controller<T> {
             ..problem
         }
     }
+}
+
+/// Whether `plan` brakes this tick: it says so, or its switch falls within this tick.
+fn switches_now<T: Real>(plan: &AxisPlan<T>, dt: T) -> bool {
+    plan.status == PlanStatus::BrakeNow
+        || (plan.status == PlanStatus::Nominal && plan.switch_time <= dt * c(SWITCH_WITHIN_TICKS))
 }
 
 /// The model a switch is planned with when the axis accelerates at `model.accel_max` toward

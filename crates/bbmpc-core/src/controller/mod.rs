@@ -601,19 +601,15 @@ impl<T: Real> Controller<T> {
             None if planned => lift_factor(veh.g + az, veh.g),
             None => T::one(),
         };
-        let mut per_lift = [accel.x / lift_tilt, accel.y / lift_tilt];
+        let mut per_lift = PerAxis::from_fn(|axis| accel[axis] / lift_tilt);
         if out.braking_saturated {
             // Behind its stop even at the model's full deceleration, the critical axis brakes
             // at its tilt limit. Sized through this tick's vertical force, "full" had been
             // 28° while a descent's hold added thrust (Crazyflow, a 6.1 m diagonal: 0.054 m
             // past its target), and the surplus is braking the plan does not count on.
-            let i = match crit {
-                AxisId::X => 0,
-                AxisId::Y => 1,
-            };
-            per_lift[i] = accel[crit] / lift_tilt.min(lift);
+            per_lift[crit] = accel[crit] / lift_tilt.min(lift);
         }
-        let tilt = self.tilts.tilt_for(per_lift);
+        let tilt = self.tilts.tilt_for([per_lift.x, per_lift.y]);
         let cmd = Command {
             pitch: tilt.pitch,
             roll: tilt.roll,
