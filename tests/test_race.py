@@ -176,6 +176,34 @@ def test_min_time_lap_is_periodic_and_through_the_gates():
         assert np.linalg.norm(lap.position[i] - g.position) <= g.radius + 1e-6
 
 
+def test_min_time_lap_with_the_altitude_held_keeps_each_leg_between_its_gates():
+    pytest.importorskip("casadi")
+    from bbmpc import reference
+
+    for name in ("circle", "gates"):
+        track = tracks.get(name)
+        args = (V, track.positions, track.radii, track.normals)
+        free = reference.min_time_lap(*args, intervals=12)
+        held = reference.min_time_lap(*args, intervals=12, hold_altitude=True)
+        # Less freedom: never faster (the solver's tolerance aside).
+        assert held.duration >= free.duration - 1e-6
+        z = np.asarray(track.positions)[:, 2]
+        legs = np.cumsum([0.0, *held.meta["legs"]])
+        for j in range(len(z)):
+            lo, hi = sorted((z[j], z[(j + 1) % len(z)]))
+            on_leg = (held.time >= legs[j] - 1e-9) & (held.time <= legs[j + 1] + 1e-9)
+            assert np.all(held.position[on_leg, 2] >= lo - 1e-6)
+            assert np.all(held.position[on_leg, 2] <= hi + 1e-6)
+    # A flat track: the held lap flies at the track's altitude (the free one dips for speed).
+    flat = tracks.get("circle")
+    held = reference.min_time_lap(
+        V, flat.positions, flat.radii, flat.normals, intervals=12, hold_altitude=True
+    )
+    assert np.ptp(held.position[:, 2]) < 1e-6
+    with pytest.raises(ValueError, match="altitude_band"):
+        reference.min_time_lap(V, flat.positions, flat.radii, altitude_band=-1.0)
+
+
 PID = race.PidTuning(PidGains(kp_pos=3.0, kp_vel=9.0), 1.4, math.nan, 0)
 
 
@@ -191,6 +219,10 @@ def test_own_race_look_ahead_beats_greedy_and_passes_every_gate():
     j = res.as_json()
     assert set(j) == {"track", "laps", "controllers"} and j["laps"] == 3 and j["track"] == "circle"
     assert set(j["controllers"]) >= {"bangbang", "bangbang-greedy", "pid"}
+    if res.min_lap_time is not None:
+        held = j["controllers"]["min-time-held"]
+        assert res.min_lap_time <= held["lap_time"] <= bb.lap_time
+        assert held["ratio_to_min_time"] >= 1.0 - 1e-6
     for d in j["controllers"].values():
         assert set(d) == {"lap_time", "missed_gates", "ratio_to_min_time"}
 

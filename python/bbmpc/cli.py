@@ -944,8 +944,10 @@ def cmd_race(a: argparse.Namespace) -> int:
     if a.json:
         print(to_json(res.as_json()))
     else:
-        mt = res.min_lap_time
+        mt, held = res.min_lap_time, res.min_lap_time_held
         best = f"{mt:.3f} s" if mt else "n/a (needs CasADi: the [reference] extra)"
+        if mt and held:
+            best += f" ({held:.3f} s with the altitude held between the gates')"
         took = time.perf_counter() - t0
         print(
             f"{track.name}: {len(track.gates)} gates, {a.laps} laps in {a.sim} ({took:.0f} s); "

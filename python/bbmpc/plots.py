@@ -226,18 +226,22 @@ def race_figure(race: Any, path: str | os.PathLike[str], lap: int = 1) -> Path:
         ax[0].plot(p[:, 0], p[:, 1], color=colors.get(name), lw=1.2, label=label)
         s, v = speed_along(r.record, rows)
         ax[1].plot(s, v, color=colors.get(name), lw=1.2, label=name)
-    mt = race.min_time
-    if mt is not None:
+    for mt, name, style in (
+        (race.min_time, "min-time", "--"),
+        (getattr(race, "min_time_held", None), "min-time, altitude held", ":"),
+    ):
+        if mt is None:
+            continue
         ax[0].plot(
             mt.position[:, 0],
             mt.position[:, 1],
             color="k",
-            ls="--",
+            ls=style,
             lw=1,
-            label=f"min-time ({mt.duration:.2f} s)",
+            label=f"{name} ({mt.duration:.2f} s)",
         )
         d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(mt.position, axis=0), axis=1))])
-        ax[1].plot(d, np.linalg.norm(mt.velocity, axis=1), color="k", ls="--", lw=1, label="min-time")
+        ax[1].plot(d, np.linalg.norm(mt.velocity, axis=1), color="k", ls=style, lw=1, label=name)
     ax[0].set_aspect("equal")
     ax[0].set_xlabel("x [m]")
     ax[0].set_ylabel("y [m]")

@@ -257,12 +257,18 @@ def min_time_lap(
     thrust_to_weight: float = 2.5,
     attitude_rate: float = 6.0,
     altitude_band: float = 1.0,
+    hold_altitude: bool = False,
 ) -> Trajectory:
     """The minimum-time *flying* lap through closed-loop `gates` (full model, see the module
     docs): leg i runs from gate i to gate i+1 (the last back to gate 0), each gate is passed
     within its radius (a ball around the centre; moving along its normal, if given), and the
     lap is periodic — position, velocity, attitude at its end equal those at its start — so
-    its duration is what every lap of a long race can take at best. `intervals` per leg."""
+    its duration is what every lap of a long race can take at best. `intervals` per leg.
+
+    The altitude stays within `altitude_band` [m] of the lowest and highest gate; with
+    `hold_altitude`, each leg stays between the altitudes of its two gates instead (no dip or
+    climb beyond them: a flat track is flown at its altitude) — the lap of a controller whose
+    altitude hold aims at each gate's altitude, as the bang-bang controller's does."""
     ca = _casadi()
     pts = [np.asarray(g, float) for g in gates]
     n = len(pts)
@@ -272,6 +278,8 @@ def min_time_lap(
         raise ValueError("radii must be one positive radius per gate")
     if intervals < 4:
         raise ValueError("intervals must be >= 4")
+    if not (math.isfinite(altitude_band) and altitude_band >= 0):
+        raise ValueError(f"altitude_band must be >= 0 m, got {altitude_band}")
     k, g = vehicle.drag_rate, vehicle.g
     nx = 8
     f = _full_dynamics(ca, k, g)
@@ -296,7 +304,11 @@ def min_time_lap(
         opti.subject_to(opti.bounded(-attitude_rate, U[j][1:, :], attitude_rate))
         opti.subject_to(opti.bounded(-vehicle.max_pitch, X[j][6, :], vehicle.max_pitch))
         opti.subject_to(opti.bounded(-vehicle.max_roll, X[j][7, :], vehicle.max_roll))
-        opti.subject_to(opti.bounded(lo, X[j][2, :], hi))
+        if hold_altitude:
+            z0, z1 = zs[j], zs[(j + 1) % n]
+            opti.subject_to(opti.bounded(min(z0, z1), X[j][2, :], max(z0, z1)))
+        else:
+            opti.subject_to(opti.bounded(lo, X[j][2, :], hi))
     # Initial guess: the polygon at 3 m/s, hover thrust, level.
     for j in range(n):
         a, b = pts[j], pts[(j + 1) % n]
@@ -321,7 +333,7 @@ def min_time_lap(
         A.append(xs[6:8, sl].T)
         t_off += Tj
     return Trajectory(
-        "min-time lap (full)",
+        "min-time lap (full, altitude held)" if hold_altitude else "min-time lap (full)",
         np.concatenate(times),
         np.vstack(P),
         np.vstack(V),

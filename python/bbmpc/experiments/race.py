@@ -264,22 +264,38 @@ class Race:
     min_time: Any | None
     """The minimum-time lap (a :class:`bbmpc.reference.Trajectory`), None without CasADi."""
     pid: PidTuning | None
+    min_time_held: Any | None = None
+    """The minimum-time lap with each leg between its gates' altitudes (as the controllers'
+    altitude holds fly), None without CasADi."""
 
     @property
     def min_lap_time(self) -> float | None:
         return float(self.min_time.duration) if self.min_time is not None else None
 
+    @property
+    def min_lap_time_held(self) -> float | None:
+        return float(self.min_time_held.duration) if self.min_time_held is not None else None
+
     def as_json(self) -> dict[str, Any]:
-        """The schema of ``bbmpc race --json``."""
-        mt = self.min_lap_time
+        """The schema of ``bbmpc race --json``: per controller the lap time, the gates
+        missed and the ratio to the minimum-time lap; ``min-time-held`` is the minimum-time
+        lap with the altitude held between the gates' (its ratio: to the free one)."""
+        mt, held = self.min_lap_time, self.min_lap_time_held
         out = {name: r.as_dict(mt) for name, r in self.results.items()}
         out["min-time"] = {"lap_time": mt, "missed_gates": 0, "ratio_to_min_time": 1.0 if mt else None}
+        if held is not None:
+            out["min-time-held"] = {
+                "lap_time": held,
+                "missed_gates": 0,
+                "ratio_to_min_time": held / mt if mt else None,
+            }
         return {"track": self.track.name, "laps": self.laps, "controllers": out}
 
 
-def min_time_lap(track: Track, sim: Sim) -> Any | None:
+def min_time_lap(track: Track, sim: Sim, hold_altitude: bool = False) -> Any | None:
     """The CasADi minimum-time flying lap (full model with the simulator's vehicle, thrust
-    and attitude-rate limits), or None if CasADi is not installed."""
+    and attitude-rate limits; with `hold_altitude` each leg between its gates' altitudes), or
+    None if CasADi is not installed."""
     from .. import reference
 
     try:
@@ -293,6 +309,7 @@ def min_time_lap(track: Track, sim: Sim) -> Any | None:
         track.normals,
         thrust_to_weight=sim.thrust_to_weight,
         attitude_rate=sim.attitude_rate,
+        hold_altitude=hold_altitude,
     )
 
 
@@ -331,7 +348,9 @@ def run(
             s.refine_starts,
         )
     results = {kind: fly(s, kind, track, laps, tuning) for kind in names}
-    return Race(track, laps, sim, results, min_time_lap(track, s), tuning)
+    return Race(
+        track, laps, sim, results, min_time_lap(track, s), tuning, min_time_lap(track, s, hold_altitude=True)
+    )
 
 
 def lap_slice(result: rc.RaceResult, gates: int, lap: int = 1) -> slice:
