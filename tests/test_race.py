@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import warnings
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -159,6 +160,61 @@ def test_passing_speed_from_python():
         c.passing_speed(p, v, [3, 0, math.nan], [6, 0, 1.5])
     with pytest.raises(bbmpc.BbmpcError, match="next_speed"):
         c.passing_speed(p, v, [3, 0, 1.5], [6, 0, 1.5], next_speed=-1.0)
+
+
+def test_random_tracks_are_seeded_and_checked():
+    a, b = tracks.get("random:7"), tracks.random_track(7)
+    assert a.name == "random-7" and np.array_equal(a.positions, b.positions)
+    assert not np.array_equal(a.positions, tracks.get("random:8").positions)
+    assert 6 <= len(a.gates) <= 9 and np.all((a.positions[:, 2] >= 1.0) & (a.positions[:, 2] <= 2.5))
+    legs = np.linalg.norm(np.diff(a.positions[:, :2], axis=0), axis=1)
+    assert np.all((legs >= 2.0 - 1e-9) & (legs <= 4.0 + 1e-9))
+    for bad in ["random:", "random:-1", "random:x1"]:
+        with pytest.raises(ValueError, match="random track"):
+            tracks.get(bad)
+    with pytest.raises(ValueError, match="seed"):
+        tracks.random_track(-3)
+
+
+def test_turn_crossing_from_python():
+    # 1 m before a gate at 3 m/s: turning now toward a next gate straight on passes its centre,
+    # toward one 3 m aside it passes farther out, and more so the sharper the turn.
+    c = bbmpc.Controller(V, transition=bbmpc.RateLimitedTransition(6.0, 0.06))
+    p, v, gate, normal = (0.0, 0.0, 1.5), (3.0, 0.0, 0.0), (1.0, 0.0, 1.5), (1.0, 0.0, 0.0)
+    straight = c.turn_crossing(p, v, gate, normal, (2.5, 0.0, 1.5), 2.0)
+    aside = [c.turn_crossing(p, v, gate, normal, (2.5, side, 1.5), 2.0) for side in (1.0, 3.0)]
+    assert straight is not None and straight < 1e-6
+    assert aside[0] is not None and aside[1] is not None and 0.01 < aside[0] < aside[1] < 0.5
+    # Past the gate's plane (or moving away from it) there is no crossing to predict.
+    assert c.turn_crossing((1.2, 0.0, 1.5), v, gate, normal, (2.5, 3.0, 1.5), 2.0) is None
+    assert c.turn_crossing(p, (-3.0, 0.0, 0.0), gate, normal, (-2.5, 0.0, 1.5), 2.0) is None
+    # Bad input is named; the controller is unchanged by any of it.
+    before = c.update(p, v, (5.0, 0.0, 1.5), 0.0, 0.0)
+    c.reset()
+    for kwargs, name in [
+        (dict(normal=(1.0, 1.0, 0.0)), "normal"),
+        (dict(next_speed=-1.0), "next_speed"),
+        (dict(gate=(math.nan, 0.0, 1.5)), "gate"),
+        (dict(next_gate=(2.5, math.inf, 1.5)), "next_gate"),
+    ]:
+        args = dict(gate=gate, normal=normal, next_gate=(2.5, 3.0, 1.5), next_speed=2.0) | kwargs
+        with pytest.raises(bbmpc.BbmpcError, match=name):
+            c.turn_crossing(p, v, **args)
+    assert c.update(p, v, (5.0, 0.0, 1.5), 0.0, 0.0).pitch == before.pitch
+
+
+def test_early_turns_keep_every_gate_of_a_track_nothing_was_tuned_on():
+    # The look-ahead's early switch only when its model of the turn still passes the gate
+    # (RACING_LINE's turn_share): without the check the slalom's sharp turns were cut (6 gates
+    # missed in 3 laps at 1 m / 0.5 radius inside).
+    track = tracks.get(str(Path(__file__).parent.parent / "examples" / "tracks" / "slalom-climb.toml"))
+    res = race.fly(race.own_sim(), "bangbang", track, 3)
+    assert res.finished and res.missed_gates == 0, [(p.gate, round(p.distance, 3)) for p in res.passes]
+    for bad in [dict(turn_share=0.0), dict(turn_share=1.5), dict(turn_share=0.8, switch_distance=None)]:
+        with pytest.raises(ValueError, match="turn_share"):
+            rc.GateRunner(bbmpc.Controller(V), track, **({"switch_distance": 1.0} | bad))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="turn_share"):
+        rc.GateRunner(PidController(V, PidGains()), track, speed=2.0, switch_distance=1.0, turn_share=0.8)
 
 
 def test_min_time_lap_is_periodic_and_through_the_gates():

@@ -193,6 +193,16 @@ class Controller:
         yaw: float = 0.0,
         previous: float | None = None,
     ) -> dict[str, Any]: ...
+    def turn_crossing(
+        self,
+        position: _Vec3,
+        velocity: _Vec3,
+        gate: _Vec3,
+        normal: _Vec3,
+        next_gate: _Vec3,
+        next_speed: float = 0.0,
+        yaw: float = 0.0,
+    ) -> float | None: ...
     def reset(self) -> None: ...
     @property
     def vehicle(self) -> Vehicle: ...

@@ -1253,7 +1253,8 @@ def build_parser() -> OneLineErrors:
     rp.add_argument(
         "--track",
         default="circle",
-        help="a built-in track (circle, figure-eight, gates) or a .toml file (default circle)",
+        help="a built-in track (circle, figure-eight, gates), random:SEED (a seeded random track) "
+        "or a .toml file (default circle)",
     )
     rp.add_argument("--laps", type=bounded(int, 1, 100), default=3, help="laps (default 3)")
     rp.add_argument(

@@ -9,7 +9,9 @@ The desired speed at a gate is either the look-ahead choice of
 minimised over the passing speed) or a fixed speed (the greedy flight of the paper's §6.4).
 The runner moves on to the next gate when its measured path crosses the gate's plane
 (:func:`bbmpc.tracks.crossing`), or, with ``switch_distance``, as soon as it comes that close
-to the centre (the paper's 0.7 m rule).
+to the centre (the paper's 0.7 m rule) — with ``turn_share`` only if the controller's own
+model of that early turn (:meth:`bbmpc.Controller.turn_crossing`) still passes the gate within
+that share of its radius.
 
 :func:`score` judges the true recorded path: a gate counts if the path crosses its disc, in
 the passing direction, between the runner's switches to it and away from it.
@@ -43,7 +45,11 @@ class GateRunner:
     controllers that ignore ``target_speed``, like the PID). `switch_distance` [m], if given,
     also moves on within that distance of a gate's centre. `inside` (0…0.9) aims that fraction
     of the radius inside each gate's centre, toward the inside of the turn (a racing line).
-    `next_speed` [m/s] is the desired speed the look-ahead assumes at the gate after next."""
+    `next_speed` [m/s] is the desired speed the look-ahead assumes at the gate after next.
+    `turn_share` (0…1], with the look-ahead and `switch_distance`: move on early only when the
+    early turn, as the controller predicts it (``turn_crossing``, to the look-ahead's passing
+    speed at the next gate), crosses this gate within that share of its radius; else keep
+    aiming at it until the path crosses it."""
 
     def __init__(
         self,
@@ -55,6 +61,7 @@ class GateRunner:
         name: str | None = None,
         inside: float = 0.0,
         next_speed: float = GREEDY_SPEED,
+        turn_share: float | None = None,
     ) -> None:
         if speed == LOOKAHEAD:
             if not hasattr(controller, "passing_speed"):
@@ -67,12 +74,23 @@ class GateRunner:
             raise ValueError(f"inside must be in [0, 0.9] (a fraction of the radius), got {inside}")
         if not 0 <= next_speed < 100:
             raise ValueError(f"next_speed must be in [0, 100) m/s, got {next_speed}")
+        if turn_share is not None:
+            if not (isinstance(turn_share, (int, float)) and 0 < turn_share <= 1):
+                raise ValueError(f"turn_share must be in (0, 1] (a share of the radius), got {turn_share!r}")
+            if speed != LOOKAHEAD or switch_distance is None:
+                raise ValueError(
+                    "turn_share checks the look-ahead's early switch: "
+                    "give speed='lookahead' and a switch_distance"
+                )
+            if not hasattr(controller, "turn_crossing"):
+                raise ValueError("turn_share needs a controller with turn_crossing (a bbmpc.Controller)")
         self.controller = controller
         self.track = track
         self.laps = laps
         self.sequence = track.sequence(laps)
         self.speed = speed
         self.switch_distance = switch_distance
+        self.turn_share = turn_share
         self.next_speed = next_speed
         self.inside = inside
         self.aims = aim_points(track, inside)
@@ -120,6 +138,7 @@ class GateRunner:
             "next_speed": float(self.next_speed),
             "inside": float(self.inside),
             "switch_distance": self.switch_distance,
+            "turn_share": self.turn_share,
             "crossing_window": CROSSING_WINDOW,
         }
         return spec, inner
@@ -131,7 +150,7 @@ class GateRunner:
         self.index = len(self.switch_ticks)
         self._tick = ticks
 
-    def _advance(self, p: np.ndarray) -> None:
+    def _advance(self, p: np.ndarray, v: np.ndarray, yaw: float) -> None:
         if self.finished:
             return
         gi = self.sequence[self.index]
@@ -141,9 +160,38 @@ class GateRunner:
             self.switch_distance is not None
             and float(np.linalg.norm(p - gate.position)) < self.switch_distance
         )
+        if near and not crossed and self.turn_share is not None:
+            near = self._early_turn_passes(p, v, yaw)
         if crossed or near:
             self.index += 1
             self.switch_ticks.append(self._tick)
+
+    def _early_turn_passes(self, p: np.ndarray, v: np.ndarray, yaw: float) -> bool:
+        """Whether turning toward the next gate of the sequence now still passes the current
+        one within `turn_share` of its radius, as the controller predicts the turn (to the
+        look-ahead's passing speed there; to a stop at the run-out after the last gate)."""
+        gi = self.sequence[self.index]
+        gate, gates = self.track.gates[gi], self.track.gates
+        if self.index + 1 < len(self.sequence):
+            ni = self.sequence[self.index + 1]
+            nni = (ni + 1) % len(gates)
+            nxt = self.aims[ni]
+            speed = float(
+                self.controller.passing_speed(
+                    p,
+                    v,
+                    nxt,
+                    self.aims[nni],
+                    next_speed=self.next_speed,
+                    radius=(1.0 - self.inside) * min(gates[ni].radius, gates[nni].radius),
+                    yaw=yaw,
+                )["speed"]
+            )
+        else:
+            nxt, speed = self.run_out, 0.0
+        d = self.controller.turn_crossing(p, v, gate.position, self.track.normals[gi], nxt, speed, yaw)
+        share = self.turn_share if self.turn_share is not None else 1.0
+        return d is not None and d <= share * gate.radius
 
     def update(
         self,
@@ -154,7 +202,7 @@ class GateRunner:
         yaw: float = 0.0,
     ) -> Any:
         p = np.asarray(position, float)
-        self._advance(p)
+        self._advance(p, np.asarray(velocity, float), yaw)
         self._last = p
         self._tick += 1
         gates = self.track.gates

@@ -210,6 +210,28 @@ def gate_track(gate_radius: float = DEFAULT_RADIUS) -> Track:
 
 TRACKS: dict[str, Callable[[], Track]] = {"circle": circle, "figure-eight": figure_eight, "gates": gate_track}
 
+RANDOM_PREFIX = "random:"
+"""``get("random:SEED")`` is :func:`random_track` of that seed."""
+
+
+def random_track(seed: int, gate_radius: float = DEFAULT_RADIUS) -> Track:
+    """A seeded random track, for racing where nothing was tuned: 6–9 gates as a random walk
+    (each leg 2–4 m long, turning by up to ±2 rad from the last, at 1–2.5 m altitude), closed
+    back to the first gate; passing directions the bisectors. The walk is numpy's PCG64 of
+    `seed` (non-negative), so a seed is the same track everywhere."""
+    if not (isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed < 2**63):
+        raise ValueError(f"random track: the seed must be a non-negative integer, got {seed!r}")
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(6, 10))
+    x, y, heading = 0.0, 0.0, 0.0
+    pts: list[tuple[float, float, float]] = []
+    for _ in range(n):
+        heading += float(rng.uniform(-2.0, 2.0))
+        d = float(rng.uniform(2.0, 4.0))
+        x, y = x + d * math.cos(heading), y + d * math.sin(heading)
+        pts.append((x, y, float(rng.uniform(1.0, 2.5))))
+    return Track(f"random-{seed}", [Gate(q, gate_radius) for q in pts])
+
 
 def from_dict(d: dict[str, Any], default_name: str = "track") -> Track:
     d = inputs.table("track", d)
@@ -259,12 +281,17 @@ def load(path: str | os.PathLike[str]) -> Track:
 
 
 def get(spec: str) -> Track:
-    """A built-in track by name, or a TOML file's."""
+    """A built-in track by name, ``random:SEED`` (:func:`random_track`), or a TOML file's."""
     if spec in TRACKS:
         return TRACKS[spec]()
+    if spec.startswith(RANDOM_PREFIX):
+        seed = spec[len(RANDOM_PREFIX) :]
+        if not seed.isdigit():
+            raise ValueError(f"random track: expected random:SEED with a non-negative integer, got {spec!r}")
+        return random_track(int(seed))
     if spec.endswith(".toml") or os.path.sep in spec or Path(spec).exists():
         return load(spec)
-    raise ValueError(f"unknown track {spec!r}; built in: {', '.join(TRACKS)}, or a .toml file")
+    raise ValueError(f"unknown track {spec!r}; built in: {', '.join(TRACKS)}, random:SEED, or a .toml file")
 
 
 def gate_lines(track: Track) -> list[tuple[np.ndarray, np.ndarray]]:

@@ -45,7 +45,7 @@ use crate::plan::{plan_with_valid_losses, AxisModel, AxisProblem, PlanStatus};
 use crate::prediction::{propagate, AxisState};
 use crate::solver::Solver;
 use crate::transition::AxisLosses;
-use crate::{c, Real};
+use crate::{c, max, Real};
 
 /// Grid points over the speed range (the first is 0, the last the top speed).
 pub const GRID: u32 = 16;
@@ -184,19 +184,47 @@ pub struct Passing<T> {
     pub evaluations: u32,
 }
 
-/// The top passing speed of the critical axis of `models` for `to_gate` [m/s].
-pub fn top_speed<T: Real>(to_gate: &PerAxis<T>, models: &PerAxis<AxisModel<T>>) -> T {
-    let m = &models[critical(to_gate)];
+/// The top passing speed of the critical axis of `models` for `to_gate` from `velocity`
+/// [m/s].
+pub fn top_speed<T: Real>(
+    to_gate: &PerAxis<T>,
+    velocity: &PerAxis<T>,
+    models: &PerAxis<AxisModel<T>>,
+) -> T {
+    let m = &models[critical(to_gate, velocity, models)];
     (m.accel_max - m.disturbance.abs()).max(T::zero()) / m.drag_rate * c(TOP_SPEED_FRACTION)
 }
 
-/// The axis the controller would plan as critical: the larger error (ties: x).
-fn critical<T: Real>(e: &PerAxis<T>) -> AxisId {
-    if e.y.abs() > e.x.abs() {
+/// How long an axis takes to reach `error` [m] from `velocity` [m/s] accelerating at `accel`
+/// [m/s²] toward it all the way (drag-free, the final speed free) [s]: the fly-through
+/// target's critical-axis criterion.
+pub fn reach_time<T: Real>(error: T, velocity: T, accel: T) -> T {
+    // In units of the acceleration, u = v/a and w = 2|e|/a: t = √(u² + w) − u, written
+    // without the cancellation when moving toward the target (u > 0) and without forming
+    // a·e, which underflows for tiny (subnormal) models.
+    let u = velocity * error.signum() / accel;
+    let w = c::<T>(2.0) * error.abs() / accel;
+    let r = (u * u + w).sqrt();
+    if u > T::zero() {
+        w / (r + u)
+    } else {
+        r - u
+    }
+}
+
+/// The axis that reaches its coordinate later by [`reach_time`] (ties: x).
+pub fn later_axis<T: Real>(e: &PerAxis<T>, v: &PerAxis<T>, accel: &PerAxis<T>) -> AxisId {
+    if reach_time(e.y, v.y, accel.y) > reach_time(e.x, v.x, accel.x) {
         AxisId::Y
     } else {
         AxisId::X
     }
+}
+
+/// The axis the controller would plan as critical for a fly-through target `e` from `v`:
+/// the later one at full tilt ([`later_axis`] with the models' accelerations).
+fn critical<T: Real>(e: &PerAxis<T>, v: &PerAxis<T>, models: &PerAxis<AxisModel<T>>) -> AxisId {
+    later_axis(e, v, &PerAxis::new(models.x.accel_max, models.y.accel_max))
 }
 
 /// Evaluates one passing speed `speed` (see the module docs).
@@ -222,7 +250,7 @@ fn candidate<T: Real>(
     solver: &Solver<T>,
 ) -> Result<Candidate<T>> {
     // This leg.
-    let crit = critical(&p.to_gate);
+    let crit = critical(&p.to_gate, &p.velocity, models);
     let nc = crit.other();
     let m = &models[crit];
     let plan = plan_with_valid_losses(
@@ -251,10 +279,12 @@ fn candidate<T: Real>(
     passing_velocity[crit] = crit_speed;
     passing_velocity[nc] = nc_velocity;
     // The next leg, flown as the controller will: its larger error is critical.
-    let crit2 = critical(&p.to_next);
+    let crit2 = critical(&p.to_next, &passing_velocity, models);
     let nc2 = crit2.other();
     let m2 = &models[crit2];
-    let next_speed = p.next_speed.min(top_speed(&p.to_next, models));
+    let next_speed = p
+        .next_speed
+        .min(top_speed(&p.to_next, &passing_velocity, models));
     let plan2 = plan_with_valid_losses(
         &AxisProblem::new(p.to_next[crit2], passing_velocity[crit2], next_speed),
         m2,
@@ -304,7 +334,7 @@ pub fn passing_speed<T: Real>(
     solver.validate()?;
     losses.x.validate()?;
     losses.y.validate()?;
-    let top = top_speed(&problem.to_gate, models);
+    let top = top_speed(&problem.to_gate, &problem.velocity, models);
     let step = top / c(f64::from(GRID - 1));
     let mut best = candidate(problem, T::zero(), models, losses, solver)?;
     let mut best_i = 0u32;
@@ -372,6 +402,214 @@ pub fn passing_speed<T: Real>(
     })
 }
 
+/// Samples of the path searched for a plane crossing by [`turn_crossing`].
+pub const TURN_SAMPLES: u32 = 24;
+/// Bisection steps that refine a crossing bracketed by two samples.
+pub const TURN_BISECTIONS: u32 = 24;
+/// The longest path [`turn_crossing`] looks along [s] (a gate's plane is crossed within a
+/// fraction of a second of any early turn worth making).
+pub const TURN_HORIZON: f64 = 1.5;
+
+/// A turn toward the next gate made now, before this gate is passed: where it would cross
+/// this gate's plane (see [`turn_crossing`]). Horizontal vectors in the heading frame; the
+/// third components of `to_gate` and `normal` are vertical (z up).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TurnProblem<T> {
+    /// The next gate's aim point − position [m].
+    pub to_next: PerAxis<T>,
+    /// Horizontal velocity [m/s].
+    pub velocity: PerAxis<T>,
+    /// The desired speed at the next gate [m/s] (what the look-ahead chose for it).
+    pub next_speed: T,
+    /// This gate's centre − position [m].
+    pub to_gate: [T; 3],
+    /// This gate's passing direction (unit).
+    pub normal: [T; 3],
+    /// Vertical velocity [m/s]: the altitude hold flies the vertical on its own, so the path
+    /// extrapolates it.
+    pub climb_rate: T,
+    /// The horizontal acceleration the attitude loop delivers now [m/s²], kept per axis for
+    /// the delay of its turn to the new command.
+    pub accel_now: PerAxis<T>,
+}
+
+impl<T: Real> TurnProblem<T> {
+    fn validate(&self) -> Result<()> {
+        let d: T = c(MAX_GATE_DISTANCE);
+        let vmax: T = c(crate::plan::MAX_AXIS_VELOCITY);
+        for (field, v, limit) in [
+            ("to_next.x", self.to_next.x, d),
+            ("to_next.y", self.to_next.y, d),
+            ("to_gate.x", self.to_gate[0], d),
+            ("to_gate.y", self.to_gate[1], d),
+            ("to_gate.z", self.to_gate[2], d),
+            ("velocity.x", self.velocity.x, vmax),
+            ("velocity.y", self.velocity.y, vmax),
+            ("climb_rate", self.climb_rate, vmax),
+            ("accel_now.x", self.accel_now.x, c(1e4)),
+            ("accel_now.y", self.accel_now.y, c(1e4)),
+        ] {
+            bounded(field, v, limit, "within the documented range")?;
+        }
+        let n = self.normal;
+        for v in n {
+            finite("normal", v)?;
+        }
+        let norm2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+        if (norm2 - T::one()).abs() > c(1e-6) {
+            return Err(crate::Error::OutOfRange {
+                field: "normal",
+                expected: "a unit vector",
+            });
+        }
+        let s = finite("next_speed", self.next_speed)?;
+        if s < T::zero() {
+            return Err(crate::Error::OutOfRange {
+                field: "next_speed",
+                expected: "next_speed >= 0 m/s",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Where a turn toward the next gate made now would cross this gate's plane: the distance
+/// from the gate's centre at the crossing [m], or `None` if the predicted path does not cross
+/// the plane (in the passing direction) within [`TURN_HORIZON`] — or is past it already.
+///
+/// The path is the controller's own model of the turn: per axis the acceleration it has now
+/// for `flip_delay(axis, now, new)` [s] (the attitude loop's effective delay for that change
+/// of acceleration), then the next leg as the controller plans it (the larger error critical,
+/// planned with its transition losses to `next_speed`; the other axis at its minimum-effort
+/// angle for that ETA), with the drag and disturbance of `models`; the vertical straight on
+/// (delays beyond 2 s are taken as 2 s). A gate runner
+/// that starts on the next gate early (a racing line) can check with it that the early turn
+/// still passes this gate. At most [`TURN_SAMPLES`] + [`TURN_BISECTIONS`] path evaluations
+/// after two plans; no allocation.
+///
+/// ```
+/// use bbmpc_core::lookahead::{turn_crossing, TurnProblem};
+/// use bbmpc_core::{AxisLosses, AxisModel, PerAxis, Solver, Vehicle};
+/// let veh = Vehicle::new(0.42_f64, 0.56, 0.5236, 9.80665).unwrap();
+/// let models = PerAxis::new(AxisModel::pitch(&veh), AxisModel::roll(&veh, 0.0));
+/// let (losses, solver) = (PerAxis::splat(AxisLosses::none()), Solver::new(1e-6, 100));
+/// // 1 m before a gate at 3 m/s along x; the next gate 1.5 m on, straight or 3 m aside.
+/// let turn = |side: f64| TurnProblem {
+///     to_next: PerAxis::new(2.5, side),
+///     velocity: PerAxis::new(3.0, 0.0),
+///     next_speed: 2.0,
+///     to_gate: [1.0, 0.0, 0.0],
+///     normal: [1.0, 0.0, 0.0],
+///     climb_rate: 0.0,
+///     accel_now: PerAxis::splat(0.0),
+/// };
+/// let delay = |_, _, _| 0.1; // [s], whatever the axis and the change
+/// let straight = turn_crossing(&turn(0.0), &models, &losses, &solver, delay).unwrap().unwrap();
+/// let sharp = turn_crossing(&turn(3.0), &models, &losses, &solver, delay).unwrap().unwrap();
+/// // Straight on it passes the centre; turning early it passes the gate 10-30 cm aside.
+/// assert!(straight < 1e-6 && sharp > 0.1 && sharp < 0.3);
+/// ```
+pub fn turn_crossing<T: Real, F: Fn(AxisId, T, T) -> T>(
+    problem: &TurnProblem<T>,
+    models: &PerAxis<AxisModel<T>>,
+    losses: &PerAxis<AxisLosses<T>>,
+    solver: &Solver<T>,
+    flip_delay: F,
+) -> Result<Option<T>> {
+    problem.validate()?;
+    solver.validate()?;
+    losses.x.validate()?;
+    losses.y.validate()?;
+    let p = problem;
+    let crit = critical(&p.to_next, &p.velocity, models);
+    let nc = crit.other();
+    let speed = p.next_speed.min(top_speed(&p.to_next, &p.velocity, models));
+    let plan = plan_with_valid_losses(
+        &AxisProblem::new(p.to_next[crit], p.velocity[crit], speed),
+        &models[crit],
+        &losses[crit],
+        solver,
+    )?;
+    let mut accel = PerAxis::splat(T::zero());
+    accel[crit] = plan.accel;
+    accel[nc] = min_effort_accel(
+        &AxisProblem::new(p.to_next[nc], p.velocity[nc], T::zero()),
+        plan.eta,
+        &models[nc],
+    )?;
+    // The planned accelerate phase, or the whole leg when it brakes at once.
+    let planned = match plan.status {
+        PlanStatus::Nominal => plan.switch_time,
+        _ => plan.eta,
+    };
+    let delay = PerAxis::from_fn(|axis| {
+        let d = flip_delay(axis, p.accel_now[axis], accel[axis]);
+        if d.is_finite() {
+            d.clamp(T::zero(), c(2.0))
+        } else {
+            T::zero()
+        }
+    });
+    let horizon = (max(delay.x, delay.y) + planned).min(c(TURN_HORIZON));
+    // Displacement after `t` [s]: per axis the current acceleration for its delay, then the
+    // new one.
+    let at = |t: T| -> [T; 3] {
+        let along = |axis: AxisId| {
+            let m = &models[axis];
+            let first = t.min(delay[axis]);
+            let s = propagate(
+                AxisState::new(T::zero(), p.velocity[axis]),
+                p.accel_now[axis] + m.disturbance,
+                m.drag_rate,
+                first,
+            );
+            if t <= delay[axis] {
+                s.position
+            } else {
+                propagate(s, accel[axis] + m.disturbance, m.drag_rate, t - delay[axis]).position
+            }
+        };
+        [along(AxisId::X), along(AxisId::Y), p.climb_rate * t]
+    };
+    let n = p.normal;
+    let side = |d: [T; 3]| {
+        (d[0] - p.to_gate[0]) * n[0] + (d[1] - p.to_gate[1]) * n[1] + (d[2] - p.to_gate[2]) * n[2]
+    };
+    if side([T::zero(); 3]) >= T::zero() || horizon <= T::zero() {
+        return Ok(None);
+    }
+    let step = horizon / c(f64::from(TURN_SAMPLES));
+    let mut lo = T::zero();
+    let mut found = None;
+    for i in 1..=TURN_SAMPLES {
+        let t = (step * c(f64::from(i))).min(horizon);
+        if side(at(t)) >= T::zero() {
+            found = Some(t);
+            break;
+        }
+        lo = t;
+    }
+    let Some(mut hi) = found else {
+        return Ok(None);
+    };
+    for _ in 0..TURN_BISECTIONS {
+        let mid = (lo + hi) * c(0.5);
+        if side(at(mid)) >= T::zero() {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let d = at(hi);
+    let (dx, dy, dz) = (
+        d[0] - p.to_gate[0],
+        d[1] - p.to_gate[1],
+        d[2] - p.to_gate[2],
+    );
+    let offset = (dx * dx + dy * dy + dz * dz).sqrt();
+    finite("turn_crossing", offset).map(Some)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -393,7 +631,7 @@ mod tests {
     /// Brute force: the best of 2,000 speeds.
     fn brute(p: &PassingProblem<f64>) -> Candidate<f64> {
         let m = models();
-        let top = top_speed(&p.to_gate, &m);
+        let top = top_speed(&p.to_gate, &p.velocity, &m);
         (0..=2000)
             .map(|i| evaluate(p, top * f64::from(i) / 2000.0, &m, &none(), &solver()).unwrap())
             .min_by(|a, b| a.cost().total_cmp(&b.cost()))
@@ -442,7 +680,7 @@ mod tests {
             let chosen = passing_speed(&p, &m, &none(), &solver()).unwrap();
             let again = evaluate(&p, chosen.speed, &m, &none(), &solver()).unwrap();
             let any_feasible = (0..=200).any(|i| {
-                let s = top_speed(&p.to_gate, &m) * f64::from(i) / 200.0;
+                let s = top_speed(&p.to_gate, &p.velocity, &m) * f64::from(i) / 200.0;
                 evaluate(&p, s, &m, &none(), &solver()).unwrap().feasible
             });
             if any_feasible {
@@ -476,7 +714,7 @@ mod tests {
         let m = models();
         for p in problems() {
             let fresh = passing_speed(&p, &m, &none(), &solver()).unwrap();
-            let top = top_speed(&p.to_gate, &m);
+            let top = top_speed(&p.to_gate, &p.velocity, &m);
             for prev in [0.0, 0.5 * top, top] {
                 let kept =
                     passing_speed(&p.with_previous(Some(prev)), &m, &none(), &solver()).unwrap();
@@ -485,6 +723,32 @@ mod tests {
                 assert!(kept.speed == fresh.speed || kept.speed == prev);
             }
         }
+    }
+
+    #[test]
+    fn reach_time_is_the_full_tilt_time_to_the_coordinate() {
+        // e = v·t + a·t²/2, toward the target, away from it, from rest.
+        for (e, v, a) in [
+            (3.2, 3.1, 5.66),
+            (-1.56, 1.04, 5.66),
+            (2.0, 0.0, 4.0),
+            (1.0, -2.0, 6.0),
+        ] {
+            let t = reach_time(e, v, a);
+            let toward = v * f64::signum(e);
+            assert!(
+                (toward * t + 0.5 * a * t * t - f64::abs(e)).abs() < 1e-12,
+                "{e} {v} {a} {t}"
+            );
+        }
+        // A slalom leg (`examples/tracks/slalom-climb.toml`): y, 1 m/s the wrong way, reaches
+        // its gate later than x, which has twice the way to go.
+        let (e, v) = (PerAxis::new(3.23, -1.56), PerAxis::new(3.1, 1.04));
+        assert_eq!(later_axis(&e, &v, &PerAxis::splat(5.66)), AxisId::Y);
+        assert_eq!(
+            later_axis(&e, &PerAxis::splat(0.0), &PerAxis::splat(5.66)),
+            AxisId::X
+        );
     }
 
     #[test]
@@ -509,8 +773,9 @@ mod tests {
             dv: [2.089117015449847e-53, 2.4238309771327874e-52],
         };
         let losses = PerAxis::splat(AxisLosses::symmetric(loss));
+        assert_eq!(critical(&p.to_gate, &p.velocity, &m), AxisId::Y);
         let chosen = passing_speed(&p, &m, &losses, &Solver::default()).unwrap();
-        assert!(chosen.speed <= top_speed(&p.to_gate, &m));
+        assert!(chosen.speed <= top_speed(&p.to_gate, &p.velocity, &m));
     }
 
     #[test]

@@ -243,6 +243,33 @@ impl Controller {
         Ok(d)
     }
 
+    /// Where turning toward `next_gate` now, before `gate` is passed, would cross `gate`'s
+    /// plane (passed along the unit `normal`): the distance from `gate` [m], or None if the
+    /// predicted path does not cross it — the controller's own model of the turn: the
+    /// acceleration its attitude loop delivers now for the loop's lag, then the next leg as it
+    /// plans it, to `next_speed` [m/s] at the next gate. World frame, z up. Changes nothing.
+    #[pyo3(signature = (position, velocity, gate, normal, next_gate, next_speed=0.0, yaw=0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn turn_crossing(
+        &self,
+        position: &Bound<'_, PyAny>,
+        velocity: &Bound<'_, PyAny>,
+        gate: &Bound<'_, PyAny>,
+        normal: &Bound<'_, PyAny>,
+        next_gate: &Bound<'_, PyAny>,
+        #[pyo3(from_py_with = crate::errors::real)] next_speed: f64,
+        #[pyo3(from_py_with = crate::errors::real)] yaw: f64,
+    ) -> PyResult<Option<f64>> {
+        let p = vec3("position", position)?;
+        let v = vec3("velocity", velocity)?;
+        let g = vec3("gate", gate)?;
+        let n = vec3("normal", normal)?;
+        let x = vec3("next_gate", next_gate)?;
+        Ok(core(
+            self.inner.turn_crossing(p, v, g, n, x, next_speed, yaw),
+        )?)
+    }
+
     /// Forget the current maneuver.
     fn reset(&mut self) {
         self.inner.reset();

@@ -318,7 +318,8 @@ fn fly_native<C: sim::RaceController>(
 
 /// The race of `bbmpc.race.GateRunner.native_race()`: {"gates": [(position, normal, radius,
 /// aim)], "sequence": [int], "run_out": (x, y, z), "speed": "lookahead" or m/s,
-/// "next_speed", "inside", "switch_distance": m or None, "crossing_window"}.
+/// "next_speed", "inside", "switch_distance": m or None, "turn_share": share or None (absent:
+/// None), "crossing_window"}.
 fn race_spec(d: &Bound<'_, PyDict>) -> PyResult<sim::RaceSpec> {
     type GateTuple = ([f64; 3], [f64; 3], f64, [f64; 3]);
     let item = |key: &str| -> PyResult<Bound<'_, PyAny>> {
@@ -355,6 +356,10 @@ fn race_spec(d: &Bound<'_, PyDict>) -> PyResult<sim::RaceSpec> {
         run_out: vec3("run_out", &item("run_out")?)?,
         speed,
         switch_distance: crate::errors::real_or_none(&switch)?,
+        turn_share: match d.get_item("turn_share")? {
+            Some(v) => crate::errors::real_or_none(&v)?,
+            None => None,
+        },
         crossing_window: crate::errors::real(&item("crossing_window")?)?,
     };
     spec.validate().map_err(|e| err(format!("race: {e}")))?;

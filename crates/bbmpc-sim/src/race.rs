@@ -59,6 +59,21 @@ pub trait RaceController: PositionController {
         yaw: f64,
         previous: Option<f64>,
     ) -> Result<f64, SimError>;
+
+    /// Where turning toward `next_gate` now would cross `gate`'s plane [m from its centre],
+    /// None if the predicted path does not cross it (see
+    /// [`bbmpc_core::Controller::turn_crossing`]).
+    #[allow(clippy::too_many_arguments)]
+    fn turn_crossing(
+        &self,
+        position: [f64; 3],
+        velocity: [f64; 3],
+        gate: [f64; 3],
+        normal: [f64; 3],
+        next_gate: [f64; 3],
+        next_speed: f64,
+        yaw: f64,
+    ) -> Result<Option<f64>, SimError>;
 }
 
 impl RaceController for bbmpc_core::Controller<f64> {
@@ -79,6 +94,22 @@ impl RaceController for bbmpc_core::Controller<f64> {
         .map(|p| p.speed)
         .map_err(SimError::Controller)
     }
+
+    fn turn_crossing(
+        &self,
+        position: [f64; 3],
+        velocity: [f64; 3],
+        gate: [f64; 3],
+        normal: [f64; 3],
+        next_gate: [f64; 3],
+        next_speed: f64,
+        yaw: f64,
+    ) -> Result<Option<f64>, SimError> {
+        bbmpc_core::Controller::turn_crossing(
+            self, position, velocity, gate, normal, next_gate, next_speed, yaw,
+        )
+        .map_err(SimError::Controller)
+    }
 }
 
 impl RaceController for Pid {
@@ -97,6 +128,21 @@ impl RaceController for Pid {
             "the look-ahead needs a bang-bang controller (the PID has no passing speed)".into(),
         ))
     }
+
+    fn turn_crossing(
+        &self,
+        _: [f64; 3],
+        _: [f64; 3],
+        _: [f64; 3],
+        _: [f64; 3],
+        _: [f64; 3],
+        _: f64,
+        _: f64,
+    ) -> Result<Option<f64>, SimError> {
+        Err(SimError::Config(
+            "the early-turn check needs a bang-bang controller (the PID has no model)".into(),
+        ))
+    }
 }
 
 /// A race: the gates, the order they are flown in and how.
@@ -112,6 +158,9 @@ pub struct RaceSpec {
     pub speed: GateSpeed,
     /// Also move on within this distance of a gate's centre [m] (the paper's 0.7 m rule).
     pub switch_distance: Option<f64>,
+    /// With the look-ahead and a switch distance: move on early only when the controller's
+    /// model of the early turn crosses the gate within this share of its radius (0, 1].
+    pub turn_share: Option<f64>,
     /// A plane crossing farther than this many radii from the centre is not the gate's.
     pub crossing_window: f64,
 }
@@ -157,6 +206,17 @@ impl RaceSpec {
         if let Some(d) = self.switch_distance {
             if !(d > 0.0 && d < 100.0) {
                 return bad("switch_distance must be in (0, 100) m");
+            }
+        }
+        if let Some(share) = self.turn_share {
+            if !(share > 0.0 && share <= 1.0) {
+                return bad("turn_share must be in (0, 1]");
+            }
+            if self.switch_distance.is_none() || !matches!(self.speed, GateSpeed::Lookahead { .. })
+            {
+                return bad(
+                    "turn_share checks the look-ahead's early switch: give a switch distance",
+                );
             }
         }
         if !(self.crossing_window > 0.0 && self.crossing_window.is_finite()) {
@@ -230,22 +290,65 @@ impl<'a, C: RaceController + ?Sized> GateRunner<'a, C> {
         self.spec.gates.get(gi).map(|g| (gi, g))
     }
 
-    fn advance(&mut self, p: [f64; 3]) {
+    fn advance(&mut self, p: [f64; 3], v: [f64; 3], yaw: f64) -> Result<(), SimError> {
         let Some((_, gate)) = self.current() else {
-            return;
+            return Ok(());
         };
         let crossed = self
             .last
             .is_some_and(|last| crossing(gate, last, p, self.spec.crossing_window).is_some());
-        let near = self.spec.switch_distance.is_some_and(|d| {
+        let mut near = self.spec.switch_distance.is_some_and(|d| {
             let c = gate.position;
             let r2: f64 = (0..3).map(|i| (p[i] - c[i]) * (p[i] - c[i])).sum();
             r2.sqrt() < d
         });
+        if near && !crossed {
+            if let Some(share) = self.spec.turn_share {
+                near = self.early_turn_passes(p, v, yaw, share)?;
+            }
+        }
         if crossed || near {
             self.index += 1;
             self.switch_ticks.push(self.tick);
         }
+        Ok(())
+    }
+
+    /// Whether turning toward the next gate of the sequence now still passes the current one
+    /// within `share` of its radius, as the controller predicts the turn (to the look-ahead's
+    /// passing speed there; to a stop at the run-out after the last gate). The Python
+    /// `GateRunner._early_turn_passes` makes the same calls.
+    fn early_turn_passes(
+        &self,
+        p: [f64; 3],
+        v: [f64; 3],
+        yaw: f64,
+        share: f64,
+    ) -> Result<bool, SimError> {
+        let Some((_, gate)) = self.current() else {
+            return Ok(false);
+        };
+        let gate = *gate;
+        let (next, speed) = match self.spec.sequence.get(self.index + 1) {
+            Some(&ni) => {
+                let n = self.spec.gates.len();
+                let (g1, g2) = (self.spec.gates[ni], self.spec.gates[(ni + 1) % n]);
+                let (next_speed, inside) = match self.spec.speed {
+                    GateSpeed::Lookahead { next_speed, inside } => (next_speed, inside),
+                    GateSpeed::Fixed(_) => return Ok(true),
+                };
+                let radius = (1.0 - inside) * g1.radius.min(g2.radius);
+                let s = self
+                    .controller
+                    .passing_speed(p, v, g1.aim, g2.aim, next_speed, radius, yaw, None)?;
+                (g1.aim, s)
+            }
+            None => (self.spec.run_out, 0.0),
+        };
+        let d =
+            self.controller
+                .turn_crossing(p, v, gate.position, gate.normal, next, speed, yaw)?;
+        Ok(d.is_some_and(|d| d <= share * gate.radius))
     }
 }
 
@@ -259,7 +362,7 @@ impl<C: RaceController + ?Sized> PositionController for GateRunner<'_, C> {
         _target_speed: f64,
         yaw: f64,
     ) -> Result<Output, SimError> {
-        self.advance(p);
+        self.advance(p, v, yaw)?;
         self.last = Some(p);
         self.tick += 1;
         let Some((gi, gate)) = self.current() else {
@@ -334,6 +437,7 @@ mod tests {
             run_out: [5.0, 0.0, 1.0],
             speed: GateSpeed::Fixed(2.0),
             switch_distance: None,
+            turn_share: None,
             crossing_window: 3.0,
         };
         assert!(good.validate().is_ok());

@@ -16,6 +16,8 @@ use crate::{c, max, min, Real};
 /// The critical axis changes only if the other error is larger by the hysteresis ratio plus
 /// this much [m], so near-diagonal moves do not chatter.
 const AXIS_SWITCH_MARGIN: f64 = 0.05;
+/// The same for a fly-through target's reach times [s].
+const AXIS_SWITCH_TIME: f64 = 0.02;
 /// "Desired speed crossed" with this slack [m/s]: an exact stop only approaches 0.
 const SLOWED_SLACK: f64 = 0.02;
 /// The switch is commanded when it is due within this fraction of a tick.
@@ -134,20 +136,53 @@ impl<T: Real> TickPlan<T> {
     }
 }
 
-/// Critical-axis choice (the larger error), with hysteresis, changed only while
-/// accelerating; a new critical axis starts a new move.
+/// How a move chooses its critical axis.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Criterion<T> {
+    /// The larger error (the paper's, for stops).
+    Error,
+    /// A fly-through target: the axis that reaches its coordinate later at full tilt from
+    /// its velocity (see [`crate::lookahead::reach_time`]), with these accelerations [m/s²].
+    /// Racing legs start moving: the larger error can be the sooner one (a leg of
+    /// `examples/tracks/slalom-climb.toml` began 1 m/s away from the gate sideways: y needed
+    /// 0.95 s at full tilt, x, with 3.2 m to go at 3 m/s, 0.65 s; planned critical by its
+    /// error, x passed the gate 0.6 m from its centre, outside it).
+    Reach(PerAxis<T>),
+}
+
+/// Critical-axis choice by `criterion`, with hysteresis, changed only while accelerating; a
+/// new critical axis starts a new move.
 pub(crate) fn select_critical_axis<T: Real>(
     st: &mut State<T>,
     e: &PerAxis<T>,
+    v: &PerAxis<T>,
+    criterion: Criterion<T>,
     hysteresis: T,
 ) -> AxisId {
-    let larger = if e.y.abs() > e.x.abs() {
-        AxisId::Y
-    } else {
-        AxisId::X
+    let larger = match criterion {
+        Criterion::Error => {
+            if e.y.abs() > e.x.abs() {
+                AxisId::Y
+            } else {
+                AxisId::X
+            }
+        }
+        Criterion::Reach(accel) => crate::lookahead::later_axis(e, v, &accel),
     };
     let crit = match (st.phase, st.critical) {
         (_, None) => larger,
+        (Phase::Accelerate, Some(cur)) if matches!(criterion, Criterion::Reach(_)) => {
+            let Criterion::Reach(a) = criterion else {
+                return cur;
+            };
+            let t = |axis: AxisId| crate::lookahead::reach_time(e[axis], v[axis], a[axis]);
+            let margin = t(cur) * (T::one() + hysteresis) + c(AXIS_SWITCH_TIME);
+            if t(cur.other()) > margin {
+                larger
+            } else {
+                cur
+            }
+        }
         (Phase::Accelerate, Some(cur)) => {
             let margin = e[cur].abs() * (T::one() + hysteresis) + c(AXIS_SWITCH_MARGIN);
             if e[cur.other()].abs() > margin {

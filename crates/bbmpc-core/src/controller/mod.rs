@@ -23,7 +23,7 @@ use crate::tilt::{Heading, Tilt, TiltMap};
 use crate::transition::{AxisLosses, Compensation, LinearLoss};
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
-use axes::{hand_over, select_critical_axis, LevelOut, Tick, TickPlan};
+use axes::{hand_over, select_critical_axis, Criterion, LevelOut, Tick, TickPlan};
 use hold::Vertical;
 use state::State;
 
@@ -285,11 +285,7 @@ impl<T: Real> Controller<T> {
             }
         }
         // (next_speed is checked, under its own name, with the problem.)
-        validate_inputs(&position, &velocity, &gate, T::zero())?;
-        let yaw = bounded("yaw", yaw, c(MAX_YAW), "|yaw| <= 1e3 rad")?;
-        let heading = self.state.heading.at(yaw);
-        let belief = self.belief(self.estimates(), &heading);
-        let models = PerAxis::from_fn(|axis| self.axis_model(axis, T::one(), T::one(), &belief));
+        let (heading, models) = self.gate_models(position, velocity, gate, yaw)?;
         let to = |a: [T; 3], b: [T; 3]| {
             let [x, y] = heading.to_heading([b[0] - a[0], b[1] - a[1]]);
             PerAxis::new(x, y)
@@ -309,6 +305,94 @@ impl<T: Real> Controller<T> {
             self.compensation.losses(),
             &self.config.solver,
         )
+    }
+
+    /// Where turning toward `next_gate` now, before `gate` is passed, would cross `gate`'s
+    /// plane (moving along its unit `normal`): the distance from `gate` [m], or `None` if the
+    /// predicted path does not cross it (see [`crate::lookahead::turn_crossing`]: the
+    /// acceleration the attitude loop delivers now for the loop's lag, then the next leg as
+    /// this controller plans it, to the desired speed `next_speed` there, with the same
+    /// models as the flight). A gate runner that starts on the next gate early checks with it
+    /// that the early turn still passes this gate. World frame, z up; reads the controller,
+    /// changes nothing.
+    ///
+    /// ```
+    /// use bbmpc_core::{Controller, ControllerConfig, Vehicle};
+    /// let veh = Vehicle::new(0.42_f64, 0.56, 0.5236, 9.80665).unwrap();
+    /// let ctrl = Controller::new(veh, ControllerConfig::default()).unwrap();
+    /// let (p, v) = ([0.0, 0.0, 1.5], [3.0, 0.0, 0.0]);
+    /// let gate = [1.0, 0.0, 1.5];
+    /// let normal = [1.0, 0.0, 0.0];
+    /// let on = ctrl.turn_crossing(p, v, gate, normal, [2.5, 0.0, 1.5], 2.0, 0.0).unwrap();
+    /// let aside = ctrl.turn_crossing(p, v, gate, normal, [2.5, 3.0, 1.5], 2.0, 0.0).unwrap();
+    /// assert!(on.unwrap() < aside.unwrap());
+    /// ```
+    #[allow(clippy::too_many_arguments)]
+    pub fn turn_crossing(
+        &self,
+        position: [T; 3],
+        velocity: [T; 3],
+        gate: [T; 3],
+        normal: [T; 3],
+        next_gate: [T; 3],
+        next_speed: T,
+        yaw: T,
+    ) -> Result<Option<T>> {
+        for (field, p) in [("gate", gate), ("normal", normal), ("next_gate", next_gate)] {
+            for v in p {
+                finite(field, v)?;
+            }
+        }
+        let (heading, models) = self.gate_models(position, velocity, gate, yaw)?;
+        let h = |w: [T; 3]| heading.to_heading([w[0], w[1]]);
+        let [nx, ny] = h(normal);
+        let [gx, gy] = h([gate[0] - position[0], gate[1] - position[1], T::zero()]);
+        let [ex, ey] = h([
+            next_gate[0] - position[0],
+            next_gate[1] - position[1],
+            T::zero(),
+        ]);
+        let [vx, vy] = h(velocity);
+        let problem = crate::lookahead::TurnProblem {
+            to_next: PerAxis::new(ex, ey),
+            velocity: PerAxis::new(vx, vy),
+            next_speed,
+            to_gate: [gx, gy, gate[2] - position[2]],
+            normal: [nx, ny, normal[2]],
+            climb_rate: velocity[2],
+            accel_now: self.state.lagged_accel,
+        };
+        // The old acceleration lasts the attitude loop's effective delay for the tilt change.
+        let veh = &self.vehicle;
+        let flip_delay = |axis: AxisId, now: T, new: T| {
+            let step = (veh.pitch_for_accel(new) - veh.pitch_for_accel(now)).abs();
+            self.compensation.flip_delay(step, axis)
+        };
+        crate::lookahead::turn_crossing(
+            &problem,
+            &models,
+            self.compensation.losses(),
+            &self.config.solver,
+            flip_delay,
+        )
+    }
+
+    /// The checked state and `gate`, the heading of `yaw` and the axes' models at full tilt
+    /// (roll at zero pitch) with what the estimator believes: what the look-ahead's
+    /// predictions plan with.
+    fn gate_models(
+        &self,
+        position: [T; 3],
+        velocity: [T; 3],
+        gate: [T; 3],
+        yaw: T,
+    ) -> Result<(Heading<T>, PerAxis<AxisModel<T>>)> {
+        validate_inputs(&position, &velocity, &gate, T::zero())?;
+        let yaw = bounded("yaw", yaw, c(MAX_YAW), "|yaw| <= 1e3 rad")?;
+        let heading = self.state.heading.at(yaw);
+        let belief = self.belief(self.estimates(), &heading);
+        let models = PerAxis::from_fn(|axis| self.axis_model(axis, T::one(), T::one(), &belief));
+        Ok((heading, models))
     }
 
     /// Forgets the current maneuver and the estimates (the next update starts a new flight).
@@ -541,7 +625,15 @@ impl<T: Real> Controller<T> {
             (az, lift)
         };
         let model = PerAxis::from_fn(|axis| self.axis_model(axis, st.last_sec_pitch, lift, belief));
-        let crit = select_critical_axis(st, &e, self.config.axis_hysteresis);
+        let criterion = if target_speed == T::zero() {
+            Criterion::Error
+        } else {
+            Criterion::Reach(PerAxis::new(
+                self.tilts.full_accel(AxisId::X),
+                self.tilts.full_accel(AxisId::Y),
+            ))
+        };
+        let crit = select_critical_axis(st, &e, &vh, criterion, self.config.axis_hysteresis);
         let m = &model[crit];
         let terminal = (m.accel_max - m.disturbance.abs()) / m.drag_rate;
         let vd = target_speed.min(terminal * c(TERMINAL_SPEED_FRACTION));
@@ -960,6 +1052,29 @@ mod tests {
         assert_eq!(ctrl.phase(), Phase::Brake);
         assert!(cmd.vertical_accel > 0.0, "{cmd:?}");
         assert_eq!(cmd.pitch, -max, "{cmd:?}");
+    }
+
+    #[test]
+    fn a_fly_through_targets_critical_axis_is_the_one_that_gets_there_later() {
+        // A slalom leg: 3.2 m to go along x at 3 m/s, 1.6 m along y while moving 1 m/s the
+        // wrong way. y, at full tilt, needs 0.95 s, x 0.65 s: y is critical (full roll
+        // toward the gate), x flies its minimum-effort angle. Stopping there instead, the
+        // larger error (x) stays critical.
+        let target = [3.2, -1.6, 1.5];
+        let (p, v) = ([0.0, 0.0, 1.5], [3.0, 1.0, 0.0]);
+        let veh = vehicle();
+        let mut through = Controller::new(veh, ControllerConfig::default()).unwrap();
+        let cmd = through.update(p, v, target, 2.0, 0.0).unwrap();
+        assert_eq!(cmd.critical, AxisId::Y, "{cmd:?}");
+        // y at its full-tilt acceleration, g·tanφ/cosθ = g·tan φmax (Eq. 5 at the pitch).
+        let ay = cmd.roll.tan() / cmd.pitch.cos();
+        assert!((ay + veh.max_roll.tan()).abs() < 1e-9, "{cmd:?}");
+        assert!(cmd.pitch > 0.0 && cmd.pitch < veh.max_pitch, "{cmd:?}");
+        let mut stop = Controller::new(veh, ControllerConfig::default()).unwrap();
+        assert_eq!(
+            stop.update(p, v, target, 0.0, 0.0).unwrap().critical,
+            AxisId::X
+        );
     }
 
     #[test]
