@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Short fuzz runs of every target (CI: 20 s each; BBMPC_FUZZ_SECONDS to change): the f64 and
 # f32 (C ABI) controllers over every transition mode, the controller configuration property,
-# the estimator, the axis plan and the look-ahead. Corpora live in fuzz/corpus/ (kept in the repository,
+# the estimator, the axis plan, the look-ahead and its early-turn check. Corpora live in fuzz/corpus/ (kept in the repository,
 # minimised); a crash leaves its input in fuzz/artifacts/ and fails the script.
 # cargo-fuzz passes nightly-only flags (-Z...) to rustc; RUSTC_BOOTSTRAP=1 lets the stable
 # toolchain accept them (no sanitizer: -s none; the memory-safety checks are valgrind's and
@@ -14,7 +14,7 @@ if ! cargo fuzz --version 2>/dev/null | grep -q "$CARGO_FUZZ_VERSION"; then
     cargo install cargo-fuzz --version "$CARGO_FUZZ_VERSION" --locked --quiet
 fi
 export RUSTC_BOOTSTRAP=1
-TARGETS="controller_update controller_f32 controller_config estimator plan_axis passing_speed"
+TARGETS="controller_update controller_f32 controller_config estimator plan_axis passing_speed turn_crossing"
 if ! cargo fuzz build --fuzz-dir fuzz -s none --release > /tmp/bbmpc-fuzz-build.log 2>&1; then
     tail -30 /tmp/bbmpc-fuzz-build.log
     echo "FAIL: the fuzz targets do not build"
