@@ -21,7 +21,7 @@ cd "$(dirname "$0")/.."
 MAX_MEAN_INSTRUCTIONS=4500
 MAX_WORST_INSTRUCTIONS=8000
 # Flash raised from 48 to 52 KiB by the racing issue (which allows up to 64 KiB for the whole
-# feature set): a fly-through target's critical axis by its reach time (49,384 B measured).
+# feature set): a fly-through target's critical axis by its reach time (49,412 B measured).
 MAX_LIBRARY_FLASH=53248
 MAX_STACK=1024
 

@@ -212,19 +212,43 @@ pub fn reach_time<T: Real>(error: T, velocity: T, accel: T) -> T {
     }
 }
 
-/// The axis that reaches its coordinate later by [`reach_time`] (ties: x).
-pub fn later_axis<T: Real>(e: &PerAxis<T>, v: &PerAxis<T>, accel: &PerAxis<T>) -> AxisId {
-    if reach_time(e.y, v.y, accel.y) > reach_time(e.x, v.x, accel.x) {
-        AxisId::Y
+/// A fly-through target's critical axis: `preferred` (the larger error, the paper's choice),
+/// unless the other reaches its coordinate later by [`reach_time`] by more than the share
+/// `hysteresis` and [`REACH_MARGIN`] — near a tie (a diagonal) the paper's choice stands:
+/// chosen by reach time alone, the circle of `bbmpc compare` (2 m/s, 0.7 m switch) lapped in
+/// 5.417 s instead of 5.008.
+pub fn later_axis<T: Real>(
+    e: &PerAxis<T>,
+    v: &PerAxis<T>,
+    accel: &PerAxis<T>,
+    preferred: AxisId,
+    hysteresis: T,
+) -> AxisId {
+    let t = |axis: AxisId| reach_time(e[axis], v[axis], accel[axis]);
+    let other = preferred.other();
+    if t(other) > t(preferred) * (T::one() + hysteresis) + c(REACH_MARGIN) {
+        other
     } else {
-        AxisId::X
+        preferred
     }
 }
 
-/// The axis the controller would plan as critical for a fly-through target `e` from `v`:
-/// the later one at full tilt ([`later_axis`] with the models' accelerations).
+/// The time margin of [`later_axis`] [s].
+pub const REACH_MARGIN: f64 = 0.02;
+/// The share of [`later_axis`] the look-ahead models the controller with (its default
+/// `axis_hysteresis`).
+const REACH_HYSTERESIS: f64 = 0.2;
+
+/// The axis the controller would plan as critical for a fly-through target `e` from `v`
+/// ([`later_axis`] with the models' accelerations and the controller's default hysteresis).
 fn critical<T: Real>(e: &PerAxis<T>, v: &PerAxis<T>, models: &PerAxis<AxisModel<T>>) -> AxisId {
-    later_axis(e, v, &PerAxis::new(models.x.accel_max, models.y.accel_max))
+    let preferred = if e.y.abs() > e.x.abs() {
+        AxisId::Y
+    } else {
+        AxisId::X
+    };
+    let accel = PerAxis::new(models.x.accel_max, models.y.accel_max);
+    later_axis(e, v, &accel, preferred, c(REACH_HYSTERESIS))
 }
 
 /// Evaluates one passing speed `speed` (see the module docs).
@@ -744,9 +768,16 @@ mod tests {
         // A slalom leg (`examples/tracks/slalom-climb.toml`): y, 1 m/s the wrong way, reaches
         // its gate later than x, which has twice the way to go.
         let (e, v) = (PerAxis::new(3.23, -1.56), PerAxis::new(3.1, 1.04));
-        assert_eq!(later_axis(&e, &v, &PerAxis::splat(5.66)), AxisId::Y);
+        let a = PerAxis::splat(5.66);
+        assert_eq!(later_axis(&e, &v, &a, AxisId::X, 0.2), AxisId::Y);
         assert_eq!(
-            later_axis(&e, &PerAxis::splat(0.0), &PerAxis::splat(5.66)),
+            later_axis(&e, &PerAxis::splat(0.0), &a, AxisId::X, 0.2),
+            AxisId::X
+        );
+        // Near a tie the preferred (larger-error) axis stands.
+        let diagonal = PerAxis::new(2.0, 1.9);
+        assert_eq!(
+            later_axis(&diagonal, &PerAxis::new(0.0, -0.2), &a, AxisId::X, 0.2),
             AxisId::X
         );
     }

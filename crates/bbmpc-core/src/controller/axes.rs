@@ -16,8 +16,6 @@ use crate::{c, max, min, Real};
 /// The critical axis changes only if the other error is larger by the hysteresis ratio plus
 /// this much [m], so near-diagonal moves do not chatter.
 const AXIS_SWITCH_MARGIN: f64 = 0.05;
-/// The same for a fly-through target's reach times [s].
-const AXIS_SWITCH_TIME: f64 = 0.02;
 /// "Desired speed crossed" with this slack [m/s]: an exact stop only approaches 0.
 const SLOWED_SLACK: f64 = 0.02;
 /// The switch is commanded when it is due within this fraction of a tick.
@@ -141,8 +139,9 @@ impl<T: Real> TickPlan<T> {
 pub(crate) enum Criterion<T> {
     /// The larger error (the paper's, for stops).
     Error,
-    /// A fly-through target: the axis that reaches its coordinate later at full tilt from
-    /// its velocity (see [`crate::lookahead::reach_time`]), with these accelerations [m/s²].
+    /// A fly-through target: the larger error, unless the other axis reaches its coordinate
+    /// clearly later at full tilt from its velocity (see [`crate::lookahead::later_axis`]),
+    /// with these accelerations [m/s²].
     /// Racing legs start moving: the larger error can be the sooner one (a leg of
     /// `examples/tracks/slalom-climb.toml` began 1 m/s away from the gate sideways: y needed
     /// 0.95 s at full tilt, x, with 3.2 m to go at 3 m/s, 0.65 s; planned critical by its
@@ -159,15 +158,14 @@ pub(crate) fn select_critical_axis<T: Real>(
     criterion: Criterion<T>,
     hysteresis: T,
 ) -> AxisId {
+    let by_error = if e.y.abs() > e.x.abs() {
+        AxisId::Y
+    } else {
+        AxisId::X
+    };
     let larger = match criterion {
-        Criterion::Error => {
-            if e.y.abs() > e.x.abs() {
-                AxisId::Y
-            } else {
-                AxisId::X
-            }
-        }
-        Criterion::Reach(accel) => crate::lookahead::later_axis(e, v, &accel),
+        Criterion::Error => by_error,
+        Criterion::Reach(accel) => crate::lookahead::later_axis(e, v, &accel, by_error, hysteresis),
     };
     let crit = match (st.phase, st.critical) {
         (_, None) => larger,
@@ -176,7 +174,7 @@ pub(crate) fn select_critical_axis<T: Real>(
                 return cur;
             };
             let t = |axis: AxisId| crate::lookahead::reach_time(e[axis], v[axis], a[axis]);
-            let margin = t(cur) * (T::one() + hysteresis) + c(AXIS_SWITCH_TIME);
+            let margin = t(cur) * (T::one() + hysteresis) + c(crate::lookahead::REACH_MARGIN);
             if t(cur.other()) > margin {
                 larger
             } else {
