@@ -245,9 +245,10 @@ impl Controller {
 
     /// Where turning toward `next_gate` now, before `gate` is passed, would cross `gate`'s
     /// plane (passed along the unit `normal`): the distance from `gate` [m], or None if the
-    /// predicted path does not cross it — the controller's own model of the turn: the
-    /// acceleration its attitude loop delivers now for the loop's lag, then the next leg as it
-    /// plans it, to `next_speed` [m/s] at the next gate. World frame, z up. Changes nothing.
+    /// predicted path does not cross it — the controller's own model of the turn: per axis the
+    /// acceleration its attitude loop delivers now for the loop's effective delay of the tilt
+    /// change, then the next leg as it plans it, to `next_speed` [m/s] at the next gate. World
+    /// frame, z up. Changes nothing.
     #[pyo3(signature = (position, velocity, gate, normal, next_gate, next_speed=0.0, yaw=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn turn_crossing(

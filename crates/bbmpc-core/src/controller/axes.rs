@@ -167,21 +167,13 @@ pub(crate) fn select_critical_axis<T: Real>(
         Criterion::Error => by_error,
         Criterion::Reach(accel) => crate::lookahead::later_axis(e, v, &accel, by_error, hysteresis),
     };
-    let crit = match (st.phase, st.critical) {
-        (_, None) => larger,
-        (Phase::Accelerate, Some(cur)) if matches!(criterion, Criterion::Reach(_)) => {
-            let Criterion::Reach(a) = criterion else {
-                return cur;
-            };
-            let t = |axis: AxisId| crate::lookahead::reach_time(e[axis], v[axis], a[axis]);
-            let margin = t(cur) * (T::one() + hysteresis) + c(crate::lookahead::REACH_MARGIN);
-            if t(cur.other()) > margin {
-                larger
-            } else {
-                cur
-            }
+    let crit = match (st.phase, st.critical, criterion) {
+        (_, None, _) => larger,
+        // The current axis stays unless the other is clearly later (the same test, from it).
+        (Phase::Accelerate, Some(cur), Criterion::Reach(a)) => {
+            crate::lookahead::later_axis(e, v, &a, cur, hysteresis)
         }
-        (Phase::Accelerate, Some(cur)) => {
+        (Phase::Accelerate, Some(cur), Criterion::Error) => {
             let margin = e[cur].abs() * (T::one() + hysteresis) + c(AXIS_SWITCH_MARGIN);
             if e[cur.other()].abs() > margin {
                 larger
@@ -189,7 +181,7 @@ pub(crate) fn select_critical_axis<T: Real>(
                 cur
             }
         }
-        (_, Some(cur)) => cur,
+        (_, Some(cur), _) => cur,
     };
     if st.critical != Some(crit) {
         st.critical = Some(crit);

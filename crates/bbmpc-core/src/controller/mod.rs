@@ -309,10 +309,10 @@ impl<T: Real> Controller<T> {
 
     /// Where turning toward `next_gate` now, before `gate` is passed, would cross `gate`'s
     /// plane (moving along its unit `normal`): the distance from `gate` [m], or `None` if the
-    /// predicted path does not cross it (see [`crate::lookahead::turn_crossing`]: the
-    /// acceleration the attitude loop delivers now for the loop's lag, then the next leg as
-    /// this controller plans it, to the desired speed `next_speed` there, with the same
-    /// models as the flight). A gate runner that starts on the next gate early checks with it
+    /// predicted path does not cross it (see [`crate::lookahead::turn_crossing`]: per axis
+    /// the acceleration the attitude loop delivers now for the loop's effective delay of the
+    /// tilt change, then the next leg as this controller plans it, to the desired speed
+    /// `next_speed` there, with the same models as the flight). A gate runner that starts on the next gate early checks with it
     /// that the early turn still passes this gate. World frame, z up; reads the controller,
     /// changes nothing.
     ///
