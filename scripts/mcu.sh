@@ -20,9 +20,7 @@ cd "$(dirname "$0")/.."
 # (callgrind, f32: 3,660 -> 3,260 instructions per update).
 MAX_MEAN_INSTRUCTIONS=4500
 MAX_WORST_INSTRUCTIONS=8000
-# Flash raised from 48 to 52 KiB by the racing issue (which allows up to 64 KiB for the whole
-# feature set): a fly-through target's critical axis by its reach time (49,412 B measured).
-MAX_LIBRARY_FLASH=53248
+MAX_LIBRARY_FLASH=49152
 MAX_STACK=1024
 
 need=()

@@ -24,7 +24,7 @@ fuzz_target!(|data: &[u8]| {
     let loss = LinearLoss { dt: [next(), next()], dx: [next(), next()], dv: [next(), next()] };
     let losses = PerAxis::splat(AxisLosses::symmetric(loss));
     if let Ok(p) = passing_speed(&problem, &models, &losses, &Solver::default()) {
-        let top = top_speed(&problem.to_gate, &problem.velocity, &models);
+        let top = top_speed(&problem.to_gate, &models);
         assert!(p.speed.is_finite() && p.speed >= 0.0 && p.speed <= top * (1.0 + 1e-9));
         assert!(p.time.is_finite() && p.time >= 0.0);
         assert!(p.evaluations <= GRID + REFINE + 1);

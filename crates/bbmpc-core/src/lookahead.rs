@@ -184,71 +184,19 @@ pub struct Passing<T> {
     pub evaluations: u32,
 }
 
-/// The top passing speed of the critical axis of `models` for `to_gate` from `velocity`
-/// [m/s].
-pub fn top_speed<T: Real>(
-    to_gate: &PerAxis<T>,
-    velocity: &PerAxis<T>,
-    models: &PerAxis<AxisModel<T>>,
-) -> T {
-    let m = &models[critical(to_gate, velocity, models)];
+/// The top passing speed of the critical axis of `models` for `to_gate` [m/s].
+pub fn top_speed<T: Real>(to_gate: &PerAxis<T>, models: &PerAxis<AxisModel<T>>) -> T {
+    let m = &models[critical(to_gate)];
     (m.accel_max - m.disturbance.abs()).max(T::zero()) / m.drag_rate * c(TOP_SPEED_FRACTION)
 }
 
-/// How long an axis takes to reach `error` [m] from `velocity` [m/s] accelerating at `accel`
-/// [m/s²] toward it all the way (drag-free, the final speed free) [s]: the fly-through
-/// target's critical-axis criterion.
-pub fn reach_time<T: Real>(error: T, velocity: T, accel: T) -> T {
-    // In units of the acceleration, u = v/a and w = 2|e|/a: t = √(u² + w) − u, written
-    // without the cancellation when moving toward the target (u > 0) and without forming
-    // a·e, which underflows for tiny (subnormal) models.
-    let u = velocity * error.signum() / accel;
-    let w = c::<T>(2.0) * error.abs() / accel;
-    let r = (u * u + w).sqrt();
-    if u > T::zero() {
-        w / (r + u)
-    } else {
-        r - u
-    }
-}
-
-/// A fly-through target's critical axis: `preferred` (the larger error, the paper's choice),
-/// unless the other reaches its coordinate later by [`reach_time`] by more than the share
-/// `hysteresis` and [`REACH_MARGIN`] — near a tie (a diagonal) the paper's choice stands:
-/// chosen by reach time alone, the circle of `bbmpc compare` (2 m/s, 0.7 m switch) lapped in
-/// 5.417 s instead of 5.008.
-pub fn later_axis<T: Real>(
-    e: &PerAxis<T>,
-    v: &PerAxis<T>,
-    accel: &PerAxis<T>,
-    preferred: AxisId,
-    hysteresis: T,
-) -> AxisId {
-    let t = |axis: AxisId| reach_time(e[axis], v[axis], accel[axis]);
-    let other = preferred.other();
-    if t(other) > t(preferred) * (T::one() + hysteresis) + c(REACH_MARGIN) {
-        other
-    } else {
-        preferred
-    }
-}
-
-/// The time margin of [`later_axis`] [s].
-pub const REACH_MARGIN: f64 = 0.02;
-/// The share of [`later_axis`] the look-ahead models the controller with (its default
-/// `axis_hysteresis`).
-const REACH_HYSTERESIS: f64 = 0.2;
-
-/// The axis the controller would plan as critical for a fly-through target `e` from `v`
-/// ([`later_axis`] with the models' accelerations and the controller's default hysteresis).
-fn critical<T: Real>(e: &PerAxis<T>, v: &PerAxis<T>, models: &PerAxis<AxisModel<T>>) -> AxisId {
-    let preferred = if e.y.abs() > e.x.abs() {
+/// The axis the controller would plan as critical: the larger error (ties: x).
+fn critical<T: Real>(e: &PerAxis<T>) -> AxisId {
+    if e.y.abs() > e.x.abs() {
         AxisId::Y
     } else {
         AxisId::X
-    };
-    let accel = PerAxis::new(models.x.accel_max, models.y.accel_max);
-    later_axis(e, v, &accel, preferred, c(REACH_HYSTERESIS))
+    }
 }
 
 /// Evaluates one passing speed `speed` (see the module docs).
@@ -274,7 +222,7 @@ fn candidate<T: Real>(
     solver: &Solver<T>,
 ) -> Result<Candidate<T>> {
     // This leg.
-    let crit = critical(&p.to_gate, &p.velocity, models);
+    let crit = critical(&p.to_gate);
     let nc = crit.other();
     let m = &models[crit];
     let plan = plan_with_valid_losses(
@@ -303,12 +251,10 @@ fn candidate<T: Real>(
     passing_velocity[crit] = crit_speed;
     passing_velocity[nc] = nc_velocity;
     // The next leg, flown as the controller will: its larger error is critical.
-    let crit2 = critical(&p.to_next, &passing_velocity, models);
+    let crit2 = critical(&p.to_next);
     let nc2 = crit2.other();
     let m2 = &models[crit2];
-    let next_speed = p
-        .next_speed
-        .min(top_speed(&p.to_next, &passing_velocity, models));
+    let next_speed = p.next_speed.min(top_speed(&p.to_next, models));
     let plan2 = plan_with_valid_losses(
         &AxisProblem::new(p.to_next[crit2], passing_velocity[crit2], next_speed),
         m2,
@@ -358,7 +304,7 @@ pub fn passing_speed<T: Real>(
     solver.validate()?;
     losses.x.validate()?;
     losses.y.validate()?;
-    let top = top_speed(&problem.to_gate, &problem.velocity, models);
+    let top = top_speed(&problem.to_gate, models);
     let step = top / c(f64::from(GRID - 1));
     let mut best = candidate(problem, T::zero(), models, losses, solver)?;
     let mut best_i = 0u32;
@@ -545,9 +491,9 @@ pub fn turn_crossing<T: Real, F: Fn(AxisId, T, T) -> T>(
     losses.x.validate()?;
     losses.y.validate()?;
     let p = problem;
-    let crit = critical(&p.to_next, &p.velocity, models);
+    let crit = critical(&p.to_next);
     let nc = crit.other();
-    let speed = p.next_speed.min(top_speed(&p.to_next, &p.velocity, models));
+    let speed = p.next_speed.min(top_speed(&p.to_next, models));
     let plan = plan_with_valid_losses(
         &AxisProblem::new(p.to_next[crit], p.velocity[crit], speed),
         &models[crit],
@@ -655,7 +601,7 @@ mod tests {
     /// Brute force: the best of 2,000 speeds.
     fn brute(p: &PassingProblem<f64>) -> Candidate<f64> {
         let m = models();
-        let top = top_speed(&p.to_gate, &p.velocity, &m);
+        let top = top_speed(&p.to_gate, &m);
         (0..=2000)
             .map(|i| evaluate(p, top * f64::from(i) / 2000.0, &m, &none(), &solver()).unwrap())
             .min_by(|a, b| a.cost().total_cmp(&b.cost()))
@@ -704,7 +650,7 @@ mod tests {
             let chosen = passing_speed(&p, &m, &none(), &solver()).unwrap();
             let again = evaluate(&p, chosen.speed, &m, &none(), &solver()).unwrap();
             let any_feasible = (0..=200).any(|i| {
-                let s = top_speed(&p.to_gate, &p.velocity, &m) * f64::from(i) / 200.0;
+                let s = top_speed(&p.to_gate, &m) * f64::from(i) / 200.0;
                 evaluate(&p, s, &m, &none(), &solver()).unwrap().feasible
             });
             if any_feasible {
@@ -738,7 +684,7 @@ mod tests {
         let m = models();
         for p in problems() {
             let fresh = passing_speed(&p, &m, &none(), &solver()).unwrap();
-            let top = top_speed(&p.to_gate, &p.velocity, &m);
+            let top = top_speed(&p.to_gate, &m);
             for prev in [0.0, 0.5 * top, top] {
                 let kept =
                     passing_speed(&p.with_previous(Some(prev)), &m, &none(), &solver()).unwrap();
@@ -747,39 +693,6 @@ mod tests {
                 assert!(kept.speed == fresh.speed || kept.speed == prev);
             }
         }
-    }
-
-    #[test]
-    fn reach_time_is_the_full_tilt_time_to_the_coordinate() {
-        // e = v·t + a·t²/2, toward the target, away from it, from rest.
-        for (e, v, a) in [
-            (3.2, 3.1, 5.66),
-            (-1.56, 1.04, 5.66),
-            (2.0, 0.0, 4.0),
-            (1.0, -2.0, 6.0),
-        ] {
-            let t = reach_time(e, v, a);
-            let toward = v * f64::signum(e);
-            assert!(
-                (toward * t + 0.5 * a * t * t - f64::abs(e)).abs() < 1e-12,
-                "{e} {v} {a} {t}"
-            );
-        }
-        // A slalom leg (`examples/tracks/slalom-climb.toml`): y, 1 m/s the wrong way, reaches
-        // its gate later than x, which has twice the way to go.
-        let (e, v) = (PerAxis::new(3.23, -1.56), PerAxis::new(3.1, 1.04));
-        let a = PerAxis::splat(5.66);
-        assert_eq!(later_axis(&e, &v, &a, AxisId::X, 0.2), AxisId::Y);
-        assert_eq!(
-            later_axis(&e, &PerAxis::splat(0.0), &a, AxisId::X, 0.2),
-            AxisId::X
-        );
-        // Near a tie the preferred (larger-error) axis stands.
-        let diagonal = PerAxis::new(2.0, 1.9);
-        assert_eq!(
-            later_axis(&diagonal, &PerAxis::new(0.0, -0.2), &a, AxisId::X, 0.2),
-            AxisId::X
-        );
     }
 
     #[test]
@@ -804,9 +717,8 @@ mod tests {
             dv: [2.089117015449847e-53, 2.4238309771327874e-52],
         };
         let losses = PerAxis::splat(AxisLosses::symmetric(loss));
-        assert_eq!(critical(&p.to_gate, &p.velocity, &m), AxisId::Y);
         let chosen = passing_speed(&p, &m, &losses, &Solver::default()).unwrap();
-        assert!(chosen.speed <= top_speed(&p.to_gate, &p.velocity, &m));
+        assert!(chosen.speed <= top_speed(&p.to_gate, &m));
     }
 
     #[test]

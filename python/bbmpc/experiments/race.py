@@ -31,15 +31,16 @@ CONTROLLERS = ("bangbang", "bangbang-greedy", "pid")
 below; ``bangbang-greedy``: the same controller at the paper's fixed 2 m/s, switching 0.7 m
 before each gate (§6.4); ``pid``: the PID baseline, tuned per track (:func:`tune_pid`)."""
 
-RACING_LINE: dict[str, float] = {"switch_distance": 1.0, "inside": 0.4, "turn_share": 0.85}
-"""The look-ahead runner's line: aim 0.4 radius inside each gate's centre (toward the inside of
-the turn) and start on the next gate within 1 m of the current one — when the controller's
+RACING_LINE: dict[str, float] = {"switch_distance": 1.0, "inside": 0.5, "turn_share": 0.85}
+"""The look-ahead runner's line: aim half a radius inside each gate's centre (toward the inside
+of the turn) and start on the next gate within 1 m of the current one — when the controller's
 own model of that early turn (``Controller.turn_crossing``) still passes the current gate
-within 0.85 of its radius. Chosen on the three built-in tracks and
-``examples/tracks/slalom-climb.toml`` in the own simulator (switch 0.85/1.0/1.1 m × inside
-0.4/0.6 × the check off or at 0.85: the best worst case with no gate missed; before the
-check, switch 1.0 m and inside 0.5 were chosen on the built-ins alone and missed 6 gates of
-the slalom)."""
+within 0.85 of its radius. Switch and inside chosen on the three built-in tracks in the own
+simulator (switch 0.6/0.8/1.0 m × inside 0.4–0.7: the best worst case with no gate missed);
+the check's share on them and ``examples/tracks/slalom-climb.toml`` (1.0 / 0.9 / 0.85 / 0.8 /
+0.75 / 0.7: the largest share that keeps the built-ins' laps and misses one slalom gate in 3
+laps instead of 6)."""
+
 
 PID_GRID: dict[str, tuple[float, ...]] = {
     "kp_pos": (1.0, 2.0, 3.0, 4.5, 6.0),

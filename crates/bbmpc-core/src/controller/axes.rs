@@ -134,46 +134,21 @@ impl<T: Real> TickPlan<T> {
     }
 }
 
-/// How a move chooses its critical axis.
-#[derive(Debug, Clone, Copy)]
-pub(crate) enum Criterion<T> {
-    /// The larger error (the paper's, for stops).
-    Error,
-    /// A fly-through target: the larger error, unless the other axis reaches its coordinate
-    /// clearly later at full tilt from its velocity (see [`crate::lookahead::later_axis`]),
-    /// with these accelerations [m/s²].
-    /// Racing legs start moving: the larger error can be the sooner one (a leg of
-    /// `examples/tracks/slalom-climb.toml` began 1 m/s away from the gate sideways: y needed
-    /// 0.95 s at full tilt, x, with 3.2 m to go at 3 m/s, 0.65 s; planned critical by its
-    /// error, x passed the gate 0.6 m from its centre, outside it).
-    Reach(PerAxis<T>),
-}
-
-/// Critical-axis choice by `criterion`, with hysteresis, changed only while accelerating; a
-/// new critical axis starts a new move.
+/// Critical-axis choice (the larger error), with hysteresis, changed only while
+/// accelerating; a new critical axis starts a new move.
 pub(crate) fn select_critical_axis<T: Real>(
     st: &mut State<T>,
     e: &PerAxis<T>,
-    v: &PerAxis<T>,
-    criterion: Criterion<T>,
     hysteresis: T,
 ) -> AxisId {
-    let by_error = if e.y.abs() > e.x.abs() {
+    let larger = if e.y.abs() > e.x.abs() {
         AxisId::Y
     } else {
         AxisId::X
     };
-    let larger = match criterion {
-        Criterion::Error => by_error,
-        Criterion::Reach(accel) => crate::lookahead::later_axis(e, v, &accel, by_error, hysteresis),
-    };
-    let crit = match (st.phase, st.critical, criterion) {
-        (_, None, _) => larger,
-        // The current axis stays unless the other is clearly later (the same test, from it).
-        (Phase::Accelerate, Some(cur), Criterion::Reach(a)) => {
-            crate::lookahead::later_axis(e, v, &a, cur, hysteresis)
-        }
-        (Phase::Accelerate, Some(cur), Criterion::Error) => {
+    let crit = match (st.phase, st.critical) {
+        (_, None) => larger,
+        (Phase::Accelerate, Some(cur)) => {
             let margin = e[cur].abs() * (T::one() + hysteresis) + c(AXIS_SWITCH_MARGIN);
             if e[cur.other()].abs() > margin {
                 larger
@@ -181,7 +156,7 @@ pub(crate) fn select_critical_axis<T: Real>(
                 cur
             }
         }
-        (_, Some(cur), _) => cur,
+        (_, Some(cur)) => cur,
     };
     if st.critical != Some(crit) {
         st.critical = Some(crit);

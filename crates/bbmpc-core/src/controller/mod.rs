@@ -23,7 +23,7 @@ use crate::tilt::{Heading, Tilt, TiltMap};
 use crate::transition::{AxisLosses, Compensation, LinearLoss};
 use crate::vehicle::Vehicle;
 use crate::{c, Real};
-use axes::{hand_over, select_critical_axis, Criterion, LevelOut, Tick, TickPlan};
+use axes::{hand_over, select_critical_axis, LevelOut, Tick, TickPlan};
 use hold::Vertical;
 use state::State;
 
@@ -625,15 +625,7 @@ impl<T: Real> Controller<T> {
             (az, lift)
         };
         let model = PerAxis::from_fn(|axis| self.axis_model(axis, st.last_sec_pitch, lift, belief));
-        let criterion = if target_speed == T::zero() {
-            Criterion::Error
-        } else {
-            Criterion::Reach(PerAxis::new(
-                self.tilts.full_accel(AxisId::X),
-                self.tilts.full_accel(AxisId::Y),
-            ))
-        };
-        let crit = select_critical_axis(st, &e, &vh, criterion, self.config.axis_hysteresis);
+        let crit = select_critical_axis(st, &e, self.config.axis_hysteresis);
         let m = &model[crit];
         let terminal = (m.accel_max - m.disturbance.abs()) / m.drag_rate;
         let vd = target_speed.min(terminal * c(TERMINAL_SPEED_FRACTION));
@@ -1052,29 +1044,6 @@ mod tests {
         assert_eq!(ctrl.phase(), Phase::Brake);
         assert!(cmd.vertical_accel > 0.0, "{cmd:?}");
         assert_eq!(cmd.pitch, -max, "{cmd:?}");
-    }
-
-    #[test]
-    fn a_fly_through_targets_critical_axis_is_the_one_that_gets_there_later() {
-        // A slalom leg: 3.2 m to go along x at 3 m/s, 1.6 m along y while moving 1 m/s the
-        // wrong way. y, at full tilt, needs 0.95 s, x 0.65 s: y is critical (full roll
-        // toward the gate), x flies its minimum-effort angle. Stopping there instead, the
-        // larger error (x) stays critical.
-        let target = [3.2, -1.6, 1.5];
-        let (p, v) = ([0.0, 0.0, 1.5], [3.0, 1.0, 0.0]);
-        let veh = vehicle();
-        let mut through = Controller::new(veh, ControllerConfig::default()).unwrap();
-        let cmd = through.update(p, v, target, 2.0, 0.0).unwrap();
-        assert_eq!(cmd.critical, AxisId::Y, "{cmd:?}");
-        // y at its full-tilt acceleration, g·tanφ/cosθ = g·tan φmax (Eq. 5 at the pitch).
-        let ay = cmd.roll.tan() / cmd.pitch.cos();
-        assert!((ay + veh.max_roll.tan()).abs() < 1e-9, "{cmd:?}");
-        assert!(cmd.pitch > 0.0 && cmd.pitch < veh.max_pitch, "{cmd:?}");
-        let mut stop = Controller::new(veh, ControllerConfig::default()).unwrap();
-        assert_eq!(
-            stop.update(p, v, target, 0.0, 0.0).unwrap().critical,
-            AxisId::X
-        );
     }
 
     #[test]
