@@ -111,6 +111,14 @@ def test_a_small_own_suite_has_finite_metrics(suite):
         assert f["settles_last"] in dr.PARTS
     s = suite.summary()
     assert 0.0 <= s["bangbang-adaptive"]["settles_no_later"] <= 1.0
+    # Arrival against the PID (issue 23's Crazyflow bar: never later, >= 5 % earlier on
+    # average): the share no later and the mean ratio, from the per-flight ratios.
+    ratios = [f["arrival_ratio"] for f in suite.of("bangbang-adaptive")]
+    assert all(math.isfinite(r) for r in ratios)
+    assert s["bangbang-adaptive"]["arrives_no_later"] == pytest.approx(np.mean([r <= 1.0 for r in ratios]))
+    assert s["bangbang-adaptive"]["arrival_ratio_mean"] == pytest.approx(np.mean(ratios))
+    assert s["bangbang-adaptive"]["arrival_ratio_max"] == pytest.approx(max(ratios))
+    assert "arrives_no_later" not in s["pid"] and s["pid"]["arrival_ratio_mean"] == 1.0
     # The flights settling later than the PID are counted once, by the part that settled last.
     bb = s["bangbang-adaptive"]
     late = round((1.0 - bb["settles_no_later"]) * bb["flights"])

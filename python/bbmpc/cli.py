@@ -747,12 +747,15 @@ DIRECTIONS_COLUMNS: list[Column] = [
     ("overshoot_beyond_max", "beyond max[m]", ">13.3f"),
     ("final_error_max", "final max[m]", ">12.3f"),
     ("arrival_ratio_median", "arrival/PID p50", ">15.3f"),
+    ("arrival_ratio_mean", "mean", ">6.3f"),
+    ("arrival_ratio_max", "max", ">6.3f"),
     ("arrival_optimum_ratio_median", "arrival/optimum p50", ">19.3f"),
     ("settle_ratio_median", "settle/PID p50", ">14.3f"),
     ("settle_ratio_max", "max", ">6.3f"),
     ("settle_optimum_ratio_median", "settle/optimum p50", ">18.3f"),
     ("settles_no_later", "settles no later", ">16.2f"),
     ("settles_xy_no_later", "(xy)", ">5.2f"),
+    ("arrives_no_later", "arrives no later", ">16.2f"),
 ]
 
 DIRECTIONS_FLIGHT_COLUMNS: list[Column] = [
@@ -876,7 +879,7 @@ def cmd_directions(a: argparse.Namespace) -> int:
         f"ki_vel={gains.ki_vel:g}, kp_z={gains.kp_z:g}, kd_z={gains.kd_z:g}, ki_z={gains.ki_z:g} ({origin})"
     )
     nan = float("nan")  # the PID is not compared with itself
-    blank = {"settles_no_later": nan, "settles_xy_no_later": nan}
+    blank = {"settles_no_later": nan, "settles_xy_no_later": nan, "arrives_no_later": nan}
     summaries = suite.summary()
     summary = [{"controller": k, **blank, **v} for k, v in summaries.items()]
     emit(summary, columns=DIRECTIONS_COLUMNS)

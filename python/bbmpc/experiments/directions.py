@@ -53,7 +53,8 @@ drawn mass, drag and wind off-model — the yardstick beside the PID), the ratio
 to the PID's on the same seed, and the settle time of each part of the error (along
 the move, across it, vertically: :func:`bbmpc.metrics.settle_components`). Per controller
 (:meth:`Suite.summary`): medians, worst cases (over the flights that settle; the others
-counted), the share of flights where the bang-bang controller settles no later than the PID,
+counted), the mean of each ratio to the PID's, the share of flights where the bang-bang
+controller settles no later than the PID (and where it arrives no later),
 and, of the flights where it settles later, how many the part along the move, across it or
 the vertical made late (``later_by_along``, ``later_by_cross``, ``later_by_vertical``: the part
 that settled last).
@@ -504,6 +505,11 @@ def _max(values: Iterable[float]) -> float:
     return float(a.max()) if a.size else float("nan")
 
 
+def _mean(values: Iterable[float]) -> float:
+    a = _finite(values)
+    return float(a.mean()) if a.size else float("nan")
+
+
 @dataclass
 class Suite:
     setup: Setup
@@ -516,10 +522,11 @@ class Suite:
 
     def summary(self, reference: str = "pid") -> dict[str, dict[str, float]]:
         """Per controller: the median and worst (largest, over the finite values) of every
-        metric and ratio, the flights that never arrive or settle, the share that settles
-        (3-D, and horizontally) no later than `reference` (a flight settling where the
-        reference never does counts; one never settling does not), and of the others how many
-        each part of the error made late (``later_by_<part>``, see ``PARTS``)."""
+        metric and ratio, the mean of each ratio to `reference` (``<ratio>_mean``), the
+        flights that never arrive or settle, the share that settles (3-D, and horizontally)
+        and that arrives no later than `reference` (a flight settling where the reference never
+        does counts; one never settling does not), and of the late settles how many each part
+        of the error made late (``later_by_<part>``, see ``PARTS``)."""
         ref = {f["seed"]: f for f in self.of(reference)}
         out: dict[str, dict[str, float]] = {}
         keys = (
@@ -538,12 +545,15 @@ class Suite:
             for k in keys:
                 row[f"{k}_median"] = _median(f[k] for f in fs)
                 row[f"{k}_max"] = _max(f[k] for f in fs)
+            for k in RATIOS.values():
+                row[f"{k}_mean"] = _mean(f[k] for f in fs)
             row["never_arrived"] = float(sum(not math.isfinite(f["arrival_time"]) for f in fs))
             row["never_settled"] = float(sum(not math.isfinite(f["settle_time"]) for f in fs))
             if kind != reference:
                 for k, name in (
                     ("settle_time", "settles_no_later"),
                     ("settle_time_horizontal", "settles_xy_no_later"),
+                    ("arrival_time", "arrives_no_later"),
                 ):
                     ok = [_no_later(f[k], ref[f["seed"]][k]) for f in fs if f["seed"] in ref]
                     row[name] = float(np.mean(ok)) if ok else float("nan")
