@@ -211,6 +211,9 @@ def test_cli_offmodel_only_says_what_it_drew(capsys):
         (["--offmodel", "--wind", "1"], "wind"),
         (["--pid-gains", "3", "9", "6", "4", "--tune-pid"], "--pid-gains"),
         (["--sim", "rotorpy", "--model", "exact"], "model"),
+        (["--sim", "rotorpy", "--thrust-lag", "0.05"], "thrust_lag"),
+        (["--thrust-lag", "-0.01"], "thrust_lag"),
+        (["--thrust-lag", "nan"], "thrust_lag"),
     ],
 )
 def test_cli_errors_name_the_argument(args, message, capsys):
@@ -280,6 +283,22 @@ def test_record_saves_both_flights_of_one_move(suite, tmp_path, capsys):
     ):
         assert cli.main(["directions", "--record", *args]) == 2
         assert message in capsys.readouterr().err
+
+
+def test_a_thrust_lag_reaches_every_plant_and_the_stops_still_hold():
+    move = dr.draw(3)
+    for setup in (dr.Setup(thrust_lag=0.08), dr.Setup(offmodel=True, thrust_lag=0.08)):
+        assert dr.own_plant(setup, move).thrust_time_constant == 0.08
+    assert dr.own_plant(dr.Setup(), move).thrust_time_constant == 0.0
+    lagged = dr.run(dr.Setup(thrust_lag=0.08), n=4)
+    calm = dr.run(dr.Setup(), n=4)
+    keys = ("arrival_time", "settle_time", "overshoot_beyond", "final_error")
+    pairs = list(zip(lagged.of("bangbang-adaptive"), calm.of("bangbang-adaptive")))
+    assert all(a["seed"] == b["seed"] for a, b in pairs)
+    assert all(any(a[k] != b[k] for k in keys) for a, b in pairs)  # the lag is flown
+    for a, _ in pairs:
+        # Rotors that lag by 80 ms: the nominal plant's stops still stop within 5 cm.
+        assert a["overshoot_beyond"] < 0.05 and a["final_error"] < 0.05
 
 
 def test_api_errors_are_value_errors():

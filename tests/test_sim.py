@@ -79,6 +79,28 @@ def test_attitude_loop_obeys_rate_limit():
     assert lag.attitude[j, 1] == pytest.approx(0.5 * (1 - math.exp(-lag.time[j] / 0.04)), rel=1e-9)
 
 
+def test_thrust_lags_its_command():
+    # Level, with the thrust stepped to 1.5 weights: the thrust's surplus is A = 0.5·g of
+    # vertical acceleration, reached as A·(1 − e^(−t/τ)) with a first-order lag τ, against the
+    # drag k·v_z. Closed form of v' + k·v = A·(1 − e^(−t/τ)), v(0) = 0:
+    # v = A/k·(1 − e^(−kt)) − A/(k − 1/τ)·(e^(−t/τ) − e^(−kt)); at once, A/k·(1 − e^(−kt)).
+    tau, a, k = 0.08, 0.5 * VEH.g, VEH.drag_rate
+    step = Fixed(thrust=1.5 * VEH.mass * VEH.g)
+    rec = Simulator(VEH, SimConfig(thrust_time_constant=tau)).fly(step, hop(0.3))
+    t, vz = rec.time, rec.velocity[:, 2]
+    lagged = a / k * -np.expm1(-k * t) - a / (k - 1 / tau) * (np.exp(-t / tau) - np.exp(-k * t))
+    # The plant steps the lag at 2048 Hz and flies each step's mid-step thrust.
+    np.testing.assert_allclose(vz, lagged, atol=1e-4)
+    at_once = Simulator(VEH, SimConfig()).fly(step, hop(0.3))
+    np.testing.assert_allclose(at_once.velocity[:, 2], a / k * -np.expm1(-k * at_once.time), atol=1e-9)
+    assert vz[-1] < at_once.velocity[-1, 2] - 0.2
+    # Hover commands hover with or without the lag (the rotors start at hover).
+    hover = Simulator(VEH, SimConfig(thrust_time_constant=tau)).fly(Fixed(), hop())
+    np.testing.assert_allclose(hover.position[:, 2], 1.0, atol=1e-12)
+    with pytest.raises(ValueError, match="thrust_time_constant"):
+        Simulator(VEH, SimConfig(thrust_time_constant=-0.01))
+
+
 def test_record_round_trips(tmp_path):
     rec = Simulator(VEH).fly(bbmpc.Controller(VEH), hop(0.5))
     for suffix in (".npz", ".csv"):

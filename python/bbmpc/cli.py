@@ -826,6 +826,8 @@ def cmd_directions(a: argparse.Namespace) -> int:
     setup = dr.Setup(a.sim, a.loop or "first", a.offmodel, a.wind, a.wind_share, a.model, changes)
     if factors is not None:
         setup = replace(setup, offmodel_factors=factors)
+    if a.thrust_lag:
+        setup = replace(setup, thrust_lag=a.thrust_lag)
     setup.check()
     if a.pid_gains and a.tune_pid:
         raise ValueError("--pid-gains and --tune-pid: give one or the other")
@@ -871,6 +873,8 @@ def cmd_directions(a: argparse.Namespace) -> int:
     where = where.replace("coupled-order", "coupled")
     if setup.sim == "own":
         where += f", {setup.model} model"
+    if setup.thrust_lag:
+        where += f", thrust lag {setup.thrust_lag:g} s"
     if setup.changes:
         where += ", bang-bang with " + ", ".join(f"{k}={v!r}" for k, v in setup.changes)
     print(
@@ -1191,6 +1195,14 @@ def build_parser() -> OneLineErrors:
         help="with --offmodel: draw only these factors off the model, comma-separated, of "
         "wind,drag,mass,attitude,latency,noise (the others at the model's value; 'none': the "
         "nominal plant on the same moves)",
+    )
+    dp.add_argument(
+        "--thrust-lag",
+        type=float,
+        default=0.0,
+        metavar="TAU",
+        help="own simulator: the plant's thrust lags its command by a first-order TAU [s], as "
+        "rotors do (default 0: at once)",
     )
     dp.add_argument(
         "--model",

@@ -4,7 +4,8 @@ Plant (world frame, z up):
 
 * translation: ``m·a = R(yaw)·T·[cosφ·sinθ, sinφ, cosφ·cosθ] − m·g·ẑ − Cd·(v − wind)``, i.e. the
   controller's Eq. 3-5 model in every axis, with the collective thrust limited by the
-  thrust-to-weight ratio;
+  thrust-to-weight ratio (and, with ``thrust_time_constant``, lagging its command by a
+  first-order lag: the rotors' spin-up);
 * attitude (the inner INDI loop of the paper's flights): each of roll and pitch tracks its
   command as ``θ̇ = clamp((θ_cmd − θ)/τ, −r, r)``. ``τ = 0`` removes the lag, ``r = 0`` the rate
   limit; with both zero the attitude equals the command and the simulator reproduces the
@@ -103,6 +104,10 @@ class SimConfig:
     """Plant Cd [N·s/m]; None = the controller's."""
     thrust_to_weight: float = 2.5
     """Maximum thrust / weight of the plant."""
+    thrust_time_constant: float = 0.0
+    """First-order lag τ [s] of the collective thrust behind its command (the rotors'
+    spin-up and -down; 0 = none, the thrust is the command): a flip's change of thrust then
+    comes late, as on a real vehicle and in RotorPy's and Crazyflow's rotor models."""
 
     def validate(self) -> None:
         def pos(name: str, v: float) -> None:
@@ -126,6 +131,7 @@ class SimConfig:
             "velocity_noise",
             "gust_amplitude",
             "gust_frequency",
+            "thrust_time_constant",
         ):
             nonneg(n, getattr(self, n))
         if not isinstance(self.attitude_coupled, bool):
@@ -188,6 +194,7 @@ class Simulator:
             "drag": cfg.plant_drag if cfg.plant_drag is not None else veh.drag_coefficient,
             "g": veh.g,
             "max_thrust": cfg.thrust_to_weight * mass * veh.g,
+            "thrust_time_constant": cfg.thrust_time_constant,
             "attitude_time_constant": cfg.attitude_time_constant,
             "attitude_rate_limit": cfg.attitude_rate_limit,
             "attitude_natural_frequency": cfg.attitude_natural_frequency,

@@ -179,6 +179,12 @@ fn plant_config(d: &Bound<'_, PyDict>) -> PyResult<sim::PlantConfig> {
         drag: field(d, "drag")?,
         g: field(d, "g")?,
         max_thrust: field(d, "max_thrust")?,
+        thrust_time_constant: match d.get_item("thrust_time_constant")? {
+            Some(v) => v
+                .extract::<f64>()
+                .map_err(|_| err("plant: thrust_time_constant must be a number"))?,
+            None => 0.0,
+        },
         attitude_time_constant: field(d, "attitude_time_constant")?,
         attitude_rate_limit: field(d, "attitude_rate_limit")?,
         attitude_natural_frequency: field(d, "attitude_natural_frequency")?,

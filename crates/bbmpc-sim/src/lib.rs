@@ -103,6 +103,7 @@ impl PlantConfig {
             drag: vehicle.drag_coefficient,
             g: vehicle.g,
             max_thrust: thrust_to_weight * vehicle.mass * vehicle.g,
+            thrust_time_constant: 0.0,
             attitude_time_constant: 0.0,
             attitude_rate_limit: 0.0,
             attitude_natural_frequency: 0.0,

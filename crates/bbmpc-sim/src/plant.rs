@@ -1,5 +1,6 @@
-//! The plant: translation with linear drag on the airspeed, a thrust limit, the attitude loop,
-//! command latency, wind and a sinusoidal gust (the model of `bbmpc.sim`).
+//! The plant: translation with linear drag on the airspeed, a thrust limit (and optionally a
+//! first-order thrust lag), the attitude loop, command latency, wind and a sinusoidal gust
+//! (the model of `bbmpc.sim`).
 //!
 //! World frame, z up: `m·a = R(ψ)·T·[cosφ·sinθ, sinφ, cosφ·cosθ] − m·g·ẑ − Cd·(v − wind)`.
 //! Between attitude updates the acceleration is constant, so each physics step propagates the
@@ -27,6 +28,9 @@ pub struct PlantConfig {
     pub g: f64,
     /// Maximum collective thrust [N].
     pub max_thrust: f64,
+    /// First-order time constant [s] of the collective thrust (the rotors' spin-up and
+    /// -down; 0 = the thrust is the command).
+    pub thrust_time_constant: f64,
     /// First-order attitude time constant τ [s] (0 = no lag).
     pub attitude_time_constant: f64,
     /// Attitude rate limit [rad/s] (0 = none).
@@ -79,6 +83,7 @@ impl PlantConfig {
             ),
             ("gust_amplitude", self.gust_amplitude),
             ("gust_frequency", self.gust_frequency),
+            ("thrust_time_constant", self.thrust_time_constant),
         ];
         for (name, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
@@ -136,6 +141,10 @@ pub struct Plant {
     drag_rate: f64,
     /// The thrust direction of the last mid-step attitude, reused while it holds.
     body: Option<((f64, f64), [f64; 3])>,
+    /// The collective thrust acting [N] (the command, or its first-order lag).
+    pub thrust: f64,
+    /// The thrust lag's step factor 1 − exp(−h/τ) (None: no lag).
+    thrust_lag: Option<f64>,
 }
 
 impl Plant {
@@ -169,7 +178,11 @@ impl Plant {
                 cfg.physics_dt,
             )
         });
+        let thrust_lag = (cfg.thrust_time_constant > 0.0)
+            .then(|| -(-cfg.physics_dt / cfg.thrust_time_constant).exp_m1());
         Ok(Plant {
+            thrust: hover,
+            thrust_lag,
             drag_rate: cfg.drag_rate(),
             first_order,
             coupled,
@@ -254,7 +267,21 @@ impl Plant {
         };
         self.pitch = new_pitch;
         self.roll = new_roll;
-        let f = thrust.max(0.0).min(c.max_thrust) / c.mass;
+        let commanded = thrust.max(0.0).min(c.max_thrust);
+        // The rotors follow the command as a first-order lag (exact over the step for its
+        // constant command) and the step flies the mid-step thrust, as it does the attitude;
+        // without a lag the thrust is the command.
+        let f = match self.thrust_lag {
+            Some(lag) => {
+                let before = self.thrust;
+                self.thrust = before + (commanded - before) * lag;
+                0.5 * (before + self.thrust)
+            }
+            None => {
+                self.thrust = commanded;
+                commanded
+            }
+        } / c.mass;
         let [bx, by, bz] = match self.body {
             Some((att, b)) if att == (pm, rm) => b,
             _ => {
@@ -334,6 +361,47 @@ mod tests {
         p.advance([0.3, 0.0, hover], 2.0 / 512.0, (1.0, 0.0))
             .unwrap();
         assert_eq!(p.pitch, 0.3);
+    }
+
+    #[test]
+    fn the_thrust_lags_its_command_by_its_time_constant() {
+        let tau = 0.08;
+        let c = PlantConfig {
+            thrust_time_constant: tau,
+            ..config()
+        };
+        let hover = c.mass * c.g;
+        let mut p = Plant::new(c.clone(), [0.0; 3], [0.0; 3]).unwrap();
+        assert_eq!(p.thrust, hover, "starts at hover");
+        // A step to twice the weight: after τ (41 ticks of 1/512 s ≈ 0.0801 s) the thrust
+        // has covered 1 − e^(−t/τ) of it.
+        let ticks = 41;
+        for i in 0..ticks {
+            p.advance([0.0, 0.0, 2.0 * hover], i as f64 / 512.0, (1.0, 0.0))
+                .unwrap();
+        }
+        let t = ticks as f64 / 512.0;
+        let expected = hover + hover * -(-t / tau).exp_m1();
+        assert!(
+            (p.thrust - expected).abs() < 1e-9 * hover,
+            "{} vs {expected}",
+            p.thrust
+        );
+        // Without the lag the thrust is the (limited) command.
+        let mut q = Plant::new(config(), [0.0; 3], [0.0; 3]).unwrap();
+        q.advance([0.0, 0.0, 10.0 * hover], 0.0, (1.0, 0.0))
+            .unwrap();
+        assert_eq!(q.thrust, config().max_thrust);
+        let bad = Plant::new(
+            PlantConfig {
+                thrust_time_constant: -0.1,
+                ..config()
+            },
+            [0.0; 3],
+            [0.0; 3],
+        )
+        .unwrap_err();
+        assert!(bad.to_string().contains("thrust_time_constant"), "{bad}");
     }
 
     #[test]

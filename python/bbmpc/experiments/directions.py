@@ -17,6 +17,9 @@ Simulators (``sim``):
   (mass ×0.85–1.15, Cd ×0.7–1.3, attitude τ 0.03–0.06 s — the second-order ωn scaled by
   0.04 s/τ — and 5–8 rad/s, latency 0–20 ms, wind 0–1.5 m/s, noise 0.02 m and 0.02 m/s;
   its own seed stream, its move ignored); the controllers are told only the nominal loop.
+  ``thrust_lag`` (``--thrust-lag``) makes the plant's thrust lag its command by a first-order
+  τ (``SimConfig.thrust_time_constant``), as rotors do: the own simulator otherwise delivers a
+  thrust change at once, which RotorPy and Crazyflow do not.
   ``offmodel_factors`` draws only some of these (``--offmodel-only wind,mass``; the others at
   the model's value, ``none`` the nominal plant on the same moves): which mismatch costs what.
 * ``rotorpy`` — the Hummingbird at 250 Hz.
@@ -189,6 +192,11 @@ class Setup:
     offmodel_factors: tuple[str, ...] = OFFMODEL_FACTORS
     """With `offmodel`: the factors drawn off the model (``offmodel.FACTORS``), the others at
     the model's value (:func:`bbmpc.experiments.offmodel.only`; ``--offmodel-only``)."""
+    thrust_lag: float = 0.0
+    """Own simulator: the plant's thrust lags its command by this first-order τ [s]
+    (``SimConfig.thrust_time_constant``; ``--thrust-lag``), on every flight and both
+    controllers; neither models it, and the identification record and the PID's gains are
+    the lag-free loop's."""
 
     def adaptive(self) -> dict[str, Any]:
         """The bang-bang controller's configuration: ``ADAPTIVE`` with the changes (checked
@@ -224,12 +232,20 @@ class Setup:
             raise ValueError("wind: offmodel draws its own wind (0-1.5 m/s); give one or the other")
         if self.wind > 0 and self.sim == "crazyflow":
             raise ValueError("wind: the Crazyflow adapter has no wind")
+        if not (math.isfinite(self.thrust_lag) and 0 <= self.thrust_lag <= MAX_THRUST_LAG):
+            raise ValueError(f"thrust_lag must be in [0, {MAX_THRUST_LAG:g}] s, got {self.thrust_lag}")
+        if self.thrust_lag > 0 and self.sim != "own":
+            raise ValueError(f"thrust_lag: a lag added to the own simulator's thrust, not {self.sim}'s")
         check_adaptive_changes(dict(self.changes))
 
     def wind_of(self, move: Move) -> tuple[float, float, float]:
         if self.wind == 0 or not windy(move.seed, self.wind_share):
             return (0.0, 0.0, 0.0)
         return (self.wind * math.cos(move.wind_direction), self.wind * math.sin(move.wind_direction), 0.0)
+
+
+MAX_THRUST_LAG = 0.5
+"""Longest thrust lag a suite takes [s] (rotors spin up in tens of milliseconds)."""
 
 
 def sim_key(setup: Setup) -> str:
@@ -318,8 +334,9 @@ def exact_model(loop: str) -> Any:
 
 
 def own_plant(setup: Setup, move: Move) -> SimConfig:
-    """The plant of `move`: the nominal loop, or with `offmodel` the drawn one."""
-    cfg = replace(nominal(setup.loop), wind=setup.wind_of(move))
+    """The plant of `move`: the nominal loop, or with `offmodel` the drawn one (with the
+    setup's thrust lag either way)."""
+    cfg = replace(nominal(setup.loop), wind=setup.wind_of(move), thrust_time_constant=setup.thrust_lag)
     if not setup.offmodel:
         return cfg
     spec = offmodel.only(offmodel.draw(move.seed), setup.offmodel_factors)
@@ -332,6 +349,7 @@ def own_plant(setup: Setup, move: Move) -> SimConfig:
         attitude_natural_frequency=wn,
         attitude_damping=cfg.attitude_damping,
         attitude_coupled=cfg.attitude_coupled,
+        thrust_time_constant=setup.thrust_lag,
     )
 
 
