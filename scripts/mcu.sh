@@ -3,9 +3,10 @@
 # (thumbv7em-none-eabihf, core built from source with Debian's rustc-web and -Zbuild-std),
 # links the bare-metal flight in examples/mcu (own vector table, linker script for QEMU's
 # mps2-an386, semihosting output), runs it in QEMU with instruction counting, and checks
-# that its commands are bit-identical to the same flight built for this host. Prints
-# instructions per update (mean / max), flash of the library part, RAM and stack; fails on
-# any mismatch or when a budget is exceeded. Usage: bash scripts/mcu.sh
+# that its commands are bit-identical to the same flights built for this host (a compensated
+# and an adaptive waypoint flight, and a race through six gates with the look-ahead). Prints
+# instructions per update and per racing tick (mean / max), flash of the library part, RAM
+# and stack; fails on any mismatch or when a budget is exceeded. Usage: bash scripts/mcu.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -18,10 +19,14 @@ cd "$(dirname "$0")/.."
 # along-the-move arrival margin (its diagonal moves now stop on the target, which costs the
 # braking searches more iterations), while the host's forward-sideways replay got cheaper
 # (callgrind, f32: 3,660 -> 3,260 instructions per update).
+# Flash raised from 48 to 56 KiB for the look-ahead (issue 25: bbmpc_controller_passing_speed
+# in the firmware, 52.8 KB measured with it, 49.1 KB without). A racing tick (the look-ahead
+# and the update) has a guard, not a goal: its passing-speed search is ~150k instructions.
 MAX_MEAN_INSTRUCTIONS=4500
 MAX_WORST_INSTRUCTIONS=8000
-MAX_LIBRARY_FLASH=49152
+MAX_LIBRARY_FLASH=57344
 MAX_STACK=1024
+MAX_RACING_INSTRUCTIONS=200000
 
 need=()
 command -v arm-none-eabi-gcc >/dev/null || need+=(gcc-arm-none-eabi libnewlib-arm-none-eabi)
@@ -44,13 +49,13 @@ RUSTC=/usr/bin/rustc RUSTC_BOOTSTRAP=1 /usr/bin/cargo build --quiet --release -Z
     --target thumbv7em-none-eabihf --manifest-path crates/bbmpc-ffi/Cargo.toml --target-dir "$out/rust"
 rust_lib="$out/rust/thumbv7em-none-eabihf/release/libbbmpc_ffi.a"
 # The firmware library: bbmpc and the compiler_builtins it needs, merged into one object whose
-# only global symbols are the seven bbmpc_* functions. Rust's staticlib also carries
+# only global symbols are the eight bbmpc_* functions (the look-ahead's among them). Rust's staticlib also carries
 # compiler_builtins' memcpy/memset/memmove/strlen and soft-float helpers as (weak) globals,
 # which would otherwise replace newlib's or an RTOS's for the whole firmware.
 lib_mcu="$out/libbbmpc_m4f.a"
 exports=(bbmpc_config_default bbmpc_controller_init bbmpc_controller_update
          bbmpc_controller_update_attitude bbmpc_controller_estimates bbmpc_controller_reset
-         bbmpc_status_message)
+         bbmpc_controller_passing_speed bbmpc_status_message)
 arm-none-eabi-ld -r --whole-archive "$rust_lib" -o "$out/bbmpc_m4f.o"
 # (Also drops the embedded LLVM bitcode, which confuses binutils' LTO plugin.)
 arm-none-eabi-objcopy $(printf -- '--keep-global-symbol=%s ' "${exports[@]}") \
@@ -84,13 +89,13 @@ if ! diff <(grep '^bits' "$out/host.out") <(grep '^bits' "$out/mcu.out"); then
     echo "mcu: FAILED: the Cortex-M4F commands differ from the host's" >&2
     exit 1
 fi
-echo "mcu: commands bit-identical to the host build ($(grep -c '^bits' "$out/mcu.out") lines, hashes of 3,072 updates x 2 flights)"
+echo "mcu: commands bit-identical to the host build ($(grep -c '^bits' "$out/mcu.out") lines, hashes of 3,072 updates x 2 flights and 3,072 racing ticks)"
 
 # Flash and RAM of the library part: the input sections the link kept from the staticlib.
 python3 - "$out/mcu.map" "$out/mcu.out" "$MAX_MEAN_INSTRUCTIONS" "$MAX_WORST_INSTRUCTIONS" \
-    "$MAX_LIBRARY_FLASH" "$MAX_STACK" <<'PY'
+    "$MAX_LIBRARY_FLASH" "$MAX_STACK" "$MAX_RACING_INSTRUCTIONS" <<'PY'
 import re, sys
-map_path, out_path, max_mean, max_worst, max_flash, max_stack = sys.argv[1:]
+map_path, out_path, max_mean, max_worst, max_flash, max_stack, max_racing = sys.argv[1:]
 flash = 0
 ram = 0
 section = None
@@ -118,7 +123,16 @@ mean, worst = map(float, re.search(r"compensated instructions per update: mean (
 stack_m = re.search(r"stack used by one update (\d+) bytes compensated, (\d+) adaptive", text)
 # Both ticks: the adaptive one (estimation on, coupled loop) is the deeper (issue 24: <= 1 KB).
 stack = max(int(stack_m.group(1)), int(stack_m.group(2)))
+racing = re.search(r"racing tick \(look-ahead \+ update\) instructions per update: mean (\d+) max (\d+)", text)
+race_mean, race_worst = int(racing.group(1)), int(racing.group(2))
+race_stack = int(re.search(r"stack used by one racing tick (\d+) bytes", text).group(1))
+stack = max(stack, race_stack)
+gates = int(re.search(r"racing: (\d+) gates passed", text).group(1))
 failed = []
+if gates < 6:
+    failed.append(f"the race passed {gates} < 6 gates")
+if race_worst > int(max_racing):
+    failed.append(f"racing tick max {race_worst} > {max_racing} instructions")
 if mean > float(max_mean):
     failed.append(f"mean {mean:.0f} > {max_mean} instructions per update")
 if worst > float(max_worst):
@@ -130,5 +144,5 @@ if stack > int(max_stack):
 if failed:
     sys.exit("mcu: FAILED: " + "; ".join(failed))
 print(f"mcu: within budget (mean <= {max_mean}, max <= {max_worst} instructions; flash <= {max_flash} B; "
-      f"stack <= {max_stack} B)")
+      f"stack <= {max_stack} B; racing tick {race_mean} mean / {race_worst} max <= {max_racing} instructions)")
 PY

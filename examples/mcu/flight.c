@@ -8,6 +8,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <stdint.h>
 
 #include "bbmpc.h"
 
@@ -139,6 +140,91 @@ void flight_run(int estimation, FlightResult *result, FlightCost *cost) {
     }
     const float dx = p[0] - last[0], dy = p[1] - last[1];
     result->final_distance = dx * dx + dy * dy; /* squared; printed as such (no sqrtf) */
+}
+
+/* Six gates on a 3 m circle at 1.5 m, passed within 0.5 m, for 6 s (3,072 ticks: about
+ * a lap and a half at 4 m/s). The plant is the compensated flight's. */
+#define GATES 6
+#define RACE_TICKS 3072
+static const float gates[GATES][3] = {{3.0f, 0.0f, 1.5f},   {1.5f, 2.598076f, 1.5f},   {-1.5f, 2.598076f, 1.5f},
+                                      {-3.0f, 0.0f, 1.5f},  {-1.5f, -2.598076f, 1.5f}, {1.5f, -2.598076f, 1.5f}};
+
+void flight_race(FlightResult *result, FlightCost *cost, FlightCost *update_cost) {
+    static BbmpcController ctrl;
+    BbmpcConfig config;
+    *result = (FlightResult){.hash = 2166136261u};
+    *cost = (FlightCost){0};
+    *update_cost = (FlightCost){0};
+    int32_t s = bbmpc_config_default(&config);
+    config.attitude_rate_limit = 6.0f;
+    config.attitude_time_constant = 0.04f;
+    if (s == BBMPC_OK) s = bbmpc_controller_init(&ctrl, &vehicle, &config);
+    if (s != BBMPC_OK) {
+        result->status = s;
+        return;
+    }
+    const float h = config.dt / (float)SUBSTEPS, tau = 0.04f, rate = 6.0f, radius = 0.5f;
+    const float k = vehicle.drag_coefficient / vehicle.mass, g = vehicle.g;
+    const float x = h / tau;
+    const float lag = x * (1.0f - x / 2.0f * (1.0f - x / 3.0f * (1.0f - x / 4.0f)));
+    float p[3] = {3.0f, -3.0f, 1.5f}, v[3] = {0.0f, 0.0f, 0.0f};
+    float pitch = 0.0f, roll = 0.0f, speed = NAN;
+    int gate = 0;
+    uint32_t passed = 0;
+    for (int tick = 0; tick < RACE_TICKS; ++tick) {
+        const float *target = gates[gate], *next = gates[(gate + 1) % GATES];
+        BbmpcCommand cmd;
+        const uint32_t start = flight_clock();
+        s = bbmpc_controller_passing_speed(&ctrl, p, v, target, next, 0.0f, radius, 0.0f, speed, &speed);
+        const uint32_t chosen = flight_clock();
+        if (s == BBMPC_OK) s = bbmpc_controller_update(&ctrl, p, v, target, speed, 0.0f, &cmd);
+        const uint32_t end = flight_clock();
+        if (s != BBMPC_OK) {
+            result->status = s;
+            return;
+        }
+        cost_add(cost, flight_clock_elapsed(start, end), cmd.phase);
+        cost_add(update_cost, flight_clock_elapsed(chosen, end), cmd.phase);
+        const uint32_t words[8] = {bits(cmd.pitch), bits(cmd.roll),     bits(cmd.thrust),  bits(cmd.eta),
+                                   bits(speed),     cmd.phase,          cmd.critical_axis, cmd.iterations};
+        for (int i = 0; i < 8; ++i) result->hash = fnv1a(result->hash, words[i]);
+        if (tick % (RACE_TICKS / 8) == 0) {
+            uint32_t *sample = result->samples[tick / (RACE_TICKS / 8)];
+            sample[0] = words[0];
+            sample[1] = words[1];
+            sample[2] = bits(speed);
+            sample[3] = (uint32_t)gate;
+        }
+        for (int i = 0; i < SUBSTEPS; ++i) {
+            const float dp = clampf((cmd.pitch - pitch) * lag, -rate * h, rate * h);
+            const float dr = clampf((cmd.roll - roll) * lag, -rate * h, rate * h);
+            pitch += dp;
+            roll += dr;
+            const float f = cmd.thrust / vehicle.mass;
+            const float cr = plant_cos(roll);
+            const float a[3] = {f * cr * plant_sin(pitch) - k * v[0], f * plant_sin(roll) - k * v[1],
+                                f * cr * plant_cos(pitch) - g - k * v[2]};
+            for (int j = 0; j < 3; ++j) {
+                p[j] += h * v[j] + 0.5f * h * h * a[j];
+                v[j] += h * a[j];
+            }
+        }
+        /* Through the gate: within its radius (squared, no sqrtf), on to the next one, whose
+         * look-ahead starts afresh. */
+        const float dx = p[0] - target[0], dy = p[1] - target[1], dz = p[2] - target[2];
+        if (dx * dx + dy * dy + dz * dz <= radius * radius) {
+            gate = (gate + 1) % GATES;
+            speed = NAN;
+            passed += 1;
+        }
+    }
+    for (int j = 0; j < 3; ++j) {
+        result->final_position[j] = p[j];
+        result->hash = fnv1a(result->hash, bits(p[j]));
+        result->hash = fnv1a(result->hash, bits(v[j]));
+    }
+    result->hash = fnv1a(result->hash, passed);
+    result->final_distance = (float)passed; /* gates passed, for the report */
 }
 
 void flight_print(const char *name, const FlightResult *r) {

@@ -35,6 +35,12 @@ uint32_t flight_clock_elapsed(uint32_t start, uint32_t end);
 /* Flies the waypoint sequence; `estimation` switches the online estimator on. */
 void flight_run(int estimation, FlightResult *result, FlightCost *cost);
 
+/* Races `RACE_LAPS` laps through a ring of gates with the compensated controller: each tick
+ * the look-ahead chooses the passing speed (`bbmpc_controller_passing_speed`) and the update
+ * flies through the gate at it. `cost` counts each whole racing tick (look-ahead and update),
+ * `update_cost` the update alone. */
+void flight_race(FlightResult *result, FlightCost *cost, FlightCost *update_cost);
+
 /* Prints the lines both builds must agree on (prefix "bits"). */
 void flight_print(const char *name, const FlightResult *result);
 

@@ -123,13 +123,28 @@ int main(void) {
         stack[i] = (uint32_t)(call_sp - deepest_stack());
     }
 
+    /* The race: a look-ahead and an update per tick (the stack of either, the deeper). */
+    FlightResult race;
+    FlightCost race_cost, race_update;
+    painted = 0;
+    call_sp = UINTPTR_MAX;
+    flight_race(&race, &race_cost, &race_update);
+    const uint32_t race_stack = (uint32_t)(call_sp - deepest_stack());
+
     flight_print("compensated", &r[0]);
     flight_print("adaptive", &r[1]);
+    flight_print("racing", &race);
     printf("mcu: clock units per instruction %lu/10000, empty measurement %lu units\n", rounded(per_instr * 1e4),
            (unsigned long)overhead);
     report("compensated", &c[0], overhead, per_instr);
     report("adaptive", &c[1], overhead, per_instr);
+    /* A racing tick holds two clock readings' worth of measurement (look-ahead, update). */
+    report("racing tick (look-ahead + update)", &race_cost, overhead, per_instr);
+    report("racing update alone", &race_update, overhead, per_instr);
+    printf("mcu: racing: %lu gates passed in %lu ticks\n", rounded(race.final_distance),
+           (unsigned long)race_cost.updates);
     printf("mcu: stack used by one update %lu bytes compensated, %lu adaptive (deepest, below the caller's frame)\n",
            (unsigned long)stack[0], (unsigned long)stack[1]);
-    return r[0].status != 0 || r[1].status != 0;
+    printf("mcu: stack used by one racing tick %lu bytes\n", (unsigned long)race_stack);
+    return r[0].status != 0 || r[1].status != 0 || race.status != 0;
 }
