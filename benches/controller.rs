@@ -3,7 +3,8 @@
 //!
 //! `controller_update/flight/*` replays every tick of a forward maneuver (accelerate, rotate,
 //! brake, hold) and reports the time per tick averaged over the flight; the other
-//! `controller_update/*` benches time one accelerate-phase tick (the most expensive phase).
+//! `controller_update/*` benches time one accelerate-phase tick (the most expensive phase);
+//! `passing_speed/{cold,warm}/*` one racing look-ahead choice.
 
 use bbmpc_core::{
     min_effort_accel, min_effort_profile, plan_axis, propagate, AxisLosses, AxisModel, AxisProblem,
@@ -110,6 +111,38 @@ macro_rules! bench_float {
                     p[j] = s.position;
                     v[j] = s.velocity;
                 }
+            }
+            // The racing look-ahead's choice for a gate 3 m ahead at 2 m/s, the next gate
+            // off to the side: cold (no previous speed) and warm (last tick's speed).
+            let look = Controller::new(veh, cfg).unwrap();
+            let (pos, vel, gate, next) = (
+                [0.0 as $t, 0.0, 1.5],
+                [2.0 as $t, 0.3, 0.0],
+                [3.0 as $t, 0.5, 1.5],
+                [5.0 as $t, 3.0, 1.5],
+            );
+            let warm = look
+                .passing_speed(pos, vel, gate, next, 0.0, 0.5, 0.0, None)
+                .map(|r| r.speed)
+                .ok();
+            for (kind, previous) in [("cold", None), ("warm", warm)] {
+                c.bench_function(
+                    &format!("passing_speed/{}/{}/{}", kind, label, $name),
+                    |b| {
+                        b.iter(|| {
+                            look.passing_speed(
+                                black_box(pos),
+                                black_box(vel),
+                                gate,
+                                next,
+                                0.0,
+                                0.5,
+                                0.0,
+                                previous,
+                            )
+                        })
+                    },
+                );
             }
             c.bench_function(
                 &format!("controller_update/flight/{}/{}", label, $name),
