@@ -142,8 +142,8 @@ void flight_run(int estimation, FlightResult *result, FlightCost *cost) {
     result->final_distance = dx * dx + dy * dy; /* squared; printed as such (no sqrtf) */
 }
 
-/* Six gates on a 3 m circle at 1.5 m, passed within 0.5 m, for 6 s (3,072 ticks: about
- * a lap and a half at 4 m/s). The plant is the compensated flight's. */
+/* Six gates on a 3 m circle at 1.5 m, passed within 0.5 m, for 6 s (3,072 ticks: the
+ * flight passes each once). The plant is the compensated flight's, without the breeze. */
 #define GATES 6
 #define RACE_TICKS 3072
 static const float gates[GATES][3] = {{3.0f, 0.0f, 1.5f},   {1.5f, 2.598076f, 1.5f},   {-1.5f, 2.598076f, 1.5f},

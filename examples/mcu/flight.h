@@ -35,7 +35,7 @@ uint32_t flight_clock_elapsed(uint32_t start, uint32_t end);
 /* Flies the waypoint sequence; `estimation` switches the online estimator on. */
 void flight_run(int estimation, FlightResult *result, FlightCost *cost);
 
-/* Races `RACE_LAPS` laps through a ring of gates with the compensated controller: each tick
+/* Races for 3,072 ticks through a ring of six gates with the compensated controller: each tick
  * the look-ahead chooses the passing speed (`bbmpc_controller_passing_speed`) and the update
  * flies through the gate at it. `cost` counts each whole racing tick (look-ahead and update),
  * `update_cost` the update alone. */

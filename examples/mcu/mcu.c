@@ -138,7 +138,7 @@ int main(void) {
            (unsigned long)overhead);
     report("compensated", &c[0], overhead, per_instr);
     report("adaptive", &c[1], overhead, per_instr);
-    /* A racing tick holds two clock readings' worth of measurement (look-ahead, update). */
+    /* A racing tick's count includes the clock read between its two calls (~14 instructions). */
     report("racing tick (look-ahead + update)", &race_cost, overhead, per_instr);
     report("racing update alone", &race_update, overhead, per_instr);
     printf("mcu: racing: %lu gates passed in %lu ticks\n", rounded(race.final_distance),
