@@ -16,10 +16,16 @@
 //!    radius at `T₂` — otherwise the next gate is unreachable in the model and `s` is not a
 //!    choice either.
 //!
-//! The search is a fixed grid over `[0, 0.95·terminal speed]` refined by a golden-section
-//! search around the best grid point, and last tick's choice (if given) is kept unless beaten
-//! by [`HYSTERESIS`]: at most [`GRID`] + [`REFINE`] + 1 evaluations of two plans each. No
-//! allocation, no unbounded loop.
+//! The search, cold (no choice from the last tick): a fixed grid over `[0, 0.95·terminal
+//! speed]` refined by a golden-section search around the best grid point, [`GRID`] +
+//! [`REFINE`] evaluations of two plans each. Warm (last tick's choice given), the problem has
+//! moved by one tick and its optimum with it, so a golden-section search over one grid step
+//! either side of last tick's choice ([`LOCAL`] evaluations) finds it; a coarse grid
+//! ([`COARSE`] points) guards against another basin becoming the best. Last tick's choice is
+//! kept unless beaten by [`HYSTERESIS`]: [`COARSE`] + [`LOCAL`] + 1 evaluations, half
+//! the cold search, and the cold search on top when the warm one finds no speed that passes
+//! both gates (a narrow window can hide between coarse points). No allocation, no unbounded
+//! loop.
 //!
 //! ```
 //! use bbmpc_core::lookahead::{passing_speed, PassingProblem};
@@ -51,6 +57,10 @@ use crate::{c, max, Real};
 pub const GRID: u32 = 16;
 /// Golden-section steps around the best grid point.
 pub const REFINE: u32 = 16;
+/// Warm ticks: golden-section evaluations around last tick's choice.
+pub const LOCAL: u32 = 9;
+/// Warm ticks: points of the coarse grid over the whole range (the first 0, the last the top).
+pub const COARSE: u32 = 5;
 /// The top passing speed as a fraction of the critical axis' terminal speed (the
 /// controller caps its desired speed the same way).
 pub const TOP_SPEED_FRACTION: f64 = 0.95;
@@ -180,8 +190,21 @@ pub struct Passing<T> {
     /// False if no speed passes both gates within the radius in the model (the least bad
     /// one is returned).
     pub feasible: bool,
-    /// Candidates evaluated (≤ [`GRID`] + [`REFINE`] + 1).
+    /// Candidates evaluated: cold [`GRID`] + [`REFINE`]; warm [`COARSE`] + [`LOCAL`] + 1, and
+    /// the cold search's on top if the warm one finds no feasible speed.
     pub evaluations: u32,
+}
+
+impl<T: Real> Passing<T> {
+    fn from(best: Candidate<T>, evaluations: u32) -> Self {
+        Passing {
+            speed: best.speed,
+            time: best.time(),
+            passing_velocity: best.passing_velocity,
+            feasible: best.feasible,
+            evaluations,
+        }
+    }
 }
 
 /// The top passing speed of the critical axis of `models` for `to_gate` [m/s].
@@ -305,71 +328,114 @@ pub fn passing_speed<T: Real>(
     losses.x.validate()?;
     losses.y.validate()?;
     let top = top_speed(&problem.to_gate, models);
+    let eval = |s: T| candidate(problem, s, models, losses, solver);
+    let Some(prev) = problem.previous.filter(|v| v.is_finite()) else {
+        let best = cold_search(top, eval)?;
+        return Ok(Passing::from(best, GRID + REFINE));
+    };
+    let kept = eval(prev.clamp(T::zero(), top))?;
+    let mut best = warm_search(top, &kept, eval)?;
+    let mut evaluations = 1 + COARSE + LOCAL;
+    if !best.feasible {
+        // A narrow feasible window can hide between the coarse points: search it all.
+        best = cold_search(top, eval)?;
+        evaluations += GRID + REFINE;
+    }
+    if kept.feasible == best.feasible && kept.cost() <= best.cost() + c(HYSTERESIS) {
+        best = kept;
+    }
+    Ok(Passing::from(best, evaluations))
+}
+
+/// The cold search: the best of a [`GRID`]-point grid, refined by [`REFINE`] golden-section
+/// evaluations between its neighbours.
+fn cold_search<T: Real, F: Fn(T) -> Result<Candidate<T>> + Copy>(
+    top: T,
+    eval: F,
+) -> Result<Candidate<T>> {
     let step = top / c(f64::from(GRID - 1));
-    let mut best = candidate(problem, T::zero(), models, losses, solver)?;
+    let (best, best_i) = best_of_grid(top, GRID, eval)?;
+    let lo = (step * c(f64::from(best_i.saturating_sub(1)))).min(top);
+    let hi = (step * c(f64::from((best_i + 1).min(GRID - 1)))).min(top);
+    let refined = golden_section((lo, hi), REFINE, eval)?;
+    Ok(if refined.cost() < best.cost() {
+        refined
+    } else {
+        best
+    })
+}
+
+/// The warm search from last tick's choice `kept`: a [`COARSE`]-point grid, and [`LOCAL`]
+/// golden-section evaluations one cold grid step either side of `kept`, or around the coarse
+/// point that clearly beats it (another basin, or the only feasible speeds).
+fn warm_search<T: Real, F: Fn(T) -> Result<Candidate<T>> + Copy>(
+    top: T,
+    kept: &Candidate<T>,
+    eval: F,
+) -> Result<Candidate<T>> {
+    let (coarse, _) = best_of_grid(top, COARSE, eval)?;
+    let (centre, half) = if coarse.cost() < kept.cost() - c(HYSTERESIS) {
+        (coarse.speed, top / c(f64::from(COARSE - 1)))
+    } else {
+        (kept.speed, top / c(f64::from(GRID - 1)))
+    };
+    let bracket = ((centre - half).max(T::zero()), (centre + half).min(top));
+    let refined = golden_section(bracket, LOCAL, eval)?;
+    Ok(if refined.cost() < coarse.cost() {
+        refined
+    } else {
+        coarse
+    })
+}
+
+/// The best of `n` (≥ 2) evenly spaced speeds over `[0, top]`, and its index.
+fn best_of_grid<T: Real, F: Fn(T) -> Result<Candidate<T>>>(
+    top: T,
+    n: u32,
+    eval: F,
+) -> Result<(Candidate<T>, u32)> {
+    let step = top / c(f64::from(n - 1));
+    let mut best = eval(T::zero())?;
     let mut best_i = 0u32;
-    for i in 1..GRID {
+    for i in 1..n {
         // (`min`: in subnormal arithmetic `top / 15 · 15` can round above `top`.)
-        let cand = candidate(
-            problem,
-            (step * c(f64::from(i))).min(top),
-            models,
-            losses,
-            solver,
-        )?;
+        let cand = eval((step * c(f64::from(i))).min(top))?;
         if cand.cost() < best.cost() {
             best = cand;
             best_i = i;
         }
     }
-    // Golden section on the bracket of grid neighbours around the best point.
-    let lo_i = best_i.saturating_sub(1);
-    let hi_i = (best_i + 1).min(GRID - 1);
-    let (mut lo, mut hi) = (
-        (step * c(f64::from(lo_i))).min(top),
-        (step * c(f64::from(hi_i))).min(top),
-    );
+    Ok((best, best_i))
+}
+
+/// Golden-section search over `(lo, hi)` with `n` (≥ 2) evaluations: the better of the
+/// last two.
+fn golden_section<T: Real, F: Fn(T) -> Result<Candidate<T>>>(
+    (mut lo, mut hi): (T, T),
+    n: u32,
+    eval: F,
+) -> Result<Candidate<T>> {
     let r: T = c(0.618_033_988_749_894_9);
     let mut x1 = hi - r * (hi - lo);
     let mut x2 = lo + r * (hi - lo);
-    let mut c1 = candidate(problem, x1, models, losses, solver)?;
-    let mut c2 = candidate(problem, x2, models, losses, solver)?;
-    let mut evaluations = GRID + 2;
-    while evaluations < GRID + REFINE {
+    let mut c1 = eval(x1)?;
+    let mut c2 = eval(x2)?;
+    for _ in 2..n {
         if c1.cost() <= c2.cost() {
             hi = x2;
             x2 = x1;
             c2 = c1;
             x1 = hi - r * (hi - lo);
-            c1 = candidate(problem, x1, models, losses, solver)?;
+            c1 = eval(x1)?;
         } else {
             lo = x1;
             x1 = x2;
             c1 = c2;
             x2 = lo + r * (hi - lo);
-            c2 = candidate(problem, x2, models, losses, solver)?;
-        }
-        evaluations += 1;
-    }
-    for cand in [c1, c2] {
-        if cand.cost() < best.cost() {
-            best = cand;
+            c2 = eval(x2)?;
         }
     }
-    if let Some(prev) = problem.previous.filter(|v| v.is_finite()) {
-        let kept = candidate(problem, prev.clamp(T::zero(), top), models, losses, solver)?;
-        evaluations += 1;
-        if kept.feasible == best.feasible && kept.cost() <= best.cost() + c(HYSTERESIS) {
-            best = kept;
-        }
-    }
-    Ok(Passing {
-        speed: best.speed,
-        time: best.time(),
-        passing_velocity: best.passing_velocity,
-        feasible: best.feasible,
-        evaluations,
-    })
+    Ok(if c2.cost() < c1.cost() { c2 } else { c1 })
 }
 
 /// Samples of the path searched for a plane crossing by [`turn_crossing`].
@@ -639,7 +705,7 @@ mod tests {
                 best.time(),
                 best.speed
             );
-            assert!(chosen.evaluations <= GRID + REFINE + 1);
+            assert!(chosen.evaluations <= GRID + REFINE);
         }
     }
 
@@ -683,14 +749,77 @@ mod tests {
     fn last_ticks_choice_is_kept_unless_clearly_beaten() {
         let m = models();
         for p in problems() {
-            let fresh = passing_speed(&p, &m, &none(), &solver()).unwrap();
             let top = top_speed(&p.to_gate, &m);
             for prev in [0.0, 0.5 * top, top] {
-                let kept =
+                let warm =
                     passing_speed(&p.with_previous(Some(prev)), &m, &none(), &solver()).unwrap();
-                assert!(kept.time <= fresh.time + HYSTERESIS + 1e-12, "{p:?} {prev}");
-                assert_eq!(kept.feasible, fresh.feasible);
-                assert!(kept.speed == fresh.speed || kept.speed == prev);
+                let kept = evaluate(&p, prev, &m, &none(), &solver()).unwrap();
+                assert!(warm.evaluations <= COARSE + LOCAL + 1 + GRID + REFINE);
+                assert!(
+                    warm.time <= kept.time() + 1e-12 || !kept.feasible,
+                    "{p:?} {prev}"
+                );
+                if warm.speed != prev && warm.feasible == kept.feasible {
+                    assert!(warm.time < kept.time() - HYSTERESIS, "{p:?} {prev}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn warm_ticks_find_the_best_speed_from_any_start() {
+        // A few ticks from any start reach what the cold search (and brute force) finds: a
+        // start far from the best walks by at least a grid step a tick (the local bracket),
+        // or jumps to a coarse point that clearly beats it.
+        let m = models();
+        for p in problems() {
+            let best = brute(&p);
+            let top = top_speed(&p.to_gate, &m);
+            for start in [0.0, 0.5 * top, top] {
+                let mut speed = start;
+                let mut warm = None;
+                for _ in 0..6 {
+                    let w = passing_speed(&p.with_previous(Some(speed)), &m, &none(), &solver())
+                        .unwrap();
+                    speed = w.speed;
+                    warm = Some(w);
+                }
+                let warm = warm.unwrap();
+                assert_eq!(warm.feasible, best.feasible, "{p:?} from {start}");
+                // Within 1 % (and the hysteresis) of the best of 2,000 speeds.
+                assert!(
+                    warm.time <= best.time() * 1.01 + HYSTERESIS,
+                    "{p:?} from {start}: {} s at {} m/s, brute force {} s at {} m/s",
+                    warm.time,
+                    warm.speed,
+                    best.time(),
+                    best.speed
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn warm_ticks_keep_the_time_within_10_ms_of_a_cold_search_along_a_flight() {
+        // Fly each problem's first leg at its velocity, one 512 Hz tick at a time, choosing
+        // warm from the last tick: every tick's time within 10 ms of a cold search there.
+        let m = models();
+        let dt = 1.0 / 512.0;
+        for p in problems().step_by(3) {
+            let mut here = p;
+            let mut speed = None;
+            for _ in 0..256 {
+                let warm =
+                    passing_speed(&here.with_previous(speed), &m, &none(), &solver()).unwrap();
+                let cold = passing_speed(&here, &m, &none(), &solver()).unwrap();
+                assert_eq!(warm.feasible, cold.feasible, "{here:?}");
+                assert!(
+                    warm.time <= cold.time + 0.010,
+                    "{here:?}: {warm:?} vs {cold:?}"
+                );
+                speed = Some(warm.speed);
+                let step = PerAxis::new(here.velocity.x * dt, here.velocity.y * dt);
+                here.to_gate = PerAxis::new(here.to_gate.x - step.x, here.to_gate.y - step.y);
             }
         }
     }
