@@ -139,6 +139,25 @@ def test_json_round_trip(suite, capsys):
     assert len(got["flights"]) == 8
 
 
+def test_bounds_are_below_every_arrival_and_summarised(suite, capsys):
+    pytest.importorskip("casadi", reason="the [reference] extra (CasADi) is not installed")
+    bounded = dr.with_bounds(suite)
+    assert [f["seed"] for f in bounded.flights] == [f["seed"] for f in suite.flights]
+    for f in bounded.flights:
+        # The bound holds (2 ms for the discretisation) and is not trivially low.
+        assert 0.5 * f["arrival_time"] < f["arrival_bound"] <= f["arrival_time"] + 2e-3
+        assert f["arrival_bound_ratio"] == pytest.approx(f["arrival_time"] / f["arrival_bound"])
+    s = bounded.summary()
+    for kind in dr.CONTROLLERS:
+        ratios = [f["arrival_bound_ratio"] for f in bounded.of(kind)]
+        assert s[kind]["arrival_bound_ratio_median"] == pytest.approx(np.median(ratios))
+        assert s[kind]["arrival_bound_ratio_min"] == pytest.approx(min(ratios))
+    assert "arrival_bound_ratio_median" not in suite.summary()["pid"]  # only when bounded
+    assert cli.main(["directions", "-n", "1", "--bound", "--per-flight", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "arrival/bound p50" in out and "bound[s]" in out
+
+
 def test_other_loops_and_offmodel_plants_fly():
     for setup in (dr.Setup(loop="second", model="exact"), dr.Setup(offmodel=True, model="exact")):
         s = dr.run(setup, n=2)

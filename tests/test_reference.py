@@ -9,6 +9,7 @@ import bbmpc
 
 casadi = pytest.importorskip("casadi", reason="the [reference] extra (CasADi) is not installed")
 from bbmpc import reference as ref  # noqa: E402
+from bbmpc._bbmpc import propagate  # noqa: E402
 
 
 @pytest.mark.parametrize(
@@ -66,3 +67,83 @@ def test_min_snap_is_tilt_limited_and_tight():
     np.testing.assert_allclose(tr.position[-1], wps[-1], atol=1e-9)
     feasible = tr.meta["feasible"]
     assert feasible(tr.duration) and not feasible(0.99 * tr.duration)
+
+
+def _crossing(plan: bbmpc.AxisPlan, veh: bbmpc.Vehicle, level: float) -> float:
+    """When the rest-to-rest bang-bang plan first passes `level` (bisection in its braking)."""
+    a, k = veh.g * math.tan(veh.max_pitch), veh.drag_rate
+    p1, v1 = propagate(0.0, 0.0, a, k, plan.switch_time)
+    assert p1 < level
+    lo, hi = 0.0, plan.eta - plan.switch_time
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if propagate(p1, v1, -a, k, mid)[0] < level else (lo, mid)
+    return plan.switch_time + lo
+
+
+def test_arrival_bound_with_instantaneous_attitude_is_the_bang_bang_plans_crossing():
+    """Without an attitude loop and without overshoot, the fastest arrival within 5 cm is the
+    rest-to-rest plan onto the target itself, when it passes 5 cm short."""
+    veh = bbmpc.Vehicle(0.42, 0.56, math.radians(30))
+    plan = bbmpc.plan_axis(0.0, 0.0, 3.0, 0.0, veh, tolerance=1e-9)
+    b = ref.arrival_bound(veh, (0, 0, 1), (3, 0, 1), None, intervals=120)
+    assert b.duration == pytest.approx(_crossing(plan, veh, 2.95), abs=3e-3)
+    assert b.duration < plan.eta
+    assert np.linalg.norm(b.position[-1, :2] - [3, 0]) <= 0.05 + 1e-6  # stopped within it
+    assert np.all(b.position[:, 0] <= 3.0 + 1e-6)
+    assert np.all(np.abs(b.tilt) <= veh.max_pitch + 1e-6)
+
+
+def test_arrival_bound_grows_with_a_slower_loop_and_shrinks_with_overshoot():
+    veh = bbmpc.Vehicle(0.42, 0.56, math.radians(30))
+    start, target = (0.0, 0.0), (2.0, -2.5)
+    times = [
+        ref.arrival_bound(veh, start, target, t).duration
+        for t in (
+            None,
+            bbmpc.SecondOrderTransition(40.0, 0.8, 12.0),
+            bbmpc.SecondOrderTransition(15.0, 0.8, 6.0),
+            bbmpc.RateLimitedTransition(3.0, 0.05),
+        )
+    ]
+    assert times == sorted(times) and times[-1] > times[0] + 0.05
+    loop = bbmpc.RateLimitedTransition(6.0, 0.04)
+    coupled = bbmpc.RateLimitedTransition(6.0, 0.04, coupled=True)
+    assert (
+        ref.arrival_bound(veh, start, target, coupled).duration
+        >= ref.arrival_bound(veh, start, target, loop).duration - 1e-4
+    )  # one rotation of the tilt vector is slower than two independent ones
+    tight = ref.arrival_bound(veh, start, target, loop).duration
+    loose = ref.arrival_bound(veh, start, target, loop, overshoot=0.2).duration
+    assert loose < tight
+
+
+def test_no_simulated_flight_arrives_before_its_bound():
+    """The own simulator's default loop (first-order, rate-limited) and an off-model plant,
+    under the adaptive bang-bang controller and the integral PID: each flight arrives no
+    earlier than its bound with its own overshoot (the suite's `directions.arrival_bound`)."""
+    from bbmpc.experiments import directions as dr
+
+    for setup, seed in [(dr.Setup(), 3), (dr.Setup(), 9), (dr.Setup(offmodel=True), 4)]:
+        move = dr.draw(seed)
+        for kind in ("bangbang-adaptive", "pid"):
+            f = dr.fly(setup, kind, seed)
+            b = dr.arrival_bound(setup, move, f["overshoot_beyond"])
+            assert 0.5 < b <= f["arrival_time"] + 2e-3, (seed, kind, f["arrival_time"], b)
+
+
+def test_arrival_bound_refuses_bad_input():
+    veh = bbmpc.Vehicle(0.42, 0.56, math.radians(30))
+    for kwargs, match in [
+        (dict(tolerance=-0.1), "tolerance"),
+        (dict(overshoot=math.nan), "overshoot"),
+        (dict(transition="fast"), "transition"),
+        (dict(disturbance=(1.0,)), "disturbance"),
+        (dict(intervals=4), "intervals"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            ref.arrival_bound(veh, (0, 0), (2, 0), **kwargs)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="longer than the tolerance"):
+        ref.arrival_bound(veh, (0, 0), (0.03, 0))
+    with pytest.raises(ValueError, match="finite"):
+        ref.arrival_bound(veh, (0, 0), (math.inf, 0))

@@ -758,6 +758,11 @@ DIRECTIONS_COLUMNS: list[Column] = [
     ("arrives_no_later", "arrives no later", ">16.2f"),
 ]
 
+DIRECTIONS_BOUND_COLUMNS: list[Column] = [
+    ("arrival_bound_ratio_median", "arrival/bound p50", ">17.3f"),
+    ("arrival_bound_ratio_min", "min", ">6.3f"),
+]
+
 DIRECTIONS_FLIGHT_COLUMNS: list[Column] = [
     ("seed", "seed", ">5"),
     ("controller", "controller", "<18"),
@@ -865,6 +870,8 @@ def cmd_directions(a: argparse.Namespace) -> int:
         workers=a.workers,
         progress=lambda j: _progress(j, not a.quiet, total=n, desc="flights"),
     )
+    if a.bound:
+        suite = dr.with_bounds(suite, progress=lambda j: _progress(j, not a.quiet, desc="bounds"))
     if a.json:
         print(to_json(suite.as_json()))
         return 0
@@ -886,7 +893,7 @@ def cmd_directions(a: argparse.Namespace) -> int:
     blank = {"settles_no_later": nan, "settles_xy_no_later": nan, "arrives_no_later": nan}
     summaries = suite.summary()
     summary = [{"controller": k, **blank, **v} for k, v in summaries.items()]
-    emit(summary, columns=DIRECTIONS_COLUMNS)
+    emit(summary, columns=DIRECTIONS_COLUMNS + (DIRECTIONS_BOUND_COLUMNS if a.bound else []))
     for kind, row in summaries.items():
         if "later_by_along" in row:
             late = {part: int(row[f"later_by_{part}"]) for part in dr.PARTS}
@@ -898,7 +905,8 @@ def cmd_directions(a: argparse.Namespace) -> int:
     if a.per_flight:
         print()
         rows = [f | {"direction_deg": math.degrees(f["direction"])} for f in suite.flights]
-        emit(rows, columns=DIRECTIONS_FLIGHT_COLUMNS)
+        bound = [("arrival_bound", "bound[s]", ">8.3f")] if a.bound else []
+        emit(rows, columns=DIRECTIONS_FLIGHT_COLUMNS + bound)
     return 0
 
 
@@ -1245,6 +1253,12 @@ def build_parser() -> OneLineErrors:
         help="refine the PID for settle time now (own: ~10 s; Crazyflow ~25 min, RotorPy ~40 min)",
     )
     dp.add_argument("--per-flight", action="store_true", help="also print every flight")
+    dp.add_argument(
+        "--bound",
+        action="store_true",
+        help="also bound each arrival: the least any flight holding its altitude through the plant's "
+        "attitude loop, going no further past the target, could take (CasADi, ~1 s a flight)",
+    )
     dp.add_argument(
         "--record",
         nargs=2,

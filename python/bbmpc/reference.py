@@ -15,6 +15,10 @@ Minimum time, two models (``model=``):
   target. This is the "theoretical time optimum" the constant-altitude assumption departs from.
 
 Both go from rest to rest through optional intermediate waypoints, whose speed is free.
+
+:func:`arrival_bound` bounds what the arrival metric can show: the least time any
+constant-altitude flight with a given attitude loop takes to first come within the tolerance
+of its target, allowing a given overshoot.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from ._bbmpc import Vehicle
+from ._bbmpc import RateLimitedTransition, SecondOrderTransition, Vehicle
 
 
 class MissingExtra(ImportError):
@@ -245,6 +249,156 @@ def min_time(
         t_off,
         solve_time,
         {"legs": [float(sol.value(T[j])) for j in range(legs)]},
+    )
+
+
+STOP_LIMIT = 2.0
+"""[s] Longest stop :func:`arrival_bound` considers after the arrival."""
+
+
+def arrival_bound(
+    vehicle: Vehicle,
+    start: Sequence[float],
+    target: Sequence[float],
+    transition: RateLimitedTransition | SecondOrderTransition | None = None,
+    tolerance: float = 0.05,
+    overshoot: float = 0.0,
+    disturbance: Sequence[float] = (0.0, 0.0),
+    intervals: int = 80,
+) -> Trajectory:
+    """The least time [s] (``duration`` of the result) in which any flight from rest and level
+    at `start` first comes within `tolerance` [m] of `target` along the move — the arrival of
+    :func:`bbmpc.metrics.arrival_metrics` — when it holds its altitude (vertical force m·g, the
+    paper's premise), tilts through the attitude loop `transition`, and then stops within
+    `tolerance` of the target, at most `overshoot` [m] past it. A yardstick for the arrival
+    metric, which rewards overshoot: the bound with a flight's own overshoot is what any
+    flight that goes no further could do.
+
+    `transition`: ``None`` (instantaneous attitude, the simplified model), a
+    :class:`RateLimitedTransition` (first-order lag and rate limit) or a
+    :class:`SecondOrderTransition` (its natural frequency, damping and rate limit); coupled
+    ones bound the rate of the tilt vector's rotation instead of each axis'. The loop's tilt
+    command is within the vehicle's limits; its pure delay is left out, so the bound stays a
+    bound. Horizontal only: `start` and `target` are (x, y[, z]), z ignored; the heading is the
+    world frame's (pitch toward +x). ``meta["stop"]`` is when the stop ends; two phases of
+    `intervals` and `intervals` // 2 RK4 steps (direct multiple shooting, IPOPT)."""
+    ca = _casadi()
+    p0 = np.asarray(start, float)[:2]
+    p1 = np.asarray(target, float)[:2]
+    if p0.shape != (2,) or p1.shape != (2,) or not np.all(np.isfinite(np.r_[p0, p1])):
+        raise ValueError("start and target must be finite (x, y[, z]) positions")
+    length = float(np.linalg.norm(p1 - p0))
+    for name, v in (("tolerance", tolerance), ("overshoot", overshoot)):
+        if not (math.isfinite(v) and v >= 0):
+            raise ValueError(f"{name} must be >= 0 m, got {v}")
+    if not length > tolerance:
+        raise ValueError(f"the move ({length:.3g} m) must be longer than the tolerance ({tolerance:g} m)")
+    if len(disturbance) != 2 or not all(math.isfinite(x) for x in disturbance):
+        raise ValueError(f"disturbance must be two finite accelerations (x, y), got {disturbance!r}")
+    if intervals < 8:
+        raise ValueError("intervals must be >= 8")
+    if transition is not None and not isinstance(transition, (RateLimitedTransition, SecondOrderTransition)):
+        raise ValueError(
+            f"transition must be None, a RateLimitedTransition or a SecondOrderTransition, got {transition!r}"
+        )
+    k, g = vehicle.drag_rate, vehicle.g
+    dx, dy = (float(x) for x in disturbance)
+    limits = np.array([vehicle.max_pitch, vehicle.max_roll])
+    u = (p1 - p0) / length
+    across = np.array([-u[1], u[0]])
+    second = isinstance(transition, SecondOrderTransition)
+    rate = transition.max_rate if transition is not None else 0.0
+    tau = transition.time_constant if isinstance(transition, RateLimitedTransition) else 0.0
+    # State: position, velocity (relative to start), tilt (pitch, roll), and for a
+    # second-order loop the tilt rates. Control: the tilt itself (instantaneous), its rate
+    # (first-order), or the loop's command (second-order).
+    nx = 8 if second else 6
+    instantaneous = transition is None or (not second and rate <= 0 and tau <= 0)
+
+    def f(x: Any, c: Any) -> Any:
+        th, ph = (c[0], c[1]) if instantaneous else (x[4], x[5])
+        acc = ca.vertcat(g * ca.tan(th) - k * x[2] + dx, g * ca.tan(ph) / ca.cos(th) - k * x[3] + dy)
+        if instantaneous:
+            return ca.vertcat(x[2], x[3], acc, 0, 0)
+        if not second:
+            return ca.vertcat(x[2], x[3], acc, c[0], c[1])
+        wn, zeta = transition.natural_frequency, transition.damping  # type: ignore[union-attr]
+        rates = ca.vertcat(x[6], x[7])
+        return ca.vertcat(x[2], x[3], acc, rates, wn**2 * (c - x[4:6]) - 2 * zeta * wn * rates)
+
+    def limits_of(opti: Any, X: Any, C: Any) -> None:
+        if instantaneous:
+            opti.subject_to(opti.bounded(-limits[0], C[0, :], limits[0]))
+            opti.subject_to(opti.bounded(-limits[1], C[1, :], limits[1]))
+            return
+        if second:
+            opti.subject_to(opti.bounded(-limits[0], C[0, :], limits[0]))
+            opti.subject_to(opti.bounded(-limits[1], C[1, :], limits[1]))
+            w = X[6:8, :]
+        else:
+            # θ̇ = (θc − θ)/τ, rate-limited: the command within the limits keeps θ + τ·θ̇
+            # there (exact for the independent loops, a relaxation for the coupled one).
+            for i in range(2):
+                opti.subject_to(opti.bounded(-limits[i], X[4 + i, :-1] + tau * C[i, :], limits[i]))
+                opti.subject_to(opti.bounded(-limits[i], X[4 + i, :], limits[i]))
+            w = C
+        if rate > 0:
+            if transition.coupled:  # type: ignore[union-attr]
+                opti.subject_to(ca.sum1(w**2) <= rate**2)
+            else:
+                opti.subject_to(opti.bounded(-rate, w, rate))
+
+    opti = ca.Opti()
+    n, m = intervals, max(4, intervals // 2)
+    T, T2 = opti.variable(), opti.variable()
+    X, Y = opti.variable(nx, n + 1), opti.variable(nx, m + 1)
+    C, D = opti.variable(2, n), opti.variable(2, m)
+    for Z, W, dur, steps in ((X, C, T, n), (Y, D, T2, m)):
+        _shoot(opti, f, Z, W, dur, steps)
+        limits_of(opti, Z, W)
+        opti.subject_to(opti.bounded(-1.2, Z[4:6, :], 1.2))  # tan stays finite
+    opti.subject_to(X[:, 0] == 0)
+    opti.subject_to(Y[:, 0] == X[:, n])
+    rel = length - tolerance
+    opti.subject_to(ca.dot(X[0:2, n], u) == rel)
+    for i in range(m + 1):
+        opti.subject_to(ca.dot(Y[0:2, i], u) <= length + overshoot)
+    opti.subject_to(ca.dot(Y[0:2, m], u) >= rel)
+    opti.subject_to(opti.bounded(-tolerance, ca.dot(Y[0:2, m], across), tolerance))
+    opti.subject_to(Y[2:4, m] == 0)
+    opti.subject_to(opti.bounded(0.01, T, 60.0))
+    # The stop: short (from the speeds a 5 cm stop allows, well under a second), bounded so
+    # that its steps stay fine enough to check the overshoot between them.
+    opti.subject_to(opti.bounded(0.01, T2, STOP_LIMIT))
+    opti.minimize(T)
+    guess_t = max(0.3, 2.0 * math.sqrt(length / (g * math.tan(limits.min()))))
+    opti.set_initial(T, guess_t)
+    opti.set_initial(T2, 0.3 * guess_t)
+    gx = np.zeros((nx, n + 1))
+    gx[0:2] = np.outer(u * rel, np.linspace(0, 1, n + 1))
+    opti.set_initial(X, gx)
+    gy = np.zeros((nx, m + 1))
+    gy[0:2] = (u * rel)[:, None]
+    opti.set_initial(Y, gy)
+    sol, solve_time = _solve(opti, "arrival bound", 1e-9)
+    t1, t2 = float(sol.value(T)), float(sol.value(T2))
+    xs = np.hstack([np.atleast_2d(sol.value(X)), np.atleast_2d(sol.value(Y))[:, 1:]])
+    times = np.concatenate([np.linspace(0, t1, n + 1), t1 + np.linspace(0, t2, m + 1)[1:]])
+    if instantaneous:
+        cs = np.hstack([np.atleast_2d(sol.value(C)), np.atleast_2d(sol.value(D))])
+        tilt = np.column_stack([np.append(cs[0], cs[0, -1]), np.append(cs[1], cs[1, -1])])
+    else:
+        tilt = xs[4:6].T
+    z = float(np.asarray(start, float)[2]) if len(start) > 2 else 0.0
+    return Trajectory(
+        "arrival bound",
+        times,
+        np.column_stack([p0[0] + xs[0], p0[1] + xs[1], np.full(times.size, z)]),
+        np.column_stack([xs[2], xs[3], np.zeros(times.size)]),
+        tilt,
+        t1,
+        solve_time,
+        {"stop": t1 + t2, "tolerance": tolerance, "overshoot": overshoot},
     )
 
 

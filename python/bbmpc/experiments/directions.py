@@ -462,6 +462,63 @@ def plant_optimum_time(setup: Setup, move: Move) -> float:
     )
 
 
+ARRIVAL_TOLERANCE = 0.05
+"""[m] The arrival's tolerance along the move (:func:`bbmpc.metrics.arrival_metrics`)."""
+
+
+def horizontal_tolerance(move: Move, tolerance: float = ARRIVAL_TOLERANCE) -> float:
+    """The horizontal distance short of the target at which a flight whose altitude has
+    arrived counts as arrived along the 3-D move: `tolerance` · (3-D length / horizontal
+    length) — the most lenient, so that a horizontal bound stays a bound of the 3-D arrival."""
+    return tolerance * math.hypot(move.distance, move.climb) / move.distance
+
+
+def bound_model(setup: Setup, move: Move) -> tuple[Vehicle, Any, tuple[float, float]]:
+    """What :func:`arrival_bound` knows of `move`'s plant: the vehicle (as
+    :func:`plant_optimum_time`: the drawn mass and drag off-model), the attitude loop (the own
+    plant's law, off-model the drawn loop; RotorPy's and Crazyflow's identified one) and the
+    wind's acceleration k·w."""
+    nominal = _nominal_vehicle(setup)
+    if setup.sim == "own":
+        plant = own_plant(setup, move)
+        mass = plant.plant_mass if plant.plant_mass is not None else nominal.mass
+        drag = plant.plant_drag if plant.plant_drag is not None else nominal.drag_coefficient
+        veh = Vehicle(mass, drag, max_pitch=nominal.max_pitch, max_roll=nominal.max_roll, g=nominal.g)
+        loop, wind = loop_law(plant), plant.wind
+    elif setup.sim == "rotorpy":
+        from . import rotorpy as rc
+
+        veh, (_, loop), wind = nominal, rc.generic_model("hummingbird", 30.0), setup.wind_of(move)
+    else:
+        from .. import crazyflow_sim as cs
+
+        veh, loop, wind = nominal, cs.identified().transition(), setup.wind_of(move)
+    k = veh.drag_rate
+    return veh, loop, (k * wind[0], k * wind[1])
+
+
+def arrival_bound(setup: Setup, move: Move, overshoot: float = 0.0) -> float:
+    """The least arrival [s] of any flight of `move` that holds its altitude, tilts through
+    the plant's attitude loop and goes no further than `overshoot` [m] past the target
+    (:func:`bbmpc.reference.arrival_bound` on :func:`bound_model`, the horizontal tolerance of
+    :func:`horizontal_tolerance`; latency, noise and the loop's delay left out). Needs CasADi."""
+    from ..reference import arrival_bound as bound
+
+    veh, loop, disturbance = bound_model(setup, move)
+    tol = horizontal_tolerance(move)
+    return bound(veh, START, move.target, loop, tol, max(0.0, overshoot), disturbance).duration
+
+
+def with_bounds(suite: Suite, progress: Callable[[Iterable[Any]], Iterable[Any]] = lambda x: x) -> Suite:
+    """`suite` with each flight's ``arrival_bound`` (its own overshoot past the target
+    allowed) and ``arrival_bound_ratio`` (arrival / bound), one CasADi solve a flight."""
+    flights = []
+    for f in progress(suite.flights):
+        b = arrival_bound(suite.setup, draw(f["seed"]), f["overshoot_beyond"])
+        flights.append(f | {"arrival_bound": b, "arrival_bound_ratio": f["arrival_time"] / b})
+    return replace(suite, flights=flights)
+
+
 def fly(setup: Setup, kind: str, seed: int, gains: PidGains | None = None) -> dict[str, Any]:
     """One evaluation flight: its move and metrics (the ratios to the PID come in :class:`Suite`)."""
     return flight_metrics(setup, kind, seed, fly_record(setup, kind, draw(seed), gains))
@@ -540,7 +597,8 @@ class Suite:
 
     def summary(self, reference: str = "pid") -> dict[str, dict[str, float]]:
         """Per controller: the median and worst (largest, over the finite values) of every
-        metric and ratio, the mean of each ratio to `reference` (``<ratio>_mean``), the
+        metric and ratio (with :func:`with_bounds`, the arrival's ratio to its bound too, and
+        its least, ``arrival_bound_ratio_min``), the mean of each ratio to `reference` (``<ratio>_mean``), the
         flights that never arrive or settle, the share that settles (3-D, and horizontally)
         and that arrives no later than `reference` (a flight settling where the reference never
         does counts; one never settling does not), and of the late settles how many each part
@@ -556,6 +614,7 @@ class Suite:
             "arrival_optimum_ratio",
             "settle_optimum_ratio",
             *RATIOS.values(),
+            *(("arrival_bound_ratio",) if all("arrival_bound_ratio" in f for f in self.flights) else ()),
         )
         for kind in dict.fromkeys(f["controller"] for f in self.flights):
             fs = self.of(kind)
@@ -565,6 +624,8 @@ class Suite:
                 row[f"{k}_max"] = _max(f[k] for f in fs)
             for k in RATIOS.values():
                 row[f"{k}_mean"] = _mean(f[k] for f in fs)
+            if "arrival_bound_ratio_median" in row:
+                row["arrival_bound_ratio_min"] = -_max(-f["arrival_bound_ratio"] for f in fs)
             row["never_arrived"] = float(sum(not math.isfinite(f["arrival_time"]) for f in fs))
             row["never_settled"] = float(sum(not math.isfinite(f["settle_time"]) for f in fs))
             if kind != reference:
