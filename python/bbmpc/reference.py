@@ -268,11 +268,14 @@ def arrival_bound(
 ) -> Trajectory:
     """The least time [s] (``duration`` of the result) in which any flight from rest and level
     at `start` first comes within `tolerance` [m] of `target` along the move — the arrival of
-    :func:`bbmpc.metrics.arrival_metrics` — when it holds its altitude (vertical force m·g, the
-    paper's premise), tilts through the attitude loop `transition`, and then stops within
-    `tolerance` of the target, at most `overshoot` [m] past it. A yardstick for the arrival
-    metric, which rewards overshoot: the bound with a flight's own overshoot is what any
-    flight that goes no further could do.
+    :func:`bbmpc.metrics.arrival_metrics` — and within `tolerance` across it, when it holds its
+    altitude (vertical force m·g, the paper's premise), tilts through the attitude loop
+    `transition`, and then stops within `tolerance` of the target, at most `overshoot` [m] past
+    it. A yardstick for the arrival metric, which rewards overshoot: the bound with a flight's
+    own overshoot is what any flight that goes no further could do. (The metric looks along
+    the move only; without the condition across it the bound would fly both axes at full tilt
+    along a diagonal and sort out the cross-track error after the arrival, which no flight
+    that is steered to its target does.)
 
     `transition`: ``None`` (instantaneous attitude, the simplified model), a
     :class:`RateLimitedTransition` (first-order lag and rate limit) or a
@@ -361,6 +364,7 @@ def arrival_bound(
     opti.subject_to(Y[:, 0] == X[:, n])
     rel = length - tolerance
     opti.subject_to(ca.dot(X[0:2, n], u) == rel)
+    opti.subject_to(opti.bounded(-tolerance, ca.dot(X[0:2, n], across), tolerance))
     for i in range(m + 1):
         opti.subject_to(ca.dot(Y[0:2, i], u) <= length + overshoot)
     opti.subject_to(ca.dot(Y[0:2, m], u) >= rel)

@@ -84,7 +84,7 @@ pub struct PassingProblem<T> {
     pub radius: T,
     /// The speed chosen on the previous tick for this gate, if any: kept unless another is
     /// faster by more than [`HYSTERESIS`] (two speeds of almost the same time would otherwise
-    /// alternate from tick to tick).
+    /// alternate from tick to tick), and the warm search starts from it (module docs).
     pub previous: Option<T>,
 }
 
@@ -196,7 +196,7 @@ pub struct Passing<T> {
 }
 
 impl<T: Real> Passing<T> {
-    fn from(best: Candidate<T>, evaluations: u32) -> Self {
+    fn chosen(best: Candidate<T>, evaluations: u32) -> Self {
         Passing {
             speed: best.speed,
             time: best.time(),
@@ -331,7 +331,7 @@ pub fn passing_speed<T: Real>(
     let eval = |s: T| candidate(problem, s, models, losses, solver);
     let Some(prev) = problem.previous.filter(|v| v.is_finite()) else {
         let best = cold_search(top, eval)?;
-        return Ok(Passing::from(best, GRID + REFINE));
+        return Ok(Passing::chosen(best, GRID + REFINE));
     };
     let kept = eval(prev.clamp(T::zero(), top))?;
     let mut best = warm_search(top, &kept, eval)?;
@@ -344,7 +344,7 @@ pub fn passing_speed<T: Real>(
     if kept.feasible == best.feasible && kept.cost() <= best.cost() + c(HYSTERESIS) {
         best = kept;
     }
-    Ok(Passing::from(best, evaluations))
+    Ok(Passing::chosen(best, evaluations))
 }
 
 /// The cold search: the best of a [`GRID`]-point grid, refined by [`REFINE`] golden-section

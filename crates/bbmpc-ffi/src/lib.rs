@@ -409,8 +409,9 @@ unsafe fn update(
 /// `bbmpc_controller_update` as `target_speed`): the speed that minimises this leg's and the
 /// next leg's predicted time to `next_gate` (desired speed `next_speed` there, 0 = stop),
 /// passing both within `radius` [m]. `previous` is the value this returned on the last tick
-/// for the same gate (kept unless another saves 10 ms), or NaN for none. Writes `out_speed`
-/// only on success; reads the controller, changes nothing.
+/// for the same gate (kept unless another saves 10 ms; the search starts from it, half the
+/// work of a search without it), or NaN for none. Writes `out_speed` only on success; reads
+/// the controller, changes nothing.
 ///
 /// # Safety
 /// Pointers must be NULL or valid (3 floats each; one float for `out_speed`).

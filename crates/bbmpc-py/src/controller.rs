@@ -206,7 +206,8 @@ impl Controller {
     /// the desired speed [m/s] to pass as `update`'s `target_speed` that minimises this leg's
     /// and the next leg's predicted time to `next_gate` (desired speed `next_speed` there,
     /// 0 = stop), passing both within `radius` [m]; `previous` (last tick's speed for this
-    /// gate) is kept unless another saves more than 10 ms. Returns {"speed": m/s, "time": s (both
+    /// gate) is kept unless another saves more than 10 ms, and the search starts from it (half
+    /// the work of a search without it). Returns {"speed": m/s, "time": s (both
     /// legs), "passing_velocity": (x, y) m/s in the heading frame, "feasible": bool,
     /// "evaluations": int}. Changes nothing.
     #[pyo3(signature = (position, velocity, gate, next_gate, next_speed=0.0, radius=0.5, yaw=0.0, previous=None))]
