@@ -1,7 +1,7 @@
 //! Arbitrary bytes → one look-ahead choice; any panic, a non-finite or out-of-range speed, or
-//! more evaluations than the bound is a finding.
+//! more evaluations than the search's bound is a finding.
 #![no_main]
-use bbmpc_core::lookahead::{passing_speed, top_speed, PassingProblem, GRID, REFINE};
+use bbmpc_core::lookahead::{passing_speed, top_speed, PassingProblem, COARSE, GRID, LOCAL, REFINE};
 use bbmpc_core::{AxisLosses, AxisModel, LinearLoss, PerAxis, Solver};
 use libfuzzer_sys::fuzz_target;
 
@@ -27,6 +27,13 @@ fuzz_target!(|data: &[u8]| {
         let top = top_speed(&problem.to_gate, &models);
         assert!(p.speed.is_finite() && p.speed >= 0.0 && p.speed <= top * (1.0 + 1e-9));
         assert!(p.time.is_finite() && p.time >= 0.0);
-        assert!(p.evaluations <= GRID + REFINE + 1);
+        // Cold: the grid and its refinement; warm: last tick's speed, the coarse grid and the
+        // local refinement, and the cold search on top where that finds nothing feasible.
+        let bound = if problem.previous.is_some_and(|v| v.is_finite()) {
+            1 + COARSE + LOCAL + GRID + REFINE
+        } else {
+            GRID + REFINE
+        };
+        assert!(p.evaluations <= bound);
     }
 });
