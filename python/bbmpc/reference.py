@@ -330,13 +330,12 @@ def arrival_bound(
         return ca.vertcat(x[2], x[3], acc, rates, wn**2 * (c - x[4:6]) - 2 * zeta * wn * rates)
 
     def limits_of(opti: Any, X: Any, C: Any) -> None:
-        if instantaneous:
-            opti.subject_to(opti.bounded(-limits[0], C[0, :], limits[0]))
-            opti.subject_to(opti.bounded(-limits[1], C[1, :], limits[1]))
-            return
-        if second:
-            opti.subject_to(opti.bounded(-limits[0], C[0, :], limits[0]))
-            opti.subject_to(opti.bounded(-limits[1], C[1, :], limits[1]))
+        if instantaneous or second:
+            # The control is the tilt, or the loop's command: within the limits.
+            for i in range(2):
+                opti.subject_to(opti.bounded(-limits[i], C[i, :], limits[i]))
+            if instantaneous:
+                return
             w = X[6:8, :]
         else:
             # θ̇ = (θc − θ)/τ, rate-limited: the command within the limits keeps θ + τ·θ̇

@@ -437,6 +437,19 @@ def _nominal_vehicle(setup: Setup) -> Vehicle:
     return cs.identified().vehicle(math.radians(30.0), g=9.81)
 
 
+def plant_vehicle(setup: Setup, move: Move) -> tuple[Vehicle, tuple[float, float, float]]:
+    """The vehicle and wind [m/s] of `move`'s plant: off-model the drawn mass and drag, else
+    the nominal or identified vehicle (:func:`_nominal_vehicle`); the flight's wind."""
+    nominal = _nominal_vehicle(setup)
+    if setup.sim == "own" and setup.offmodel:
+        plant = own_plant(setup, move)
+        mass = plant.plant_mass if plant.plant_mass is not None else nominal.mass
+        drag = plant.plant_drag if plant.plant_drag is not None else nominal.drag_coefficient
+        veh = Vehicle(mass, drag, max_pitch=nominal.max_pitch, max_roll=nominal.max_roll, g=nominal.g)
+        return veh, plant.wind
+    return nominal, setup.wind_of(move)
+
+
 def plant_optimum_time(setup: Setup, move: Move) -> float:
     """The bang-bang optimum of the move on the flight's own plant [s]: each horizontal axis'
     plan from rest to rest (Eq. 3–5: instantaneous attitude, constant altitude) under the
@@ -445,15 +458,7 @@ def plant_optimum_time(setup: Setup, move: Move) -> float:
     knew the plant could do at best horizontally; it leaves out the attitude loop, the latency
     and the altitude change, so flights take longer (a settle within 5 cm can come a little
     sooner: the stop may end inside the tolerance)."""
-    nominal = _nominal_vehicle(setup)
-    if setup.sim == "own" and setup.offmodel:
-        plant = own_plant(setup, move)
-        mass = plant.plant_mass if plant.plant_mass is not None else nominal.mass
-        drag = plant.plant_drag if plant.plant_drag is not None else nominal.drag_coefficient
-        veh = Vehicle(mass, drag, max_pitch=nominal.max_pitch, max_roll=nominal.max_roll, g=nominal.g)
-        wind = plant.wind
-    else:
-        veh, wind = nominal, setup.wind_of(move)
+    veh, wind = plant_vehicle(setup, move)
     k = veh.drag_rate
     e = (move.target[0] - START[0], move.target[1] - START[1])
     return max(
@@ -474,25 +479,21 @@ def horizontal_tolerance(move: Move, tolerance: float = ARRIVAL_TOLERANCE) -> fl
 
 
 def bound_model(setup: Setup, move: Move) -> tuple[Vehicle, Any, tuple[float, float]]:
-    """What :func:`arrival_bound` knows of `move`'s plant: the vehicle (as
-    :func:`plant_optimum_time`: the drawn mass and drag off-model), the attitude loop (the own
+    """What :func:`arrival_bound` knows of `move`'s plant: the vehicle (:func:`plant_vehicle`:
+    the drawn mass and drag off-model), the attitude loop (the own
     plant's law, off-model the drawn loop; RotorPy's and Crazyflow's identified one) and the
     wind's acceleration k·w."""
-    nominal = _nominal_vehicle(setup)
+    veh, wind = plant_vehicle(setup, move)
     if setup.sim == "own":
-        plant = own_plant(setup, move)
-        mass = plant.plant_mass if plant.plant_mass is not None else nominal.mass
-        drag = plant.plant_drag if plant.plant_drag is not None else nominal.drag_coefficient
-        veh = Vehicle(mass, drag, max_pitch=nominal.max_pitch, max_roll=nominal.max_roll, g=nominal.g)
-        loop, wind = loop_law(plant), plant.wind
+        loop = loop_law(own_plant(setup, move))
     elif setup.sim == "rotorpy":
         from . import rotorpy as rc
 
-        veh, (_, loop), wind = nominal, rc.generic_model("hummingbird", 30.0), setup.wind_of(move)
+        loop = rc.generic_model("hummingbird", 30.0)[1]
     else:
         from .. import crazyflow_sim as cs
 
-        veh, loop, wind = nominal, cs.identified().transition(), setup.wind_of(move)
+        loop = cs.identified().transition()
     k = veh.drag_rate
     return veh, loop, (k * wind[0], k * wind[1])
 
