@@ -139,6 +139,17 @@ pub struct Estimates<T> {
     pub updates: u32,
 }
 
+/// The part of [`Estimates`] a control tick uses (see [`Estimator::tick_estimates`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct TickEstimates<T> {
+    pub disturbance: [T; 2],
+    pub drag_rate: T,
+    pub vertical_disturbance: T,
+    /// The variance of `vertical_disturbance` [m²/s⁴].
+    pub vertical_variance: T,
+    pub attitude_delay: T,
+}
+
 /// A transient the attitude model may get wrong: the expected attitude lags its command by
 /// more than this [rad], or jumps by more than this in one tick (instantaneous model). Noisy
 /// commands (a few hundredths of a radian) are not transients; flips (0.5–1 rad) are.
@@ -277,6 +288,19 @@ impl<T: Real> Estimator<T> {
             hover_thrust: self.hover_thrust(),
             attitude_delay: self.delay.delay(),
             updates: self.updates,
+        }
+    }
+
+    /// What a control tick plans with: [`Estimator::estimates`] without the standard
+    /// deviations, whose square roots are software on a Cortex-M4F (libm's `sqrtf`, ~100
+    /// instructions each, three a tick), and with the vertical error's variance instead.
+    pub(crate) fn tick_estimates(&self) -> TickEstimates<T> {
+        TickEstimates {
+            disturbance: [self.x[2], self.x[3]],
+            drag_rate: self.x[4],
+            vertical_disturbance: self.z[1],
+            vertical_variance: self.pz[(1, 1)],
+            attitude_delay: self.delay.delay(),
         }
     }
 

@@ -15,7 +15,7 @@ pub use state::Phase;
 
 use crate::axis::{AxisId, PerAxis};
 use crate::error::{bounded, finite, Error, Result};
-use crate::estimator::{Estimates, Estimator};
+use crate::estimator::{Estimates, Estimator, TickEstimates};
 use crate::lookahead::{passing_speed, Passing, PassingProblem};
 use crate::plan::{AxisModel, PlanStatus};
 use crate::prediction::{propagate, AxisState};
@@ -103,7 +103,7 @@ impl<T: Real> Estimators<T> {
         velocity: [T; 3],
         attitude: Option<[T; 2]>,
         dt: T,
-    ) -> Estimates<T> {
+    ) -> TickEstimates<T> {
         let (active, spare) = if self.second_active {
             (&self.second, &mut self.first)
         } else {
@@ -114,7 +114,7 @@ impl<T: Real> Estimators<T> {
             // Numerically lost (never seen): the last good belief, from the active one.
             *spare = *active;
         }
-        spare.estimates()
+        spare.tick_estimates()
     }
 
     /// Makes the spare the active estimator and returns it.
@@ -137,8 +137,8 @@ struct Belief<T> {
     drag_rate: T,
     /// The estimated vertical acceleration error d_z [m/s²] (None without estimation).
     vertical: Option<T>,
-    /// Its standard deviation [m/s²] (0 without estimation).
-    vertical_std: T,
+    /// Its variance [m²/s⁴] (0 without estimation).
+    vertical_variance: T,
     /// The attitude loop's learnt delay beyond the model [s], predicted across like latency.
     delay: T,
 }
@@ -390,7 +390,12 @@ impl<T: Real> Controller<T> {
         validate_inputs(&position, &velocity, &gate, T::zero())?;
         let yaw = bounded("yaw", yaw, c(MAX_YAW), "|yaw| <= 1e3 rad")?;
         let heading = self.state.heading.at(yaw);
-        let belief = self.belief(self.estimates(), &heading);
+        let estimates = self
+            .config
+            .estimator
+            .enabled
+            .then(|| self.estimator.active().tick_estimates());
+        let belief = self.belief(estimates, &heading);
         let models = PerAxis::from_fn(|axis| self.axis_model(axis, T::one(), T::one(), &belief));
         Ok((heading, models))
     }
@@ -535,13 +540,13 @@ impl<T: Real> Controller<T> {
     }
 
     /// The estimates in the heading frame, or the vehicle's model without estimation.
-    fn belief(&self, estimates: Option<Estimates<T>>, heading: &Heading<T>) -> Belief<T> {
+    fn belief(&self, estimates: Option<TickEstimates<T>>, heading: &Heading<T>) -> Belief<T> {
         let Some(est) = estimates else {
             return Belief {
                 disturbance: PerAxis::splat(T::zero()),
                 drag_rate: self.vehicle.drag_rate(),
                 vertical: None,
-                vertical_std: T::zero(),
+                vertical_variance: T::zero(),
                 delay: T::zero(),
             };
         };
@@ -550,7 +555,7 @@ impl<T: Real> Controller<T> {
             disturbance: PerAxis::new(dx, dy),
             drag_rate: est.drag_rate,
             vertical: Some(est.vertical_disturbance),
-            vertical_std: est.vertical_disturbance_std,
+            vertical_variance: est.vertical_variance,
             delay: est.attitude_delay,
         }
     }
@@ -598,7 +603,7 @@ impl<T: Real> Controller<T> {
                     let dt = self.config.dt;
                     st.vertical_trim = st.vertical_trim
                         + (-dz - st.vertical_trim) * (dt / (c::<T>(TRIM_TIME) + dt));
-                    if st.phase == Phase::Hold && belief.vertical_std <= c(TRIM_MAX_STD) {
+                    if st.phase == Phase::Hold && belief.vertical_variance <= c(TRIM_MAX_STD * TRIM_MAX_STD) {
                         (Vertical::Trimmed, st.vertical_trim)
                     } else {
                         (Vertical::Pd, T::zero())
