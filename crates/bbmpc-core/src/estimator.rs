@@ -360,8 +360,18 @@ impl<T: Real> Estimator<T> {
             self.delay.observe(!learning, self.attitude, measured, dt);
         }
         // One sum instead of 36 tests: a NaN or an infinity anywhere makes it non-finite
-        // (an overflow of finite entries too, which no bounded estimate reaches).
-        let total = self.x.sum() + self.p.sum() + self.z.sum() + self.pz.sum() + self.delay.delay();
+        // (an overflow of finite entries too, which no bounded estimate reaches). Summed over
+        // the contiguous storage, in nalgebra's (column-major) order: its `sum()` walks a
+        // strided iterator, ~300 Cortex-M4F instructions a tick for these 36 numbers.
+        let total = [
+            self.x.as_slice(),
+            self.p.as_slice(),
+            self.z.as_slice(),
+            self.pz.as_slice(),
+        ]
+        .iter()
+        .fold(T::zero(), |acc, part| part.iter().fold(acc, |a, &v| a + v))
+            + self.delay.delay();
         total.is_finite()
     }
 
