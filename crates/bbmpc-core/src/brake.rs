@@ -76,7 +76,7 @@ fn brake_checked<T: Real>(
         // its target at 3 m/s drift 2 m on in RotorPy's wind.)
         let stop = time_to_speed(-u, T::zero(), -(a_max + dn), k).unwrap_or(T::zero());
         let back = braking_distance(-u, T::zero(), a_max + dn, k).unwrap_or(T::zero()) + d;
-        let eta = stop + (c::<T>(2.0) * back / a_max).sqrt();
+        let eta = stop + (c::<T>(2.0) * back / a_max).sqrt_native();
         return Ok(done(-a_max, eta, false, 0));
     }
     if u <= vd {

@@ -282,9 +282,9 @@ impl<T: Real> Estimator<T> {
         Estimates {
             disturbance: [self.x[2], self.x[3]],
             drag_rate: self.x[4],
-            disturbance_std: [self.p[(2, 2)].sqrt(), self.p[(3, 3)].sqrt()],
+            disturbance_std: [self.p[(2, 2)].sqrt_native(), self.p[(3, 3)].sqrt_native()],
             vertical_disturbance: self.z[1],
-            vertical_disturbance_std: self.pz[(1, 1)].sqrt(),
+            vertical_disturbance_std: self.pz[(1, 1)].sqrt_native(),
             hover_thrust: self.hover_thrust(),
             attitude_delay: self.delay.delay(),
             updates: self.updates,

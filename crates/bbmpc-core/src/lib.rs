@@ -44,6 +44,7 @@ pub mod brake;
 pub mod controller;
 pub mod error;
 pub mod estimator;
+mod f32_math;
 pub mod lookahead;
 pub mod min_effort;
 pub mod plan;
@@ -77,7 +78,9 @@ pub use vehicle::Vehicle;
 /// The trigonometry of the control path goes through the `*_native` methods, computed in the
 /// type's own precision: for `f64` they are libm's (the host's numbers), for `f32` single-
 /// precision kernels ([`trig`](crate::trig)), because libm's `f32` functions compute in
-/// double precision, which a single-precision FPU (Cortex-M4F) does in software.
+/// double precision, which a single-precision FPU (Cortex-M4F) does in software; likewise
+/// √x, eˣ − 1 and ln(1 + x) ([`f32_math`](crate::f32_math): libm's are integer arithmetic or
+/// full-range C-library care, 2–4× the instructions).
 pub trait Real: nalgebra::RealField + Copy {
     /// (sin x, cos x).
     fn sin_cos_native(self) -> (Self, Self);
@@ -85,6 +88,12 @@ pub trait Real: nalgebra::RealField + Copy {
     fn cos_native(self) -> Self;
     /// tan x.
     fn tan_native(self) -> Self;
+    /// √x.
+    fn sqrt_native(self) -> Self;
+    /// eˣ − 1.
+    fn exp_m1_native(self) -> Self;
+    /// ln(1 + x).
+    fn ln_1p_native(self) -> Self;
 }
 
 impl Real for f64 {
@@ -100,6 +109,18 @@ impl Real for f64 {
     fn tan_native(self) -> f64 {
         nalgebra::ComplexField::tan(self)
     }
+    #[inline]
+    fn sqrt_native(self) -> f64 {
+        nalgebra::ComplexField::sqrt(self)
+    }
+    #[inline]
+    fn exp_m1_native(self) -> f64 {
+        nalgebra::ComplexField::exp_m1(self)
+    }
+    #[inline]
+    fn ln_1p_native(self) -> f64 {
+        nalgebra::ComplexField::ln_1p(self)
+    }
 }
 
 impl Real for f32 {
@@ -114,6 +135,18 @@ impl Real for f32 {
     #[inline]
     fn tan_native(self) -> f32 {
         trig::tan(self)
+    }
+    #[inline]
+    fn sqrt_native(self) -> f32 {
+        f32_math::sqrt(self)
+    }
+    #[inline]
+    fn exp_m1_native(self) -> f32 {
+        f32_math::exp_m1(self)
+    }
+    #[inline]
+    fn ln_1p_native(self) -> f32 {
+        f32_math::ln_1p(self)
     }
 }
 

@@ -642,7 +642,7 @@ pub fn turn_crossing<T: Real, F: Fn(AxisId, T, T) -> T>(
         d[1] - p.to_gate[1],
         d[2] - p.to_gate[2],
     );
-    let offset = (dx * dx + dy * dy + dz * dz).sqrt();
+    let offset = (dx * dx + dy * dy + dz * dz).sqrt_native();
     finite("turn_crossing", offset).map(Some)
 }
 

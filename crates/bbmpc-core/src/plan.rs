@@ -454,7 +454,8 @@ impl<T: Real> Move<T> {
     fn bracket_switch(&self, t_lo: T, f_lo: T) -> Result<(Bracket<T>, u32)> {
         let mut lo = t_lo;
         let mut f_lo_b = f_lo;
-        let mut span = ((self.d / self.a).sqrt() * c(1.5) + self.u.abs() / self.a).max(c(1e-3));
+        let mut span =
+            ((self.d / self.a).sqrt_native() * c(1.5) + self.u.abs() / self.a).max(c(1e-3));
         let mut hi = t_lo + span;
         let mut doublings = 0;
         loop {

@@ -38,7 +38,7 @@ fn e1<T: Real>(z: T) -> T {
     if z == T::zero() {
         T::one()
     } else {
-        -(-z).exp_m1() / z
+        -(-z).exp_m1_native() / z
     }
 }
 
@@ -67,7 +67,7 @@ fn e2<T: Real>(z: T) -> T {
         }
         acc
     } else {
-        (z + (-z).exp_m1()) / (z * z)
+        (z + (-z).exp_m1_native()) / (z * z)
     }
 }
 
@@ -130,7 +130,7 @@ impl<T: Real> Propagator<T> {
         };
         let z = k * t;
         // One transcendental call serves φ1, φ2 and the decay: e^{−z} = 1 + expm1(−z).
-        let em = (-z).exp_m1();
+        let em = (-z).exp_m1_native();
         let p1 = if z == T::zero() { t } else { -em / k };
         let p2 = if z < c(0.5) {
             t * t * e2(z)
@@ -187,7 +187,7 @@ fn log1p_ratio<T: Real>(w: T) -> T {
     if w.abs() < c(1e-8) {
         T::one() - w * c(0.5)
     } else {
-        w.ln_1p() / w
+        w.ln_1p_native() / w
     }
 }
 
@@ -239,7 +239,7 @@ fn h<T: Real>(u: T) -> T {
         }
         acc
     } else {
-        (u - u.ln_1p()) / (u * u)
+        (u - u.ln_1p_native()) / (u * u)
     }
 }
 

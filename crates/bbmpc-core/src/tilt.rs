@@ -41,7 +41,7 @@ pub struct Tilt<T> {
 /// 1/cos of the angle whose tangent is `tan`.
 #[inline]
 fn secant<T: Real>(tan: T) -> T {
-    (T::one() + tan * tan).sqrt()
+    (T::one() + tan * tan).sqrt_native()
 }
 
 impl<T: Real> Tilt<T> {

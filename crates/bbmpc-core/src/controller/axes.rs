@@ -278,7 +278,7 @@ impl<T: Real> Controller<T> {
             }
         };
         let other = veh.pitch_for_accel(first) - veh.pitch_for_accel(braking);
-        let share = own / (own * own + other * other).sqrt();
+        let share = own / (own * own + other * other).sqrt_native();
         self.compensation.for_shared_flip(crit, k, share)
     }
 
@@ -451,7 +451,7 @@ impl<T: Real> Controller<T> {
                     - self.vehicle.pitch_for_accel(st.nc_brake_accel))
                 .abs();
                 let critical = self.full_flip(axis.other());
-                let rotation = (own * own + critical * critical).sqrt();
+                let rotation = (own * own + critical * critical).sqrt_native();
                 let lead = self.compensation.flip_delay(rotation, axis);
                 if let Some(p) = synchronised_profile(&problem, ts + lead, out.eta, model)? {
                     st.nc_synced = true;

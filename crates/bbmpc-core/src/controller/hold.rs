@@ -68,7 +68,7 @@ pub(crate) fn altitude_accel<T: Real>(
                 p * ez
             } else {
                 let two: T = c(2.0);
-                ez.signum() * (two * limit * (ez.abs() - linear / two)).sqrt()
+                ez.signum() * (two * limit * (ez.abs() - linear / two)).sqrt_native()
             };
             (kd * (rate - vz)).clamp(-limit, limit)
         }
@@ -94,7 +94,7 @@ pub(crate) fn vertical_budget<T: Real>(ez: T, vz: T, horizon: T, cap: T) -> T {
     let t = horizon.max(c(0.05));
     let two: T = c(2.0);
     let disc = (two * e * e - two * e * v * t + v * v * t * t).max(T::zero());
-    let a = (two * e - v * t + two.sqrt() * disc.sqrt()) / (t * t);
+    let a = (two * e - v * t + two.sqrt_native() * disc.sqrt_native()) / (t * t);
     a.clamp(T::zero(), cap)
 }
 

@@ -603,7 +603,9 @@ impl<T: Real> Controller<T> {
                     let dt = self.config.dt;
                     st.vertical_trim = st.vertical_trim
                         + (-dz - st.vertical_trim) * (dt / (c::<T>(TRIM_TIME) + dt));
-                    if st.phase == Phase::Hold && belief.vertical_variance <= c(TRIM_MAX_STD * TRIM_MAX_STD) {
+                    if st.phase == Phase::Hold
+                        && belief.vertical_variance <= c(TRIM_MAX_STD * TRIM_MAX_STD)
+                    {
                         (Vertical::Trimmed, st.vertical_trim)
                     } else {
                         (Vertical::Pd, T::zero())
@@ -769,7 +771,7 @@ impl<T: Real> Controller<T> {
         let time = |axis: AxisId| {
             let a = self.tilts.full_accel(axis);
             let toward = v[axis] * e[axis].signum();
-            (two * (a * e[axis].abs() + toward * toward / two).sqrt() - toward) / a
+            (two * (a * e[axis].abs() + toward * toward / two).sqrt_native() - toward) / a
         };
         time(AxisId::X).max(time(AxisId::Y))
     }

@@ -491,7 +491,7 @@ impl<T: Real> Compensation<T> {
         let k = if off > T::zero() { k - band } else { k + band };
         let mut losses = self.losses[axis];
         // One flip duration for both directions (a modelled loop is symmetric).
-        let decay = -(-(k * losses.positive.dt[0])).exp_m1();
+        let decay = -(-(k * losses.positive.dt[0])).exp_m1_native();
         for l in [&mut losses.positive, &mut losses.negative] {
             l.dx[1] = decay / k;
             l.dv[1] = -decay;
@@ -530,7 +530,7 @@ impl<T: Real> Compensation<T> {
         let band = self.drag_rate * c(DRAG_BAND);
         let off = k - self.drag_rate;
         let k = self.drag_rate + off - off.clamp(-band, band);
-        let decay = -(-(k * total)).exp_m1();
+        let decay = -(-(k * total)).exp_m1_native();
         let loss = LinearLoss {
             dt: [total, T::zero()],
             dx: [at(base.dx[0], n1.dx[0], n2.dx[0]), decay / k],
