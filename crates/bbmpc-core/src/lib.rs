@@ -82,6 +82,8 @@ pub use vehicle::Vehicle;
 /// √x, eˣ − 1 and ln(1 + x) ([`f32_math`](crate::f32_math): libm's are integer arithmetic or
 /// full-range C-library care, 2–4× the instructions).
 pub trait Real: nalgebra::RealField + Copy {
+    /// Whether this is `f32`: series stop at the terms its precision can carry.
+    const SINGLE_PRECISION: bool;
     /// (sin x, cos x).
     fn sin_cos_native(self) -> (Self, Self);
     /// cos x.
@@ -97,6 +99,7 @@ pub trait Real: nalgebra::RealField + Copy {
 }
 
 impl Real for f64 {
+    const SINGLE_PRECISION: bool = false;
     #[inline]
     fn sin_cos_native(self) -> (f64, f64) {
         nalgebra::ComplexField::sin_cos(self)
@@ -124,6 +127,7 @@ impl Real for f64 {
 }
 
 impl Real for f32 {
+    const SINGLE_PRECISION: bool = true;
     #[inline]
     fn sin_cos_native(self) -> (f32, f32) {
         trig::sin_cos(self)

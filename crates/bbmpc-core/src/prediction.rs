@@ -61,8 +61,10 @@ fn e2<T: Real>(z: T) -> T {
             1.0 / 479001600.0,
             -1.0 / 6227020800.0,
         ];
+        // In f32 the first eight terms: the ninth is < 3e-9 relative.
+        let terms = if T::SINGLE_PRECISION { 8 } else { COEF.len() };
         let mut acc = T::zero();
-        for &k in COEF.iter().rev() {
+        for &k in COEF.iter().take(terms).rev() {
             acc = acc * z + c(k);
         }
         acc
@@ -229,9 +231,9 @@ pub fn time_to_speed<T: Real>(v0: T, v_target: T, accel: T, k: T) -> Option<T> {
 #[inline]
 fn h<T: Real>(u: T) -> T {
     if u.abs() < c(0.05) {
-        // Σ (−u)^n/(n+2), n = 0..13.
+        // Σ (−u)^n/(n+2), n = 0..13 (n = 0..5 in f32: the next term is < 2e-9 relative).
         let mut acc = T::zero();
-        let mut n = 13i32;
+        let mut n = if T::SINGLE_PRECISION { 5i32 } else { 13 };
         while n >= 0 {
             let term: T = c(if n % 2 == 0 { 1.0 } else { -1.0 } / (n as f64 + 2.0));
             acc = acc * u + term;
