@@ -324,18 +324,40 @@ impl<T: Real> Estimator<T> {
     /// belief.
     pub fn observe(&mut self, v: [T; 3], attitude: Option<[T; 2]>, dt: T) {
         let before = *self;
-        if !self.advance(v, attitude, dt) {
+        if !self.advance_from(&before, v, attitude, dt) {
             *self = before;
         }
     }
 
-    /// [`Estimator::observe`] without keeping the belief it started from: whether the belief
-    /// stayed finite; if not, the caller restores it (the controller's double buffer has it
-    /// already, so its tick needs no second copy).
+    /// [`Estimator::observe`] of `src`'s belief, written into `self`, which must be a copy of
+    /// the same estimator (its settings, which no tick changes, are not copied): whether the
+    /// belief stayed finite; if not, the caller restores it (the controller's double buffer
+    /// has it already). Out of place, the tick copies only what it does not recompute — the
+    /// covariance is propagated from `src` straight into `self` — instead of the whole 340 B
+    /// (f32) estimator before an update in place (~430 Cortex-M4F instructions a tick).
     // Kept out of line: its 5×5 temporaries would otherwise enlarge the caller's stack frame
     // (the controller's update) by ~800 B whether or not estimation is on.
     #[inline(never)]
-    pub(crate) fn advance(&mut self, v: [T; 3], attitude: Option<[T; 2]>, dt: T) -> bool {
+    pub(crate) fn advance_from(
+        &mut self,
+        src: &Self,
+        v: [T; 3],
+        attitude: Option<[T; 2]>,
+        dt: T,
+    ) -> bool {
+        debug_assert!(self.config == src.config && self.k0 == src.k0 && self.lag == src.lag);
+        self.x = src.x;
+        self.z = src.z;
+        self.pz = src.pz;
+        self.az = src.az;
+        self.az_slow = src.az_slow;
+        self.started = src.started;
+        self.attitude = src.attitude;
+        self.attitude_rate = src.attitude_rate;
+        self.accel = src.accel;
+        self.settled_for = src.settled_for;
+        self.updates = src.updates;
+        self.delay = src.delay;
         let cfg = self.config;
         let r = cfg.velocity_noise * cfg.velocity_noise;
         let [vx, vy, vz] = v;
@@ -352,7 +374,7 @@ impl<T: Real> Estimator<T> {
             return true;
         }
         let learning = self.learning();
-        self.predict(dt);
+        self.predict(&src.p, dt);
         self.correct([vx, vy], r);
         self.vertical(vz, r, dt);
         self.bound();
@@ -411,7 +433,8 @@ impl<T: Real> Estimator<T> {
         }
     }
 
-    fn predict(&mut self, dt: T) {
+    /// The prediction across `dt`, the covariance from `p` (the belief it starts from).
+    fn predict(&mut self, p: &Mat5<T>, dt: T) {
         let cfg = self.config;
         let k = self.x[4];
         // F = I except rows 0 and 1: ∂v⁺/∂v = 1 − kΔ, ∂v⁺/∂d = Δ, ∂v⁺/∂k = −vΔ.
@@ -424,7 +447,7 @@ impl<T: Real> Estimator<T> {
         let qa = cfg.accel_noise * cfg.accel_noise * dt * dt;
         let qd = cfg.disturbance_walk * cfg.disturbance_walk * dt;
         let qk = cfg.drag_walk * cfg.drag_walk * dt;
-        propagate_covariance(&mut self.p, a, dt, b, [qa, qa, qd, qd, qk]);
+        propagate_covariance(p, &mut self.p, a, dt, b, [qa, qa, qd, qd, qk]);
     }
 
     fn correct(&mut self, v: [T; 2], r: T) {
@@ -552,15 +575,29 @@ impl<T: Real> Estimator<T> {
     }
 }
 
-/// `P ← F·P·Fᵀ + diag(q)` for the filter's F: the identity except rows 0 and 1, which are
-/// `a·e_i + Δ·e_{2+i} + b_i·e_4`. Written out with P's symmetry, it is ~65 multiply-adds instead
-/// of the 250 of two dense 5×5 products (the Cortex-M4F's adaptive tick was dominated by them).
-fn propagate_covariance<T: Real>(p: &mut Mat5<T>, a: T, dt: T, b: [T; 2], q: [T; 5]) {
+/// `P ← F·P·Fᵀ + diag(q)` for the filter's F, from `src` into `p`: F is the identity
+/// except rows 0 and 1, which are `a·e_i + Δ·e_{2+i} + b_i·e_4`. Written out with P's
+/// symmetry, it is ~65 multiply-adds instead of the 250 of two dense 5×5 products (the
+/// Cortex-M4F's adaptive tick was dominated by them).
+fn propagate_covariance<T: Real>(
+    src: &Mat5<T>,
+    p: &mut Mat5<T>,
+    a: T,
+    dt: T,
+    b: [T; 2],
+    q: [T; 5],
+) {
+    // The block of d and k (rows and columns 2..5) is unchanged.
+    for j in 2..5 {
+        for i in 2..5 {
+            p[(i, j)] = src[(i, j)];
+        }
+    }
     // Q = F·P: rows 0 and 1 only (rows 2..5 of F are the identity); each reads only its own
-    // row and the unchanged rows 2+i and 4, so in place.
+    // row and the unchanged rows 2+i and 4.
     for i in 0..2 {
         for j in 0..5 {
-            p[(i, j)] = a * p[(i, j)] + dt * p[(2 + i, j)] + b[i] * p[(4, j)];
+            p[(i, j)] = a * src[(i, j)] + dt * src[(2 + i, j)] + b[i] * src[(4, j)];
         }
     }
     // Q·Fᵀ changes columns 0 and 1. Below row 1 they are Q's rows 0 and 1 transposed (P is
@@ -686,8 +723,8 @@ mod tests {
                 f[(i, 4)] = b[i];
             }
             let dense = f * p * f.transpose() + Mat5::from_diagonal(&Vec5::from(q));
-            let mut fast = p;
-            propagate_covariance(&mut fast, a, dt, b, q);
+            let mut fast = Mat5::from_element(f64::NAN);
+            propagate_covariance(&p, &mut fast, a, dt, b, q);
             assert!((fast - dense).amax() < 1e-12, "predict, seed {seed}");
             for i in 0..2 {
                 let r = 4e-4;
@@ -849,9 +886,9 @@ mod tests {
         est.observe([1.0e300, 0.0, 0.0], None, dt);
         assert_eq!(est, good);
         // The in-place step reports it (the controller then restores from its active copy).
-        assert!(!est.advance([1.0e300, 0.0, 0.0], None, dt));
+        assert!(!est.advance_from(&est.clone(), [1.0e300, 0.0, 0.0], None, dt));
         let mut fine = good;
-        assert!(fine.advance([0.1, 0.0, 0.0], None, dt));
+        assert!(fine.advance_from(&fine.clone(), [0.1, 0.0, 0.0], None, dt));
     }
 
     #[test]

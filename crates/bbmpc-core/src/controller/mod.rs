@@ -109,8 +109,7 @@ impl<T: Real> Estimators<T> {
         } else {
             (&self.first, &mut self.second)
         };
-        *spare = *active;
-        if !spare.advance(velocity, attitude, dt) {
+        if !spare.advance_from(active, velocity, attitude, dt) {
             // Numerically lost (never seen): the last good belief, from the active one.
             *spare = *active;
         }
