@@ -99,6 +99,18 @@ impl<T: Real> AttitudeDelay<T> {
         self.delay
     }
 
+    /// What `src`, a copy of the same learner, has learnt: the learner's state without its
+    /// settings (the estimator's double buffer copies only that each tick). Field by field:
+    /// a whole-struct copy is a 72 B `memcpy` on a Cortex-M4F (~100 instructions).
+    pub(crate) fn copy_state_from(&mut self, src: &Self) {
+        self.delay = src.delay;
+        self.weight = src.weight;
+        self.window = src.window;
+        self.last_expected = src.last_expected;
+        self.last_measured = src.last_measured;
+        self.primed = src.primed;
+    }
+
     /// One tick: `transient` whether the expected attitude is moving (or just settled),
     /// `expected` the model's attitude for this tick and `measured` the vehicle's [rad]
     /// (pitch, roll in the heading frame), `dt` the tick [s]. A transient's sample is taken

@@ -357,7 +357,7 @@ impl<T: Real> Estimator<T> {
         self.accel = src.accel;
         self.settled_for = src.settled_for;
         self.updates = src.updates;
-        self.delay = src.delay;
+        self.delay.copy_state_from(&src.delay);
         let cfg = self.config;
         let r = cfg.velocity_noise * cfg.velocity_noise;
         let [vx, vy, vz] = v;
