@@ -105,6 +105,14 @@ static void report(const char *name, const FlightCost *c, uint32_t overhead, dou
 }
 
 int main(void) {
+#ifdef MCU_PROFILE_FLIGHT
+    /* scripts/mcu_profile.sh: one flight alone (0 compensated, 1 adaptive), for QEMU's log
+     * of executed blocks. */
+    FlightResult profiled;
+    FlightCost profiled_cost;
+    flight_run(MCU_PROFILE_FLIGHT, &profiled, &profiled_cost);
+    return profiled.status != 0;
+#endif
     SYST_RVR = 0xFFFFFFu;
     SYST_CVR = 0;
     SYST_CSR = 5u; /* enable, processor clock, no interrupt */
