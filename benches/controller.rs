@@ -2,7 +2,8 @@
 //! Run: `cargo bench -p bbmpc-core` (HTML reports under target/criterion).
 //!
 //! `controller_update/flight/*` replays every tick of a forward maneuver (accelerate, rotate,
-//! brake, hold) and reports the time per tick averaged over the flight; the other
+//! brake, hold) and reports the time per tick averaged over the flight (`adaptive`: with the
+//! estimator on); the other
 //! `controller_update/*` benches time one accelerate-phase tick (the most expensive phase);
 //! `passing_speed/{cold,warm}/*` one racing look-ahead choice.
 
@@ -68,20 +69,21 @@ macro_rules! bench_float {
                 )
             })
         });
-        for (label, transition) in [
-            ("none", Transition::None),
-            (
-                "rate_limited",
-                Transition::RateLimited(RateLimitedTransition {
-                    max_rate: 6.0,
-                    time_constant: 0.04,
-                }),
-            ),
+        let rate_limited = Transition::RateLimited(RateLimitedTransition {
+            max_rate: 6.0,
+            time_constant: 0.04,
+        });
+        // "adaptive": the rate-limited compensation with the estimator on (issue 24).
+        for (label, transition, estimation) in [
+            ("none", Transition::None, false),
+            ("rate_limited", rate_limited, false),
+            ("adaptive", rate_limited, true),
         ] {
-            let cfg = ControllerConfig::<$t> {
+            let mut cfg = ControllerConfig::<$t> {
                 transition,
                 ..ControllerConfig::default()
             };
+            cfg.estimator.enabled = estimation;
             let mut ctrl = Controller::new(veh, cfg).unwrap();
             c.bench_function(&format!("controller_update/{}/{}", label, $name), |b| {
                 b.iter(|| {
