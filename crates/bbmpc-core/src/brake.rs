@@ -3,7 +3,9 @@
 
 use crate::error::{Error, Result};
 use crate::plan::{check, AxisModel, AxisProblem};
-use crate::prediction::{braking_distance, propagate, time_to_speed, AxisState};
+use crate::prediction::{
+    braking_distance, braking_distance_and_slope, propagate, time_to_speed, AxisState,
+};
 use crate::solver::{Bracket, Solver};
 use crate::{c, Real};
 
@@ -111,12 +113,39 @@ fn brake_checked<T: Real>(
     // warm-started, as the narrow window around the hint; a window that misses still halves
     // the range (the hint's ends are kept, not thrown away).
     let mut evaluations = 0;
+    let hint = problem
+        .hint
+        .filter(|h| h.is_finite() && *h > lo && *h < a_max);
+    if let Some(h) = hint {
+        // Newton from last tick's answer, which is close: the stop point falls with the
+        // deceleration and is convex in it, so from below the root the steps climb to it
+        // monotonically (from above, the first lands below). A step leaving (lo, a_max), or
+        // no convergence within `WARM_NEWTON_STEPS`, falls back to the bracketed search.
+        let mut x = h;
+        for _ in 0..WARM_NEWTON_STEPS {
+            let Some((s, slope)) = braking_distance_and_slope(u, vd, x - dn, k) else {
+                break;
+            };
+            evaluations += 1;
+            // The slope is negative where the stop point is defined.
+            if !slope.is_finite() || slope >= T::zero() {
+                break;
+            }
+            let step = (s - d) / slope;
+            let next = x - step;
+            if !(next > lo && next < a_max) {
+                break;
+            }
+            if step.abs() <= tol.tolerance * c(0.5) {
+                let eta = time_to_speed(u, vd, dn - next, k).unwrap_or_else(|| coast(d, u));
+                return Ok(done(next, eta, true, evaluations));
+            }
+            x = next;
+        }
+    }
     let (mut a, mut fa) = (lo, None);
     let (mut b, mut fb) = (a_max, None);
-    if let Some(h) = problem
-        .hint
-        .filter(|h| h.is_finite() && *h > lo && *h < a_max)
-    {
+    if let Some(h) = hint {
         let w = tol.tolerance * c(4.0) + h * c(0.01);
         let (a0, b0) = ((h - w).max(lo), (h + w).min(a_max));
         let f0 = stop(a0);
@@ -180,6 +209,9 @@ const AWAY_SPEED: f64 = 0.5;
 /// Stop-point error [m] of a braking command that never stops the vehicle: far enough past
 /// any target to order correctly, small enough for f32.
 const NEVER_STOPS: f64 = 1.0e12;
+
+/// Newton steps from the warm start before the bracketed search takes over.
+const WARM_NEWTON_STEPS: u32 = 3;
 
 /// Bound on the Newton steps of [`time_to_position`].
 const MAX_POSITION_STEPS: u32 = 16;

@@ -280,6 +280,33 @@ pub fn braking_distance<T: Real>(v: T, v_target: T, decel: T, k: T) -> Option<T>
     }
 }
 
+/// [`braking_distance`] and its derivative with respect to `decel` [m/(m/s²)]: the distance
+/// is `∫ w/(decel + k·w) dw` from `v_target` to `v`, so the derivative is
+/// `−∫ w/(decel + k·w)² dw`, in closed form `(Δv/c)²·(h(u) − decel/(c·(1 + u))) − v_target·Δv/c²`
+/// with `c = decel + k·v_target` and `u = k·Δv/c` (the same h(u) as the distance: no second
+/// logarithm). `None` where [`braking_distance`] has none or on its drag-only branch.
+pub fn braking_distance_and_slope<T: Real>(v: T, v_target: T, decel: T, k: T) -> Option<(T, T)> {
+    let cc = decel + k * v_target;
+    let dv = v - v_target;
+    if cc <= T::zero() {
+        return None;
+    }
+    let u = k * dv / cc;
+    if u <= -T::one() {
+        return None;
+    }
+    let hu = h(u);
+    // The distance as `braking_distance` writes it (the same bits).
+    let d = v_target * dv / cc + decel * dv * dv * hu / (cc * cc);
+    let r = dv / cc;
+    let slope = r * r * (hu - decel / (cc * (T::one() + u))) - v_target * r / cc;
+    if d.is_finite() && slope.is_finite() {
+        Some((d, slope))
+    } else {
+        None
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -377,5 +404,34 @@ mod tests {
             }
         }
         assert_eq!(braking_distance(2.0, 0.0, 0.0, 0.5), Some(4.0));
+    }
+
+    #[test]
+    fn braking_slope_is_the_derivative_of_the_distance() {
+        // Central differences of the distance itself, across the series' switch (|u| = 0.05)
+        // and the drag-free limit; the distance equals braking_distance's bit for bit.
+        for &k in &[1e-7f64, 0.05, 0.4, 1.3, 3.0] {
+            for &(v, vt, a) in &[
+                (4.0f64, 0.0f64, 5.6f64),
+                (3.0, 2.0, 5.6),
+                (1.0, 0.0, 0.3),
+                (5.0, 0.5, 10.0),
+                (0.2, 0.19, 2.0),
+                (1.0, 1.5, 4.0), // below the target speed: the monotone extension
+            ] {
+                let (d, slope) = braking_distance_and_slope(v, vt, a, k).unwrap();
+                assert_eq!(Some(d), braking_distance(v, vt, a, k));
+                let eps = 1e-5 * a;
+                let numeric = (braking_distance(v, vt, a + eps, k).unwrap()
+                    - braking_distance(v, vt, a - eps, k).unwrap())
+                    / (2.0 * eps);
+                assert!(
+                    (slope - numeric).abs() < 1e-6 * numeric.abs().max(1e-3),
+                    "k={k} v={v} vt={vt} a={a}: {slope} vs {numeric}"
+                );
+            }
+        }
+        assert!(braking_distance_and_slope(2.0, 0.0, 0.0, 0.5).is_none());
+        assert!(braking_distance_and_slope(2.0, 0.0, -1.0, 0.5).is_none());
     }
 }

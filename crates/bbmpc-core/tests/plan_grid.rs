@@ -357,3 +357,50 @@ fn moving_away_from_the_target_reverses_at_full_tilt() {
         assert!(b.accel.abs() < 5.66, "d {d}: {b:?}");
     }
 }
+
+#[test]
+fn warm_braking_lands_on_the_cold_search_in_a_few_evaluations() {
+    // The braking re-optimisation warm-started from a nearby deceleration (last tick's) takes
+    // Newton steps on the analytic slope: the same answer as the cold bracketed search to
+    // within its tolerance, in at most three evaluations when the hint is within 2 %.
+    use bbmpc_core::{brake_accel, AxisModel, AxisProblem, Solver};
+    let solver = Solver::new(1e-4, 64);
+    let mut checked = 0;
+    for &d in &[-1.0_f64, 0.0, 0.8] {
+        let model = AxisModel::new(5.66, 1.33).with_disturbance(d);
+        for &(e, v, vd) in &[
+            (1.0, 3.0, 0.0),
+            (0.4, 1.5, 0.0),
+            (2.5, 4.0, 1.0),
+            (0.05, 0.6, 0.0),
+        ] {
+            let cold = brake_accel(&AxisProblem::new(e, v, vd), &model, &solver).unwrap();
+            if !cold.exact {
+                continue;
+            }
+            for f in [0.98, 0.995, 1.0, 1.01, 1.02] {
+                let hint = cold.accel.abs() * f;
+                let warm = brake_accel(
+                    &AxisProblem::new(e, v, vd).with_hint(Some(hint)),
+                    &model,
+                    &solver,
+                )
+                .unwrap();
+                assert!(warm.exact, "d {d} e {e} v {v}: {warm:?}");
+                assert!(
+                    (warm.accel - cold.accel).abs() <= solver.tolerance * 5.66,
+                    "d {d} e {e} v {v} hint x{f}: {} vs {}",
+                    warm.accel,
+                    cold.accel
+                );
+                assert!(
+                    warm.iterations <= 3,
+                    "d {d} e {e} v {v} hint x{f}: {warm:?}"
+                );
+                assert!(warm.iterations < cold.iterations, "{warm:?} vs {cold:?}");
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 40, "{checked}");
+}
