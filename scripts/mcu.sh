@@ -27,8 +27,10 @@ MAX_WORST_INSTRUCTIONS=8000
 MAX_LIBRARY_FLASH=57344
 MAX_STACK=1024
 MAX_RACING_INSTRUCTIONS=200000
-# The adaptive update's worst case (issue 24's 9,000; its mean goal of 5,000 is not reached
-# yet: 5,583 measured): a guard, so the f32 kernels' and the estimator's savings stay.
+# The adaptive update (estimation on, coupled loop): issue 24's budget, 5,000 mean / 9,000 max
+# (4,982 / 8,458 measured when it was met: the f32 kernels, the estimator's out-of-place step
+# and the braking search's warm Newton steps).
+MAX_ADAPTIVE_MEAN_INSTRUCTIONS=5000
 MAX_ADAPTIVE_WORST_INSTRUCTIONS=9000
 
 need=()
@@ -96,9 +98,11 @@ echo "mcu: commands bit-identical to the host build ($(grep -c '^bits' "$out/mcu
 
 # Flash and RAM of the library part: the input sections the link kept from the staticlib.
 python3 - "$out/mcu.map" "$out/mcu.out" "$MAX_MEAN_INSTRUCTIONS" "$MAX_WORST_INSTRUCTIONS" \
-    "$MAX_LIBRARY_FLASH" "$MAX_STACK" "$MAX_RACING_INSTRUCTIONS" "$MAX_ADAPTIVE_WORST_INSTRUCTIONS" <<'PY'
+    "$MAX_LIBRARY_FLASH" "$MAX_STACK" "$MAX_RACING_INSTRUCTIONS" "$MAX_ADAPTIVE_MEAN_INSTRUCTIONS" \
+    "$MAX_ADAPTIVE_WORST_INSTRUCTIONS" <<'PY'
 import re, sys
-map_path, out_path, max_mean, max_worst, max_flash, max_stack, max_racing, max_adaptive = sys.argv[1:]
+(map_path, out_path, max_mean, max_worst, max_flash, max_stack, max_racing, max_adaptive_mean,
+ max_adaptive) = sys.argv[1:]
 flash = 0
 ram = 0
 section = None
@@ -123,7 +127,8 @@ print(f"mcu: library flash {total} B (bbmpc, nalgebra, libm and the compiler_bui
       f"what this link kept), library static RAM {ram} B")
 text = open(out_path).read()
 mean, worst = map(float, re.search(r"compensated instructions per update: mean (\d+) max (\d+)", text).groups())
-adaptive_worst = int(re.search(r"adaptive instructions per update: mean \d+ max (\d+)", text).group(1))
+adaptive = re.search(r"adaptive instructions per update: mean (\d+) max (\d+)", text)
+adaptive_mean, adaptive_worst = int(adaptive.group(1)), int(adaptive.group(2))
 stack_m = re.search(r"stack used by one update (\d+) bytes compensated, (\d+) adaptive", text)
 # Both ticks: the adaptive one (estimation on, coupled loop) is the deeper (issue 24: <= 1 KB).
 stack = max(int(stack_m.group(1)), int(stack_m.group(2)))
@@ -141,6 +146,8 @@ if mean > float(max_mean):
     failed.append(f"mean {mean:.0f} > {max_mean} instructions per update")
 if worst > float(max_worst):
     failed.append(f"max {worst:.0f} > {max_worst} instructions per update")
+if adaptive_mean > int(max_adaptive_mean):
+    failed.append(f"adaptive mean {adaptive_mean} > {max_adaptive_mean} instructions per update")
 if adaptive_worst > int(max_adaptive):
     failed.append(f"adaptive max {adaptive_worst} > {max_adaptive} instructions per update")
 if total > int(max_flash):
@@ -149,7 +156,8 @@ if stack > int(max_stack):
     failed.append(f"stack {stack} > {max_stack} B")
 if failed:
     sys.exit("mcu: FAILED: " + "; ".join(failed))
-print(f"mcu: within budget (mean <= {max_mean}, max <= {max_worst} instructions; adaptive max <= {max_adaptive}; "
+print(f"mcu: within budget (mean <= {max_mean}, max <= {max_worst} instructions; adaptive mean <= "
+      f"{max_adaptive_mean}, max <= {max_adaptive}; "
       f"flash <= {max_flash} B; stack <= {max_stack} B; racing tick {race_mean} mean / {race_worst} max "
       f"<= {max_racing} instructions)")
 PY
