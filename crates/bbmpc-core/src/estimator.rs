@@ -292,8 +292,8 @@ impl<T: Real> Estimator<T> {
     }
 
     /// What a control tick plans with: [`Estimator::estimates`] without the standard
-    /// deviations, whose square roots are software on a Cortex-M4F (libm's `sqrtf`, ~100
-    /// instructions each, three a tick), and with the vertical error's variance instead.
+    /// deviations (three square roots a tick, software on a Cortex-M4F) and with the
+    /// vertical error's variance instead.
     pub(crate) fn tick_estimates(&self) -> TickEstimates<T> {
         TickEstimates {
             disturbance: [self.x[2], self.x[3]],

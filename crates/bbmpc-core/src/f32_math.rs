@@ -4,7 +4,7 @@
 //! libm's `sqrtf` has no path to the FPU's square root on 32-bit Arm (it is integer
 //! arithmetic there, ~51 Cortex-M4F instructions a call), and its `expm1f`/`log1pf` carry the
 //! full-range care of a C library (~54 and ~57 instructions). An adaptive tick calls them
-//! ~6, ~13 and ~10 times (`scripts/mcu.sh`, profiled in QEMU). These kernels use the FPU's
+//! ~6, ~13 and ~10 times (`scripts/mcu_profile.sh`). These kernels use the FPU's
 //! division for Newton's square root and short polynomials on a reduced argument, all in
 //! `f32`. Measured against f64 libm in the tests below: √x within 1 ulp, eˣ − 1 within
 //! 1.2e-7 relative over −100 ≤ x ≤ 88 (and down to |x| = 1e-30), ln(1 + x) within 2.2e-7

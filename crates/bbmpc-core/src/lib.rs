@@ -79,8 +79,9 @@ pub use vehicle::Vehicle;
 /// type's own precision: for `f64` they are libm's (the host's numbers), for `f32` single-
 /// precision kernels ([`trig`](crate::trig)), because libm's `f32` functions compute in
 /// double precision, which a single-precision FPU (Cortex-M4F) does in software; likewise
-/// √x, eˣ − 1 and ln(1 + x) ([`f32_math`](crate::f32_math): libm's are integer arithmetic or
-/// full-range C-library care, 2–4× the instructions).
+/// √x, eˣ − 1 and ln(1 + x) ([`f32_math`]: on 32-bit Arm libm's `sqrtf` is
+/// integer arithmetic, 2.7× the instructions, and its `expm1f`/`log1pf` carry a C library's
+/// full-range care, 10–35 % more).
 pub trait Real: nalgebra::RealField + Copy {
     /// Whether this is `f32`: series stop at the terms its precision can carry.
     const SINGLE_PRECISION: bool;

@@ -231,7 +231,7 @@ pub fn time_to_speed<T: Real>(v0: T, v_target: T, accel: T, k: T) -> Option<T> {
 #[inline]
 fn h<T: Real>(u: T) -> T {
     if u.abs() < c(0.05) {
-        // Σ (−u)^n/(n+2), n = 0..13 (n = 0..5 in f32: the next term is < 2e-9 relative).
+        // Σ (−u)^n/(n+2), n = 0..13 (n = 0..5 in f32: the next term is < 4e-9 relative).
         let mut acc = T::zero();
         let mut n = if T::SINGLE_PRECISION { 5i32 } else { 13 };
         while n >= 0 {
