@@ -21,9 +21,16 @@ log="$out/profile.log"
 timeout 600 qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none \
     -icount shift=7 -semihosting-config enable=on,target=native -kernel "$out/profile.elf" \
     -d exec,nochain,in_asm -D "$log" > /dev/null
-python3 - "$log" "$rows" "$flight" <<'PY'
+arm-none-eabi-nm "$out/profile.elf" > "$out/profile.nm"
+python3 - "$log" "$rows" "$flight" "$out/profile.nm" <<'PY'
 import collections, re, sys
-path, rows, flight = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+path, rows, flight, nm = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
+entry = {}  # function address -> name: a block starting there is a call (or a loop back)
+for line in open(nm):
+    parts = line.split()
+    if len(parts) == 3 and parts[1] in "tT":
+        entry[int(parts[0], 16) & ~1] = parts[2]
+calls = collections.Counter()
 UPDATES = 3072
 CRATES = {"bbmpc_core", "bbmpc_ffi", "core", "compiler_builtins"}
 size, cost = {}, collections.Counter()
@@ -32,7 +39,10 @@ with open(path, errors="replace") as f:
     for line in f:
         if line.startswith("Trace"):
             pc = int(line.split("[")[1].split("/")[1], 16)
-            cost[line.rsplit("]", 1)[1].strip()] += size.get(pc, 1)
+            name = line.rsplit("]", 1)[1].strip()
+            cost[name] += size.get(pc, 1)
+            if pc in entry:
+                calls[name] += 1
         elif line.startswith("IN:"):
             block_pc, count = None, 0
         elif line.startswith("0x"):
@@ -67,7 +77,8 @@ def readable(name: str) -> str:
 total = sum(cost.values())
 print(f"mcu_profile: {'adaptive' if flight == '1' else 'compensated'} flight, "
       f"{total / UPDATES:.0f} instructions per update in all (the harness's plant included)")
+print("instructions per update, entries per update, function")
 for name, n in cost.most_common(rows):
-    print(f"{n / UPDATES:8.0f}  {readable(name)}")
+    print(f"{n / UPDATES:8.0f} {calls[name] / UPDATES:6.2f}  {readable(name)}")
 PY
-rm -f "$log"
+rm -f "$log" "$out/profile.nm"
