@@ -3,7 +3,8 @@
 # (FLIGHT=1 adaptive, the default; 0 compensated) in QEMU with its log of executed
 # translation blocks (-d exec,nochain,in_asm), sums each block's instruction count per
 # function and prints the functions by instructions per update (the flight's 3,072 updates;
-# the harness's own plant is `flight_run`), then the calls per update of the f32 kernels.
+# the harness's own plant is `flight_run`), each with how often it is entered per update
+# (calls, and loops that branch back to its first instruction).
 # Inlined code counts in its caller. Needs the library that `bash scripts/mcu.sh` builds.
 # Usage: bash scripts/mcu_profile.sh [FLIGHT] [ROWS]
 set -euo pipefail
