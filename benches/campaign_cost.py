@@ -3,7 +3,10 @@ with the native PID (the simulator's own cost: plant at its substeps, noise, lat
 record), the compensated and the adaptive bang-bang controller, and the whole flight as the
 campaign flies it (metrics and bounds in Python included), on one core.
 
-    python benches/campaign_cost.py [--flights N] [--repeats R] [--json]
+    python benches/campaign_cost.py [--flights N] [--repeats R] [--physics-dt H] [--json]
+
+`--physics-dt` [s] flies the same flights with another physics step (the campaign's is
+1/2048 s, four per 512 Hz tick): what a cheaper plant step could save, not a campaign setting.
 
 Issue 24's campaign goal, 10,000 adaptive flights in ≤ 15 s on 2 cores, leaves 3 ms a flight
 for all of it. Each figure is the best of `repeats` passes over the same `flights` seeds.
@@ -12,6 +15,7 @@ for all of it. Each figure is the best of `repeats` passes over the same `flight
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import time
@@ -65,10 +69,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--flights", type=int, default=300)
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--physics-dt", type=float, default=None)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     seeds = range(1000, 1000 + a.flights)
     flights = setups(seeds)
+    if a.physics_dt is not None:
+        flights = [(spec, dataclasses.replace(sim, physics_dt=a.physics_dt), m) for spec, sim, m in flights]
     veh = default_vehicle()
     ticks = sum(int(round(m.duration * s.control_rate)) for _, s, m in flights)
 
@@ -84,19 +91,21 @@ def main() -> None:
             flights, lambda s: Controller(veh, transition=transition(s), **ADAPTIVE), a.repeats
         ),
     }
-    best = math.inf
-    for _ in range(a.repeats):
-        t0 = time.perf_counter()
-        campaign.fly_chunk(list(seeds))
-        best = min(best, time.perf_counter() - t0)
-    rows["the campaign's whole flight (campaign.fly_chunk)"] = best
+    if a.physics_dt is None:
+        best = math.inf
+        for _ in range(a.repeats):
+            t0 = time.perf_counter()
+            campaign.fly_chunk(list(seeds))
+            best = min(best, time.perf_counter() - t0)
+        rows["the campaign's whole flight (campaign.fly_chunk)"] = best
     per_flight = {k: v / a.flights * 1e3 for k, v in rows.items()}
     if a.json:
         out = {"flights": a.flights, "ticks_per_flight": ticks / a.flights, "ms_per_flight": per_flight}
         print(json.dumps(out))
         return
     n = ticks / a.flights
-    print(f"{a.flights} campaign flights, {n:.0f} ticks a flight, one core (best of {a.repeats})")
+    step = f", physics step {a.physics_dt:g} s" if a.physics_dt is not None else ""
+    print(f"{a.flights} campaign flights, {n:.0f} ticks a flight{step}, one core (best of {a.repeats})")
     for name, ms in per_flight.items():
         print(f"{name:50s} {ms:6.2f} ms a flight  {ms / n * 1e6:5.0f} ns a tick")
     print("issue 24's goal: 3 ms a flight for all of it (10,000 flights in 15 s on 2 cores)")
