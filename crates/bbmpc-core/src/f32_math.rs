@@ -60,9 +60,8 @@ pub(crate) fn exp_m1(x: f32) -> f32 {
         return if x == 0.0 { x } else { expm1_kernel(x) };
     }
     if x > -17.4 && x < 88.0 {
-        // x = n·ln2 + r: eˣ − 1 = 2ⁿ·(eʳ − 1) + (2ⁿ − 1), both parts exact to a rounding.
-        let n = round(x * LOG2_E);
-        let r = (x - n * LN2_HI) - n * LN2_LO;
+        // eˣ − 1 = 2ⁿ·(eʳ − 1) + (2ⁿ − 1), both parts exact to a rounding.
+        let (n, r) = reduce_ln2(x);
         let two_n = pow2(n as i32);
         return two_n * expm1_kernel(r) + (two_n - 1.0);
     }
@@ -70,8 +69,7 @@ pub(crate) fn exp_m1(x: f32) -> f32 {
         -1.0
     } else if x < 88.72 {
         // 2¹²⁸ is not an f32: eˣ = 2·2ⁿ⁻¹·eʳ (−1 is below its precision).
-        let n = round(x * LOG2_E);
-        let r = (x - n * LN2_HI) - n * LN2_LO;
+        let (n, r) = reduce_ln2(x);
         2.0 * (pow2(n as i32 - 1) * (expm1_kernel(r) + 1.0))
     } else if x.is_nan() {
         x
@@ -112,6 +110,13 @@ pub(crate) fn ln_1p(x: f32) -> f32 {
     } else {
         f32::NAN
     }
+}
+
+/// x = n·ln2 + r with n an integer and |r| ≤ ln2/2 (+ a rounding): (n, r).
+#[inline]
+fn reduce_ln2(x: f32) -> (f32, f32) {
+    let n = round(x * LOG2_E);
+    (n, (x - n * LN2_HI) - n * LN2_LO)
 }
 
 /// x rounded to the nearest integer (|x| < 2^22): adding and taking away 1.5·2²³ leaves
