@@ -219,3 +219,88 @@ def test_the_native_stop_bound_equals_the_python_integration():
             assert native == pytest.approx(python, abs=1e-9), (seed, i0)
             checked += native > 0
     assert checked > 5
+
+
+def _numpy_row(rec, spec, m):
+    """The campaign row's figures as numpy computed them before `_campaign_summary`."""
+    from bbmpc.metrics import along_track, settle_time
+
+    target = np.asarray(spec.target)
+    offset = rec.position - target
+    d = np.sqrt(np.einsum("ij,ij->i", offset, offset))
+    last = rec.time >= rec.time[-1] - 1.0
+    within = np.flatnonzero(d <= campaign.SUCCESS_RADIUS)
+    along, length, _ = along_track(rec.position, spec.start, spec.target)
+    rest = np.flatnonzero(rec.waypoint == len(m.waypoints) - 1)
+    rest_overshoot, i0 = float("nan"), -1
+    if rest.size:
+        i0 = int(rest[0])
+        approach = target[:2] - rec.position[i0, :2]
+        norm = float(np.hypot(*approach))
+        if norm > 1e-9:
+            past = (rec.position[i0:, :2] - target[:2]) @ (approach / norm)
+            rest_overshoot = max(0.0, float(past.max()))
+    return (
+        float(rec.time[within[0]]) if within.size else float("nan"),
+        float(d[last].max()),
+        float(d[-1]),
+        float(np.abs(rec.command[:, :2]).max()),
+        bool(np.isfinite(rec.command).all()),
+        max(0.0, float(along.max() - length)),
+        i0,
+        rest_overshoot,
+        settle_time(rec.time, rec.position, spec.target, campaign.SETTLE_RADIUS),
+    )
+
+
+@pytest.mark.parametrize("seed", [1, 7, 151, 1002])
+def test_the_native_summary_equals_the_numpy_figures(seed):
+    """`_campaign_summary` (one native pass) gives the figures the numpy expressions gave:
+    the times and the tick exactly, the distances to rounding."""
+    import math
+
+    from bbmpc import maneuvers as mv
+    from bbmpc._bbmpc import Controller, RateLimitedTransition, _campaign_summary
+    from bbmpc.experiments.common import ADAPTIVE
+    from bbmpc.presets import default_vehicle
+    from bbmpc.sim import Simulator
+
+    spec, veh = campaign.draw(seed), default_vehicle()
+    sim = campaign.plant(spec, seed, veh)
+    wps = [mv.Waypoint(spec.target, spec.target_speed)] if spec.target_speed > 0 else []
+    m = mv.Maneuver("c", spec.start, wps + [mv.Waypoint(spec.target, 0.0)], duration=6.0)
+    loop = RateLimitedTransition(sim.attitude_rate_limit, sim.attitude_time_constant)
+    ctrl = Controller(veh, transition=loop, **ADAPTIVE)
+    rec = Simulator(veh, sim).fly(ctrl, m, initial_velocity=spec.initial_velocity)
+    native = _campaign_summary(
+        time=rec.time,
+        position=rec.position,
+        command=rec.command,
+        waypoint=rec.waypoint,
+        start=spec.start,
+        target=spec.target,
+        rest_waypoint=len(m.waypoints) - 1,
+        arrival_radius=campaign.SUCCESS_RADIUS,
+        settle_radius=campaign.SETTLE_RADIUS,
+        window=1.0,
+    )
+    expected = _numpy_row(rec, spec, m)
+    for got, want in zip(native, expected):
+        if isinstance(want, float) and math.isnan(want):
+            assert math.isnan(got)
+        else:
+            assert got == pytest.approx(want, rel=1e-12, abs=1e-14)
+    assert native[0] == expected[0] and native[6] == expected[6] and native[8] == expected[8]
+    with pytest.raises(ValueError, match="C-contiguous"):
+        _campaign_summary(
+            time=rec.time,
+            position=rec.position[::2],
+            command=rec.command,
+            waypoint=rec.waypoint,
+            start=spec.start,
+            target=spec.target,
+            rest_waypoint=0,
+            arrival_radius=0.15,
+            settle_radius=0.05,
+            window=1.0,
+        )

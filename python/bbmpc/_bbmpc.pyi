@@ -15,6 +15,7 @@ __all__ = [
     "_fly",
     "_normals",
     "_rest_overshoot_bound",
+    "_campaign_summary",
     "_tilt_first_order",
     "_tilt_second_order",
     "AxisPlan",
@@ -298,6 +299,19 @@ def _fly(
     race: dict[str, Any] | None = None,
 ) -> dict[str, Any]: ...
 def _normals(seed: int, n: int) -> npt.NDArray[np.float64]: ...
+def _campaign_summary(
+    *,
+    time: npt.NDArray[np.float64],
+    position: npt.NDArray[np.float64],
+    command: npt.NDArray[np.float64],
+    waypoint: npt.NDArray[np.int64],
+    start: tuple[float, float, float],
+    target: tuple[float, float, float],
+    rest_waypoint: int,
+    arrival_radius: float,
+    settle_radius: float,
+    window: float,
+) -> tuple[float, float, float, float, bool, float, int, float, float]: ...
 def _rest_overshoot_bound(
     *,
     dt: float,

@@ -31,6 +31,7 @@ fn _bbmpc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::_fly, m)?)?;
     m.add_function(wrap_pyfunction!(sim::_normals, m)?)?;
     m.add_function(wrap_pyfunction!(sim::_rest_overshoot_bound, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::_campaign_summary, m)?)?;
     m.add_function(wrap_pyfunction!(sim::_tilt_second_order, m)?)?;
     m.add_function(wrap_pyfunction!(sim::_tilt_first_order, m)?)?;
     Ok(())

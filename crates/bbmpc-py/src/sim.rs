@@ -438,6 +438,66 @@ pub fn _rest_overshoot_bound(
     Ok(py.detach(|| bound.overshoot()))
 }
 
+/// `_campaign_summary`'s tuple (see there).
+type SummaryRow = (f64, f64, f64, f64, bool, f64, i64, f64, f64);
+
+/// The campaign row's figures of one record in one native pass (`bbmpc_sim::summarise`;
+/// called by `bbmpc.experiments.campaign.fly`): (arrival, last-window max, final error, max
+/// tilt, all commands finite, overshoot, rest tick or −1, rest overshoot, settle time).
+#[pyfunction]
+#[pyo3(signature = (*, time, position, command, waypoint, start, target, rest_waypoint,
+    arrival_radius, settle_radius, window))]
+#[allow(clippy::too_many_arguments)] // one keyword per part of the record and the move
+pub fn _campaign_summary(
+    time: numpy::PyReadonlyArray1<'_, f64>,
+    position: numpy::PyReadonlyArray2<'_, f64>,
+    command: numpy::PyReadonlyArray2<'_, f64>,
+    waypoint: numpy::PyReadonlyArray1<'_, i64>,
+    start: [f64; 3],
+    target: [f64; 3],
+    rest_waypoint: i64,
+    arrival_radius: f64,
+    settle_radius: f64,
+    window: f64,
+) -> PyResult<SummaryRow> {
+    fn contiguous<'a>(name: &str, s: Option<&'a [f64]>) -> PyResult<&'a [f64]> {
+        s.ok_or_else(|| err(format!("{name} must be a C-contiguous float64 array")))
+    }
+    let rec = sim::RecordView {
+        time: contiguous("time", time.as_slice().ok())?,
+        position: contiguous("position", position.as_slice().ok())?,
+        command: contiguous("command", command.as_slice().ok())?,
+        waypoint: waypoint
+            .as_slice()
+            .map_err(|_| err("waypoint must be a C-contiguous int64 array"))?,
+    };
+    let spec = sim::SummarySpec {
+        start,
+        target,
+        rest_waypoint,
+        arrival_radius,
+        settle_radius,
+        window,
+    };
+    let s = sim::summarise(&rec, &spec).ok_or_else(|| {
+        err("summary: time (N,), position and command (N, 3) and waypoint (N,), N >= 1")
+    })?;
+    let rest = s
+        .rest_tick
+        .map_or(-1, |i| i64::try_from(i).unwrap_or(i64::MAX));
+    Ok((
+        s.arrival,
+        s.last_window_max,
+        s.final_error,
+        s.max_tilt,
+        s.finite,
+        s.overshoot,
+        rest,
+        s.rest_overshoot,
+        s.settle_time,
+    ))
+}
+
 /// The record's (time, command) as the native laws take them: `time` (N,), `command` (N, 2).
 fn tilt_record(
     time: &numpy::PyReadonlyArray1<'_, f64>,

@@ -44,6 +44,7 @@ pub mod maneuver;
 pub mod pid;
 pub mod plant;
 pub mod race;
+pub mod summary;
 pub mod tilt_response;
 
 pub use bound::StopBound;
@@ -52,6 +53,7 @@ pub use maneuver::{Maneuver, Waypoint};
 pub use pid::{Pid, PidCommand, PidGains};
 pub use plant::{Plant, PlantConfig};
 pub use race::{crossing, GateRunner, GateSpeed, RaceController, RaceGate, RaceSpec};
+pub use summary::{summarise, FlightSummary, RecordView, SummarySpec};
 
 use std::fmt;
 

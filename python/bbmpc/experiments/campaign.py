@@ -40,8 +40,14 @@ from typing import Any, Callable
 import numpy as np
 
 from .. import maneuvers as mv
-from .._bbmpc import Controller, RateLimitedTransition, Vehicle, _rest_overshoot_bound, plan_axis
-from ..metrics import along_track, settle_time
+from .._bbmpc import (
+    Controller,
+    RateLimitedTransition,
+    Vehicle,
+    _campaign_summary,
+    _rest_overshoot_bound,
+    plan_axis,
+)
 from ..presets import default_vehicle
 from ..record import FlightRecord
 from ..sim import SimConfig, Simulator, gust_angles
@@ -131,7 +137,9 @@ def rest_overshoot_bound(
     first = i0 - late
     rows = np.arange(first, i0)
     queued[rows >= 0] = rec.command[rows[rows >= 0], :2]
-    direction, phase = gust_angles(np.random.default_rng(sim.seed))
+    # The flight's own draw (`Simulator.fly` keeps it), else drawn again from the seed.
+    angles = rec.meta.get("gust_angles")
+    direction, phase = angles if angles is not None else gust_angles(np.random.default_rng(sim.seed))
     # The integration is native (`bbmpc_sim::StopBound`; `tests/oracle.py` keeps the Python
     # loop it replaced): 2.6 ms a flight in Python, a fifth of the campaign.
     return _rest_overshoot_bound(
@@ -202,29 +210,26 @@ def fly(seed: int, estimation: bool = True) -> dict[str, Any]:
             "rest_overshoot_bound": float("nan"),
             "max_tilt": float("nan"),
         }
-    target = np.asarray(spec.target)
-    offset = rec.position - target
-    d = np.sqrt(np.einsum("ij,ij->i", offset, offset))
-    last = rec.time >= rec.time[-1] - 1.0
-    tilt = float(np.abs(rec.command[:, :2]).max())
-    finite = bool(np.isfinite(rec.command).all())
-    within = np.flatnonzero(d <= SUCCESS_RADIUS)  # the first arrival (metrics.first_within)
-    arrival = float(rec.time[within[0]]) if within.size else float("nan")
-    along, length, _ = along_track(rec.position, spec.start, spec.target)
-    overshoot = max(0.0, float(along.max() - length))
-    ok = bool(d[last].max() <= SUCCESS_RADIUS and tilt <= veh.max_pitch + 1e-9 and finite)
+    # The row's figures in one native pass over the record (`bbmpc_sim::summarise`): the
+    # numpy expressions it replaced (`tests/test_campaign.py` keeps them) took 1.3 ms a flight.
+    arrival, last_max, final, tilt, finite, overshoot, i0, rest_overshoot, settle = _campaign_summary(
+        time=rec.time,
+        position=rec.position,
+        command=rec.command,
+        waypoint=rec.waypoint,
+        start=spec.start,
+        target=spec.target,
+        rest_waypoint=len(m.waypoints) - 1,
+        arrival_radius=SUCCESS_RADIUS,
+        settle_radius=SETTLE_RADIUS,
+        window=1.0,
+    )
+    ok = bool(last_max <= SUCCESS_RADIUS and tilt <= veh.max_pitch + 1e-9 and finite)
     # The stop: once the rest waypoint is active, how far the vehicle runs past the target
     # horizontally along the direction it approached it from, and the least it could.
-    rest = np.flatnonzero(rec.waypoint == len(m.waypoints) - 1)
-    rest_overshoot = bound = float("nan")
-    if rest.size:
-        i0 = int(rest[0])
-        approach = target[:2] - rec.position[i0, :2]
-        norm = math.sqrt(float(approach @ approach))
-        if norm > 1e-9:
-            past = (rec.position[i0:, :2] - target[:2]) @ (approach / norm)
-            rest_overshoot = max(0.0, float(past.max()))
-        bound = rest_overshoot_bound(rec, i0, target, spec, sim, veh)
+    bound = float("nan")
+    if i0 >= 0:
+        bound = rest_overshoot_bound(rec, i0, np.asarray(spec.target), spec, sim, veh)
     return out | {
         "success": ok,
         "crash": not finite,
@@ -234,8 +239,8 @@ def fly(seed: int, estimation: bool = True) -> dict[str, Any]:
         "rest_overshoot": rest_overshoot,
         "rest_overshoot_bound": bound,
         "max_tilt": tilt,
-        "final_error": float(d[-1]),
-        "settle_time": settle_time(rec.time, rec.position, spec.target, SETTLE_RADIUS),
+        "final_error": final,
+        "settle_time": settle,
     }
 
 
