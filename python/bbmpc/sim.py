@@ -232,7 +232,6 @@ class Simulator:
             "controller": getattr(controller, "name", type(controller).__name__),
             "sim": {f.name: getattr(cfg, f.name) for f in fields(cfg)},
             "lap_switches": out.pop("lap_switches"),
-            "gust_angles": (gust_direction, gust_phase),
         }
         times = np.arange(n_ticks) / cfg.control_rate
         return FlightRecord(time=times, meta=meta, **out)

@@ -137,9 +137,7 @@ def rest_overshoot_bound(
     first = i0 - late
     rows = np.arange(first, i0)
     queued[rows >= 0] = rec.command[rows[rows >= 0], :2]
-    # The flight's own draw (`Simulator.fly` keeps it), else drawn again from the seed.
-    angles = rec.meta.get("gust_angles")
-    direction, phase = angles if angles is not None else gust_angles(np.random.default_rng(sim.seed))
+    direction, phase = gust_angles(np.random.default_rng(sim.seed))
     # The integration is native (`bbmpc_sim::StopBound`; `tests/oracle.py` keeps the Python
     # loop it replaced): 2.6 ms a flight in Python, a fifth of the campaign.
     return _rest_overshoot_bound(
