@@ -18,7 +18,7 @@ use crate::error::{bounded, finite, Error, Result};
 use crate::estimator::{Estimates, Estimator, TickEstimates};
 use crate::lookahead::{passing_speed, Passing, PassingProblem};
 use crate::plan::{AxisModel, PlanStatus};
-use crate::prediction::{propagate, AxisState};
+use crate::prediction::{AxisState, Propagator};
 use crate::tilt::{Heading, Tilt, TiltMap};
 use crate::transition::{AxisLosses, Compensation, LinearLoss};
 use crate::vehicle::Vehicle;
@@ -836,10 +836,11 @@ impl<T: Real> Controller<T> {
         if latency <= T::zero() {
             return (e, vh);
         }
-        let k = belief.drag_rate;
+        // One step for both axes (one drag rate, one latency): one eˣ−1 a tick, not two.
+        let step = Propagator::new(belief.drag_rate, latency);
         let ahead = PerAxis::from_fn(|axis| {
             let a = st.last_accel[axis] + belief.disturbance[axis];
-            propagate(AxisState::new(T::zero(), vh[axis]), a, k, latency)
+            step.apply(AxisState::new(T::zero(), vh[axis]), a)
         });
         (
             PerAxis::from_fn(|axis| e[axis] - ahead[axis].position),
