@@ -31,7 +31,8 @@ pub struct FlightSummary {
     pub max_tilt: f64,
     /// Every command finite.
     pub finite: bool,
-    /// How far past the target along start → target the vehicle went [m] (≥ 0).
+    /// How far past the target along start → target the vehicle went [m] (≥ 0; 0 for a
+    /// move of zero length, which has no direction).
     pub overshoot: f64,
     /// First tick of the rest waypoint, if it became active.
     pub rest_tick: Option<usize>,
