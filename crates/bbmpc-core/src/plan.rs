@@ -264,7 +264,7 @@ fn plan_checked<T: Real>(
     }
     // Below t_lo the vehicle is slower than v_d and cannot be braking yet.
     let t_lo = if mv.u < mv.vd {
-        time_to_speed(mv.u, mv.vd, mv.a, mv.k).ok_or(Error::TargetSpeedUnreachable)?
+        time_to_speed(mv.u, mv.vd, mv.a(), mv.k).ok_or(Error::TargetSpeedUnreachable)?
     } else {
         T::zero()
     };
@@ -285,18 +285,31 @@ fn plan_checked<T: Real>(
     ))
 }
 
+/// (d·φ2, d·φ1) over a rotation of `dt` [s]: what the disturbance `d` adds to its losses.
+/// Out of line: the compensated and racing ticks, whose moves have no disturbance, keep
+/// their code as it was (inlined, it cost them ~1 % of their instructions).
+#[inline(never)]
+fn rotation_disturbance<T: Real>(d: T, k: T, dt: T) -> (T, T) {
+    (d * phi2(k, dt), d * phi1(k, dt))
+}
+
 /// One move in the normalised frame: the target `d` ahead, speed `u` toward it; full tilt
-/// accelerates at `a` and brakes at `decel` (both net of the disturbance `dn` along the move).
+/// accelerates at [`Move::a`] and brakes at [`Move::decel`] (both net of the disturbance `dn`
+/// along the move).
 struct Move<T> {
     dir: T,
     d: T,
     u: T,
     vd: T,
-    a: T,
-    decel: T,
     dn: T,
     k: T,
     loss: LinearLoss<T>,
+    /// What the disturbance adds over the rotation, (d·φ2, d·φ1), if Δt does not depend on
+    /// the switch speed (every model-based loss; `loss.dt[1] == 0`): computed once a plan
+    /// instead of at each of the search's evaluations (an adaptive Cortex-M4F tick evaluated
+    /// it ~3.6 times). Kept in the place of the accelerations, which are one addition away:
+    /// the racing tick's stack has no byte to spare.
+    disturbance_loss: (T, T),
     /// The command's own acceleration (±accel_max), reported in the plan.
     accel_max: T,
 }
@@ -309,22 +322,39 @@ impl<T: Real> Move<T> {
             -T::one()
         };
         let dn = x.disturbance * dir;
+        let loss = *losses.toward(dir);
+        let disturbance_loss = if dn != T::zero() && loss.dt[1] == T::zero() {
+            rotation_disturbance(dn, x.k, loss.at(T::zero()).dt)
+        } else {
+            (T::zero(), T::zero())
+        };
         Move {
             dir,
             d: x.error.abs(),
             u: x.velocity * dir,
             vd: x.target_speed,
-            a: x.accel_max + dn,
-            decel: x.accel_max - dn,
             dn,
             k: x.k,
-            loss: *losses.toward(dir),
+            loss,
+            disturbance_loss,
             accel_max: x.accel_max,
         }
     }
 
     fn start(&self) -> AxisState<T> {
         AxisState::new(T::zero(), self.u)
+    }
+
+    /// Full tilt's acceleration toward the target, the disturbance included.
+    #[inline]
+    fn a(&self) -> T {
+        self.accel_max + self.dn
+    }
+
+    /// Full tilt's deceleration, the disturbance included.
+    #[inline]
+    fn decel(&self) -> T {
+        self.accel_max - self.dn
     }
 
     fn plan(&self, switch_time: T, eta: T, status: PlanStatus, iterations: u32) -> AxisPlan<T> {
@@ -340,14 +370,14 @@ impl<T: Real> Move<T> {
 
     /// Stop-point error if the switch is commanded after `ts` (the searched function).
     fn stop_error(&self, ts: T) -> T {
-        let s1 = propagate(self.start(), self.a, self.k, ts);
+        let s1 = propagate(self.start(), self.a(), self.k, ts);
         let l = self.transition_loss(s1.velocity);
         // A rotation slows the vehicle but cannot reverse it: clamp bad loss models there.
         let (xt, vt) = (
             s1.position + l.dx,
             max(s1.velocity + l.dv, min(s1.velocity, T::zero())),
         );
-        match braking_distance(vt, self.vd, self.decel, self.k) {
+        match braking_distance(vt, self.vd, self.decel(), self.k) {
             Some(dist) => xt + dist - self.d,
             None => xt - self.d,
         }
@@ -358,7 +388,7 @@ impl<T: Real> Move<T> {
     /// distance has dD/dv = v/(a + k·v), so f' = v1 + cvx·a1 + D'(v_T)·(1 + cvv)·a1 — no
     /// extra transcendental.
     fn stop_error_and_slope(&self, ts: T) -> (T, T) {
-        let (a, k) = (self.a, self.k);
+        let (a, k) = (self.a(), self.k);
         let s1 = propagate(self.start(), a, k, ts);
         let (v1, a1) = (s1.velocity, a - k * s1.velocity);
         let l = self.transition_loss(v1);
@@ -370,7 +400,7 @@ impl<T: Real> Move<T> {
             (floor, T::zero())
         };
         let dxt = v1 + self.loss.dx[1] * a1;
-        let b = self.decel;
+        let b = self.decel();
         match braking_distance(vt, self.vd, b, k) {
             Some(dist) => (xt + dist - self.d, dxt + vt / (b + k * vt) * dvt),
             None => (xt - self.d, dxt),
@@ -379,9 +409,9 @@ impl<T: Real> Move<T> {
 
     /// Arrival time for a switch after `ts`: accelerate, rotate, brake down to v_d.
     fn arrival(&self, ts: T) -> T {
-        let s1 = propagate(self.start(), self.a, self.k, ts);
+        let s1 = propagate(self.start(), self.a(), self.k, ts);
         let l = self.transition_loss(s1.velocity);
-        let braking = time_to_speed(s1.velocity + l.dv, self.vd, -self.decel, self.k);
+        let braking = time_to_speed(s1.velocity + l.dv, self.vd, -self.decel(), self.k);
         ts + l.dt + braking.unwrap_or(T::zero())
     }
 
@@ -392,6 +422,14 @@ impl<T: Real> Move<T> {
         if self.dn == T::zero() {
             return l;
         }
+        if self.loss.dt[1] == T::zero() {
+            let (dx, dv) = self.disturbance_loss;
+            return TransitionLoss {
+                dx: l.dx + dx,
+                dv: l.dv + dv,
+                ..l
+            };
+        }
         TransitionLoss {
             dx: l.dx + self.dn * phi2(self.k, l.dt),
             dv: l.dv + self.dn * phi1(self.k, l.dt),
@@ -401,10 +439,10 @@ impl<T: Real> Move<T> {
 
     /// Switching at the earliest possible time `t_lo` already reaches the target.
     fn lower_end_case(&self, t_lo: T, solver: &Solver<T>) -> Result<AxisPlan<T>> {
-        let (a, k, d) = (self.a, self.k, self.d);
+        let (a, k, d) = (self.a(), self.k, self.d);
         if t_lo == T::zero() {
             // Too fast already: braking right now passes the target before reaching v_d.
-            let (eta, it) = time_to_position(self.start(), -self.decel, k, d, self.vd, solver);
+            let (eta, it) = time_to_position(self.start(), -self.decel(), k, d, self.vd, solver);
             return Ok(self.plan(T::zero(), eta, PlanStatus::BrakeNow, it));
         }
         if propagate(self.start(), a, k, t_lo).position >= d {
@@ -455,7 +493,7 @@ impl<T: Real> Move<T> {
         let mut lo = t_lo;
         let mut f_lo_b = f_lo;
         let mut span =
-            ((self.d / self.a).sqrt_native() * c(1.5) + self.u.abs() / self.a).max(c(1e-3));
+            ((self.d / self.a()).sqrt_native() * c(1.5) + self.u.abs() / self.a()).max(c(1e-3));
         let mut hi = t_lo + span;
         let mut doublings = 0;
         loop {
