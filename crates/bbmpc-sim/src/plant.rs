@@ -137,8 +137,6 @@ pub struct Plant {
     step: Propagator<f64>,
     /// (cos, sin) of the gust direction.
     gust_axis: (f64, f64),
-    /// The gust's sine along the physics steps.
-    gust: Oscillator,
     /// Cd/m [1/s], once.
     drag_rate: f64,
     /// The thrust direction of the last mid-step attitude, reused while it holds.
@@ -190,11 +188,6 @@ impl Plant {
             coupled,
             step,
             gust_axis,
-            gust: Oscillator::new(
-                2.0 * PI * cfg.gust_frequency,
-                cfg.gust_phase,
-                cfg.physics_dt,
-            ),
             body: None,
             cfg,
             position,
@@ -300,7 +293,7 @@ impl Plant {
         };
         let mut wind = c.wind;
         if c.gust_amplitude > 0.0 {
-            let gust = c.gust_amplitude * self.gust.sin_at(ts);
+            let gust = c.gust_amplitude * (2.0 * PI * c.gust_frequency * ts + c.gust_phase).sin();
             wind[0] += gust * self.gust_axis.0;
             wind[1] += gust * self.gust_axis.1;
         }
@@ -315,55 +308,6 @@ impl Plant {
             *p = s.position;
             *v = s.velocity;
         }
-    }
-}
-
-/// sin(ω·t + φ) at consecutive physics steps: (sin, cos) rotated by ω·h from one step to the
-/// next, four multiply-adds instead of a `sin` (a fifth of a campaign flight's plant), exact
-/// again every [`Oscillator::EXACT_EVERY`] steps and whenever `t` is not the next step. The
-/// recurrence's rounding stays below 1e-12 over the interval.
-#[derive(Debug, Clone)]
-struct Oscillator {
-    omega: f64,
-    phase: f64,
-    h: f64,
-    /// (sin, cos) of ω·h.
-    turn: (f64, f64),
-    /// (sin, cos) at `last`.
-    value: (f64, f64),
-    last: f64,
-    /// Steps since the last exact evaluation (`EXACT_EVERY`: none yet).
-    steps: u32,
-}
-
-impl Oscillator {
-    /// One second of 2048 Hz physics between exact evaluations.
-    const EXACT_EVERY: u32 = 2048;
-
-    fn new(omega: f64, phase: f64, h: f64) -> Self {
-        Oscillator {
-            omega,
-            phase,
-            h,
-            turn: (omega * h).sin_cos(),
-            value: (0.0, 1.0),
-            last: f64::NAN,
-            steps: Self::EXACT_EVERY,
-        }
-    }
-
-    fn sin_at(&mut self, t: f64) -> f64 {
-        let next = (t - self.last - self.h).abs() <= 1e-6 * self.h;
-        if next && self.steps < Self::EXACT_EVERY {
-            let ((s, c), (ts, tc)) = (self.value, self.turn);
-            self.value = (s * tc + c * ts, c * tc - s * ts);
-            self.steps += 1;
-        } else {
-            self.value = (self.omega * t + self.phase).sin_cos();
-            self.steps = 0;
-        }
-        self.last = t;
-        self.value.0
     }
 }
 
@@ -396,20 +340,6 @@ mod tests {
         // Ten seconds in a 1 m/s wind at k = 1.33 1/s: carried at the wind's speed.
         assert!((p.velocity[0] - 1.0).abs() < 1e-5, "{:?}", p.velocity);
         assert!(p.position[2].abs() < 1e-9 && p.velocity[2].abs() < 1e-9);
-    }
-
-    #[test]
-    fn the_gust_recurrence_is_the_sine() {
-        let (w, phase, h) = (2.0 * PI * 0.5, 4.1, 1.0 / 2048.0);
-        let mut osc = Oscillator::new(w, phase, h);
-        let mut worst: f64 = 0.0;
-        for i in 0..(20 * 2048) {
-            let t = f64::from(i) * h;
-            worst = worst.max((osc.sin_at(t) - (w * t + phase).sin()).abs());
-        }
-        assert!(worst < 1e-12, "{worst}");
-        // A time that is not the next step is evaluated exactly.
-        assert_eq!(osc.sin_at(0.3), (w * 0.3 + phase).sin());
     }
 
     #[test]
