@@ -119,6 +119,14 @@ def test_score_of_a_known_path():
     # Too slow to finish: no lap time.
     slow = rc.score(_circle_path(2.5, 0.5, duration=30.0), track, 2)  # type: ignore[arg-type]
     assert slow.lap_time is None and slow.as_dict(3.5)["ratio_to_min_time"] is None
+    # Split times: gate to gate, equal on a circle flown evenly, summing to the lap (a gate
+    # missed wide still has its plane's crossing); none for a lap not flown.
+    n = len(track.gates)
+    legs = res.splits(n, 1)
+    assert len(legs) == n and sum(legs) == pytest.approx(res.lap_times[1], abs=1e-9)
+    assert legs == pytest.approx([res.lap_times[1] / n] * n, abs=2e-3)
+    assert res.splits(n, 2) == [] and slow.splits(n, 0) == [] and res.splits(0) == []
+    assert sum(wide.splits(n, 0)) == pytest.approx(wide.lap_times[0], abs=1e-9)
 
 
 def test_runner_arguments():
@@ -313,6 +321,13 @@ def test_cli_race_json_and_errors(tmp_path, capsys):
     assert d["track"] == "gates" and d["laps"] == 1
     assert d["controllers"]["bangbang"]["missed_gates"] == 0
     assert plot.stat().st_size > 10_000
+    # --splits: one split per gate of the (only, here) lap for each controller that flew it.
+    assert main([*args, "--splits"]) == 0
+    text = capsys.readouterr().out
+    assert "split times of lap 1" in text and "7 -> 0" in text
+    assert main([*args, "--splits", "--json"]) == 0
+    legs = json.loads(capsys.readouterr().out)["controllers"]["bangbang"]["splits"]
+    assert len(legs) == 8 and all(x > 0 for x in legs)
     assert main(["race", "--track", str(tmp_path / "none.toml")]) == 2
     assert "cannot read" in capsys.readouterr().err
     with pytest.raises(SystemExit) as e:

@@ -23,6 +23,7 @@ import ast
 import csv
 import json
 import math
+import re
 import signal
 import sys
 import time
@@ -90,14 +91,18 @@ def emit(rows: Sequence[Any], fmt: str = "text", columns: Sequence[Column] | Non
         return
     cols = list(columns) if columns else [(k, k, ">12") for k in (dicts[0] if dicts else {})]
 
+    def width(spec: str) -> str:
+        """The alignment and width of a column's spec, without its precision and type."""
+        return re.sub(r"(\.\d+)?f$", "", spec)
+
     def cell(v: Any, spec: str) -> str:
         if isinstance(v, bool):
-            return format("yes" if v else "NO", spec.rstrip(".0123456789f"))
+            return format("yes" if v else "NO", width(spec))
         if isinstance(v, float) and not spec.endswith("f"):
             return format(f"{v:.4g}", spec)
         return format(v, spec)
 
-    print(" ".join(format(h, spec.rstrip(".0123456789f")) for _, h, spec in cols))
+    print(" ".join(format(h, width(spec)) for _, h, spec in cols))
     for d in dicts:
         print(" ".join(cell(d.get(k, ""), spec) for k, _, spec in cols))
 
@@ -956,8 +961,14 @@ def cmd_race(a: argparse.Namespace) -> int:
         tuning=tuning,
         progress=lambda j: _progress(j, not a.quiet, desc="tuning the PID (flights)"),
     )
+    n = len(track.gates)
+    split_lap = min(1, a.laps - 1)  # the second lap: the first starts from rest
+    splits = {name: r.splits(n, split_lap) for name, r in res.results.items()} if a.splits else {}
     if a.json:
-        print(to_json(res.as_json()))
+        out = res.as_json()
+        for name, legs in splits.items():
+            out["controllers"][name]["splits"] = legs
+        print(to_json(out))
     else:
         mt, held = res.min_lap_time, res.min_lap_time_held
         best = f"{mt:.3f} s" if mt else "n/a (needs CasADi: the [reference] extra)"
@@ -1002,6 +1013,14 @@ def cmd_race(a: argparse.Namespace) -> int:
                 ("ratio", "lap/min-time", ">13.3f"),
             ],
         )
+        if splits:
+            print(f"split times of lap {split_lap + 1} [s], gate i to gate i+1:")
+            names = list(splits)
+            padded = {name: splits[name] + [float("nan")] * n for name in names}  # a lap not flown
+            rows_legs: list[dict[str, Any]] = [
+                {"leg": f"{i} -> {(i + 1) % n}", **{m: padded[m][i] for m in names}} for i in range(n)
+            ]
+            emit(rows_legs, columns=[("leg", "leg", "<9"), *((name, name, ">16.3f") for name in names)])
     if a.plot:
         from . import plots
 
@@ -1293,6 +1312,12 @@ def build_parser() -> OneLineErrors:
         help="simulator: this package's (default), RotorPy or Crazyflow (their extras)",
     )
     rp.add_argument("--plot", metavar="PATH", help="write the top view and the speed along the track (PNG)")
+    rp.add_argument(
+        "--splits",
+        action="store_true",
+        help="also print each controller's split times of the second lap, gate to gate "
+        "(JSON: a 'splits' list per controller)",
+    )
     rp.add_argument(
         "--pid-gains",
         nargs=3,

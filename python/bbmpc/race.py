@@ -283,6 +283,17 @@ class RaceResult:
         """Mean lap time [s] if every lap was completed, else None."""
         return float(np.mean(self.lap_times)) if self.finished else None
 
+    def splits(self, gates: int, lap: int = 1) -> list[float]:
+        """Split times [s] of flying lap `lap` (0-based) on a track of `gates` gates: from gate
+        i to gate i+1 (the last back to gate 0), from the crossings of their planes (a gate
+        missed wide still has one; NaN next to a gate whose plane the path did not cross near
+        it); empty if the race did not fly that lap. With every crossing found they sum to
+        ``lap_times[lap]``."""
+        if gates < 1 or lap < 0 or len(self.lap_times) <= lap:
+            return []
+        times = [p.time for p in self.passes[lap * gates : (lap + 1) * gates + 1]]
+        return [float(b - a) for a, b in zip(times, times[1:])]
+
     def as_dict(self, min_time: float | None = None) -> dict[str, Any]:
         lt = self.lap_time
         return {
