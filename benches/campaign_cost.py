@@ -1,7 +1,8 @@
 """Where a campaign flight's time goes: the native flight of `bbmpc campaign`'s drawn flights
 with the native PID (the simulator's own cost: plant at its substeps, noise, latency, gust,
 record), the compensated and the adaptive bang-bang controller, and the whole flight as the
-campaign flies it (metrics and bounds in Python included), on one core.
+campaign flies it (its row: the native summary, the stop bound and the Python around them), on
+one core.
 
     python benches/campaign_cost.py [--flights N] [--repeats R] [--physics-dt H] [--json]
 
