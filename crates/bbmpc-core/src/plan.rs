@@ -286,8 +286,9 @@ fn plan_checked<T: Real>(
 }
 
 /// (d·φ2, d·φ1) over a rotation of `dt` [s]: what the disturbance `d` adds to its losses.
-/// Out of line: the compensated and racing ticks, whose moves have no disturbance, keep
-/// their code as it was (inlined, it cost them ~1 % of their instructions).
+/// Out of line, so the compensated and racing ticks, whose moves have no disturbance, do not
+/// carry it (inlined, their Cortex-M4F means were 3,801 and 66,124 instructions, 3,797 and
+/// 65,950 so).
 #[inline(never)]
 fn rotation_disturbance<T: Real>(d: T, k: T, dt: T) -> (T, T) {
     (d * phi2(k, dt), d * phi1(k, dt))
