@@ -513,3 +513,59 @@ impl<T: Real> Move<T> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn checked(disturbance: f64) -> Checked<f64> {
+        Checked {
+            error: 3.0,
+            velocity: 0.5,
+            target_speed: 0.0,
+            accel_max: 5.66,
+            k: 1.33,
+            disturbance,
+        }
+    }
+
+    /// What `transition_loss` computed at every evaluation before the disturbance's share was
+    /// kept once a plan.
+    fn per_call(m: &Move<f64>, v1: f64) -> TransitionLoss<f64> {
+        let l = m.loss.at(v1);
+        if m.dn == 0.0 {
+            return l;
+        }
+        TransitionLoss {
+            dx: l.dx + m.dn * phi2(m.k, l.dt),
+            dv: l.dv + m.dn * phi1(m.k, l.dt),
+            ..l
+        }
+    }
+
+    #[test]
+    fn the_disturbance_loss_kept_once_a_plan_is_the_one_computed_each_time() {
+        let model_based = LinearLoss {
+            dt: [0.17, 0.0],
+            dx: [-0.05, 0.08],
+            dv: [-0.3, -0.02],
+        };
+        let regression = LinearLoss {
+            dt: [0.12, 0.01],
+            ..model_based
+        };
+        for loss in [model_based, regression, LinearLoss::zero()] {
+            for d in [0.0, 0.4, -0.7] {
+                let m = Move::new(checked(d), &AxisLosses::symmetric(loss));
+                for v1 in [0.0, 0.8, 2.5, 4.1, -0.3] {
+                    // Bit for bit: the same function of the same arguments.
+                    assert_eq!(
+                        m.transition_loss(v1),
+                        per_call(&m, v1),
+                        "{loss:?} d {d} v {v1}"
+                    );
+                }
+            }
+        }
+    }
+}
