@@ -127,6 +127,12 @@ def test_score_of_a_known_path():
     assert legs == pytest.approx([res.lap_times[1] / n] * n, abs=2e-3)
     assert res.splits(n, 2) == [] and slow.splits(n, 0) == [] and res.splits(0) == []
     assert sum(wide.splits(n, 0)) == pytest.approx(wide.lap_times[0], abs=1e-9)
+    # Where each leg's last gate was crossed: on the circle through the centres, at them.
+    ends = res.crossings(n, 1)
+    assert [g.gate for g in ends] == [*range(1, n), 0]
+    assert all(g.distance < 0.01 and abs(g.height) < 1e-9 for g in ends)
+    assert all(g.distance == pytest.approx(0.7, abs=0.01) for g in wide.crossings(n, 0))
+    assert res.crossings(n, 2) == [] and slow.crossings(n, 0) == []
 
 
 def test_runner_arguments():
@@ -326,8 +332,11 @@ def test_cli_race_json_and_errors(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "split times of lap 1" in text and "7 -> 0" in text
     assert main([*args, "--splits", "--json"]) == 0
-    legs = json.loads(capsys.readouterr().out)["controllers"]["bangbang"]["splits"]
-    assert len(legs) == 8 and all(x > 0 for x in legs)
+    bb = json.loads(capsys.readouterr().out)["controllers"]["bangbang"]
+    assert len(bb["splits"]) == 8 and all(x > 0 for x in bb["splits"])
+    assert [c["gate"] for c in bb["crossings"]] == [*range(1, 8), 0]
+    for c in bb["crossings"]:
+        assert 0 <= c["distance"] <= 0.5 and abs(c["height"]) <= c["distance"] + 1e-9
     assert main(["race", "--track", str(tmp_path / "none.toml")]) == 2
     assert "cannot read" in capsys.readouterr().err
     with pytest.raises(SystemExit) as e:

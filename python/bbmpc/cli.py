@@ -964,10 +964,14 @@ def cmd_race(a: argparse.Namespace) -> int:
     n = len(track.gates)
     split_lap = min(1, a.laps - 1)  # the second lap: the first starts from rest
     splits = {name: r.splits(n, split_lap) for name, r in res.results.items()} if a.splits else {}
+    ends = {name: r.crossings(n, split_lap) for name, r in res.results.items()} if a.splits else {}
     if a.json:
         out = res.as_json()
         for name, legs in splits.items():
             out["controllers"][name]["splits"] = legs
+            out["controllers"][name]["crossings"] = [
+                {"gate": g.gate, "distance": g.distance, "height": g.height} for g in ends[name]
+            ]
         print(to_json(out))
     else:
         mt, held = res.min_lap_time, res.min_lap_time_held
@@ -1014,13 +1018,25 @@ def cmd_race(a: argparse.Namespace) -> int:
             ],
         )
         if splits:
-            print(f"split times of lap {split_lap + 1} [s], gate i to gate i+1:")
+            print(
+                f"split times of lap {split_lap + 1} [s], gate i to gate i+1, and where gate i+1 was "
+                "crossed: distance from its centre and height above it [m]:"
+            )
             names = list(splits)
-            padded = {name: splits[name] + [float("nan")] * n for name in names}  # a lap not flown
-            rows_legs: list[dict[str, Any]] = [
-                {"leg": f"{i} -> {(i + 1) % n}", **{m: padded[m][i] for m in names}} for i in range(n)
-            ]
-            emit(rows_legs, columns=[("leg", "leg", "<9"), *((name, name, ">16.3f") for name in names)])
+            nan = float("nan")
+            rows_legs: list[dict[str, Any]] = []
+            for i in range(n):
+                row: dict[str, Any] = {"leg": f"{i} -> {(i + 1) % n}"}
+                for m in names:
+                    legs, crossed = splits[m], ends[m]
+                    row[m] = legs[i] if i < len(legs) else nan  # a lap not flown
+                    row[f"{m} d"] = crossed[i].distance if i < len(crossed) else nan
+                    row[f"{m} dz"] = crossed[i].height if i < len(crossed) else nan
+                rows_legs.append(row)
+            cols = [("leg", "leg", "<9")]
+            for m in names:
+                cols += [(m, m, ">16.3f"), (f"{m} d", "d", ">6.2f"), (f"{m} dz", "dz", ">6.2f")]
+            emit(rows_legs, columns=cols)
     if a.plot:
         from . import plots
 

@@ -259,6 +259,8 @@ class GatePass:
     distance: float
     """Distance from the centre at the crossing [m] (NaN: none)."""
     passed: bool
+    height: float = float("nan")
+    """Altitude of the crossing above the gate's centre [m] (NaN: none)."""
 
 
 @dataclass
@@ -293,6 +295,13 @@ class RaceResult:
             return []
         times = [p.time for p in self.passes[lap * gates : (lap + 1) * gates + 1]]
         return [float(b - a) for a, b in zip(times, times[1:])]
+
+    def crossings(self, gates: int, lap: int = 1) -> list[GatePass]:
+        """The passes of flying lap `lap` (0-based), gate 1 to gate 0 of the next lap: the
+        gate that ends each of :meth:`splits`' legs (empty if the race did not fly that lap)."""
+        if gates < 1 or lap < 0 or len(self.lap_times) <= lap:
+            return []
+        return self.passes[lap * gates + 1 : (lap + 1) * gates + 1]
 
     def as_dict(self, min_time: float | None = None) -> dict[str, Any]:
         lt = self.lap_time
@@ -333,7 +342,8 @@ def score(
                 continue
             s0, s1 = float((pos[i] - c) @ normal), float((pos[i + 1] - c) @ normal)
             f = s0 / (s0 - s1)
-            found = GatePass(gi, float(t[i] + f * (t[i + 1] - t[i])), d, d <= gate.radius)
+            z = float(pos[i, 2] + f * (pos[i + 1, 2] - pos[i, 2]))
+            found = GatePass(gi, float(t[i] + f * (t[i + 1] - t[i])), d, d <= gate.radius, z - float(c[2]))
             last = int(i) + 1
             break
         if switch_ticks is None and not np.isfinite(found.time):
