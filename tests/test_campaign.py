@@ -255,7 +255,7 @@ def _numpy_row(rec, spec, m):
 
 @pytest.mark.parametrize("seed", [1, 7, 151, 1002])
 def test_the_native_summary_equals_the_numpy_figures(seed):
-    """`_campaign_summary` (one native pass) gives the figures the numpy expressions gave:
+    """`campaign.summary` (one native pass) gives the figures the numpy expressions gave:
     the times and the tick exactly, the distances to rounding."""
     import math
 
@@ -272,18 +272,7 @@ def test_the_native_summary_equals_the_numpy_figures(seed):
     loop = RateLimitedTransition(sim.attitude_rate_limit, sim.attitude_time_constant)
     ctrl = Controller(veh, transition=loop, **ADAPTIVE)
     rec = Simulator(veh, sim).fly(ctrl, m, initial_velocity=spec.initial_velocity)
-    native = _campaign_summary(
-        time=rec.time,
-        position=rec.position,
-        command=rec.command,
-        waypoint=rec.waypoint,
-        start=spec.start,
-        target=spec.target,
-        rest_waypoint=len(m.waypoints) - 1,
-        arrival_radius=campaign.SUCCESS_RADIUS,
-        settle_radius=campaign.SETTLE_RADIUS,
-        window=1.0,
-    )
+    native = campaign.summary(rec, spec, m)
     expected = _numpy_row(rec, spec, m)
     for got, want in zip(native, expected):
         if isinstance(want, float) and math.isnan(want):

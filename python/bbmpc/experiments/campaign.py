@@ -172,6 +172,29 @@ def plant(spec: FlightSpec, seed: int, veh: Vehicle) -> SimConfig:
     )
 
 
+def summary(
+    rec: FlightRecord, spec: FlightSpec, m: mv.Maneuver
+) -> tuple[float, float, float, float, bool, float, int, float, float]:
+    """The row's figures of flight `rec` of `spec` flown as `m`, in one native pass over the
+    record (`bbmpc_sim::summarise`; the numpy expressions it replaced took 1.3 ms a flight and
+    `tests/test_campaign.py` keeps them): (first arrival within ``SUCCESS_RADIUS`` [s], the
+    last second's largest distance [m], final distance [m], largest tilt command [rad], every
+    command finite, overshoot along the move [m], first tick of the rest waypoint or −1,
+    overshoot past the rest target [m], settle time within ``SETTLE_RADIUS`` [s])."""
+    return _campaign_summary(
+        time=rec.time,
+        position=rec.position,
+        command=rec.command,
+        waypoint=rec.waypoint,
+        start=spec.start,
+        target=spec.target,
+        rest_waypoint=len(m.waypoints) - 1,
+        arrival_radius=SUCCESS_RADIUS,
+        settle_radius=SETTLE_RADIUS,
+        window=1.0,
+    )
+
+
 def fly(seed: int, estimation: bool = True) -> dict[str, Any]:
     """Fly one drawn flight with the compensated bang-bang controller, adaptive
     (``experiments.common.ADAPTIVE``: online estimation of wind, drag, hover thrust and the
@@ -208,20 +231,7 @@ def fly(seed: int, estimation: bool = True) -> dict[str, Any]:
             "rest_overshoot_bound": float("nan"),
             "max_tilt": float("nan"),
         }
-    # The row's figures in one native pass over the record (`bbmpc_sim::summarise`): the
-    # numpy expressions it replaced (`tests/test_campaign.py` keeps them) took 1.3 ms a flight.
-    arrival, last_max, final, tilt, finite, overshoot, i0, rest_overshoot, settle = _campaign_summary(
-        time=rec.time,
-        position=rec.position,
-        command=rec.command,
-        waypoint=rec.waypoint,
-        start=spec.start,
-        target=spec.target,
-        rest_waypoint=len(m.waypoints) - 1,
-        arrival_radius=SUCCESS_RADIUS,
-        settle_radius=SETTLE_RADIUS,
-        window=1.0,
-    )
+    arrival, last_max, final, tilt, finite, overshoot, i0, rest_overshoot, settle = summary(rec, spec, m)
     ok = bool(last_max <= SUCCESS_RADIUS and tilt <= veh.max_pitch + 1e-9 and finite)
     # The stop: once the rest waypoint is active, how far the vehicle runs past the target
     # horizontally along the direction it approached it from, and the least it could.
